@@ -1,0 +1,40 @@
+# The two commands a newcomer types: `make run` and `make test`. Each sets up from nothing.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+SITL := $(VENV)/bin/quad-sitl
+PYTHON ?= python3
+SCENARIO ?= paper
+OUT ?= out
+
+.PHONY: run sim test lint bench sweep clean venv
+
+venv: $(VENV)/.installed
+
+$(VENV)/.installed: requirements.txt requirements-dev.txt setup.py
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --disable-pip-version-check -q -r requirements-dev.txt
+	$(PY) -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
+	touch $@
+
+# The paper scenario, end to end, with its results table (and figure/JSON under out/).
+run: venv
+	mkdir -p $(OUT)
+	$(SITL) sim $(SCENARIO) --json $(OUT)/$(SCENARIO).json --plot $(OUT)/$(SCENARIO).png
+
+sim: run
+
+test: venv
+	$(PY) -m ruff check .
+	$(PY) -m pytest -q
+
+lint: venv
+	$(PY) -m ruff check .
+
+bench: venv
+	$(PY) bench/bench_core.py
+
+sweep: venv
+	$(SITL) sweep $(SCENARIO)
+
+clean:
+	rm -rf $(VENV) $(OUT) build install log *.egg-info

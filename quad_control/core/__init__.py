@@ -1,0 +1,1 @@
+"""ROS-free flight core: controllers, trajectories, scenarios and metrics (no rclpy here)."""

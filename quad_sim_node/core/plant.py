@@ -1,0 +1,126 @@
+"""The simulated vehicle: state, payload changes and one fixed-step physics update.
+
+``step(state, thrust_n, tau_nm, dt_s, vehicle, disturbances) -> (state, applied)`` advances the
+vehicle by one RK4 step with the wrench held (zero-order hold) and returns the wrench actually
+applied (equal to the command for the ideal actuator model, saturated by the rotors otherwise).
+Frames and state layout are those of :mod:`quad_sim_node.core.dynamics`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from quad_control.core.ops import ops_for
+from quad_sim_node.core import dynamics
+from quad_sim_node.core.disturbances import Disturbances
+from quad_sim_node.core.vehicle import VehicleParams, allocate, mix, rotor_speed_net, unmix
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class PlantState:
+    """Everything the plant integrates or carries between steps."""
+
+    t_s: float
+    x: tuple  #: 12-component state, see dynamics
+    payload_kg: float  #: m_p, mass carried besides the empty vehicle
+    payload_offset_b_m: Vec3  #: r_p, where the payload sits in the body frame
+    inertia: tuple  #: total inertia about the vehicle centre (Ixx, Iyy, Izz, Ixy, Ixz, Iyz)
+    inertia_inv: tuple
+
+    def mass_kg(self, vehicle: VehicleParams):
+        return vehicle.mass_kg + self.payload_kg
+
+    @property
+    def pos_w_m(self) -> Vec3:
+        return self.x[0:3]
+
+    @property
+    def vel_w_m_s(self) -> Vec3:
+        return self.x[3:6]
+
+    @property
+    def eta_rad(self) -> Vec3:
+        return self.x[6:9]
+
+    @property
+    def omega_b_rad_s(self) -> Vec3:
+        return self.x[9:12]
+
+
+@dataclass(frozen=True)
+class AppliedWrench:
+    thrust_n: float
+    tau_nm: Vec3
+    saturated: bool
+
+
+def _inertia(vehicle: VehicleParams, payload_kg, offset):
+    """Vehicle inertia plus the payload as a point mass: I0 + m_p (|r|^2 E - r r^T)."""
+    rx, ry, rz = offset
+    m = payload_kg
+    return (
+        vehicle.ixx_kg_m2 + m * (ry * ry + rz * rz),
+        vehicle.iyy_kg_m2 + m * (rx * rx + rz * rz),
+        vehicle.izz_kg_m2 + m * (rx * rx + ry * ry),
+        -m * rx * ry,
+        -m * rx * rz,
+        -m * ry * rz,
+    )
+
+
+def initial_state(vehicle: VehicleParams, payload_kg=0.0, payload_offset_b_m=(0.0, 0.0, 0.0),
+                  x0=None, t_s: float = 0.0) -> PlantState:
+    """Vehicle at rest at the origin (or at ``x0``) carrying ``payload_kg``."""
+    x = tuple(x0) if x0 is not None else (0.0,) * 12
+    i6 = _inertia(vehicle, payload_kg, payload_offset_b_m)
+    return PlantState(t_s, x, payload_kg, tuple(payload_offset_b_m), i6,
+                      dynamics.inertia_inverse(i6))
+
+
+def change_payload(state: PlantState, vehicle: VehicleParams, delta_kg,
+                   offset_b_m: Vec3 | None = None) -> PlantState:
+    """Pick up (delta > 0) or release (delta < 0) payload; optionally move it to a new offset."""
+    m = state.payload_kg + delta_kg
+    off = tuple(offset_b_m) if offset_b_m is not None else state.payload_offset_b_m
+    i6 = _inertia(vehicle, m, off)
+    return replace(state, payload_kg=m, payload_offset_b_m=off, inertia=i6,
+                   inertia_inv=dynamics.inertia_inverse(i6))
+
+
+def apply_actuators(thrust_n, tau_nm, vehicle: VehicleParams):
+    """(applied wrench, rotor speeds squared) for the vehicle's actuator model."""
+    if vehicle.actuator_model == "ideal":
+        w = unmix(thrust_n, tau_nm, vehicle)
+        return AppliedWrench(thrust_n, tuple(tau_nm), False), w
+    w = allocate(thrust_n, tau_nm, vehicle)
+    t_app, tau_app = mix(w, vehicle)
+    xp = ops_for(thrust_n, *tau_nm)
+    err = xp.abs(t_app - thrust_n) + sum(xp.abs(a - c) for a, c in zip(tau_app, tau_nm))
+    return AppliedWrench(t_app, tau_app, err > 1e-9 * (1.0 + xp.abs(thrust_n))), w
+
+
+def step(state: PlantState, thrust_n, tau_nm, dt_s: float, vehicle: VehicleParams,
+         disturbances: Disturbances) -> tuple[PlantState, AppliedWrench]:
+    """Advance the plant by ``dt_s`` (RK4) with the wrench (T [N], tau [N m]) held constant."""
+    applied, w = apply_actuators(thrust_n, tau_nm, vehicle)
+    t0 = state.t_s
+    m = state.mass_kg(vehicle)
+    h = vehicle.rotor_inertia_kg_m2 * rotor_speed_net(w)
+    off = state.payload_offset_b_m
+    arm = None
+    if off[0] != 0.0 or off[1] != 0.0 or off[2] != 0.0:
+        k = state.payload_kg * vehicle.gravity_m_s2
+        arm = (k * off[0], k * off[1], k * off[2])
+    common = (m, state.inertia, state.inertia_inv, h, arm, vehicle.gravity_m_s2)
+
+    def args(t):
+        return (applied.thrust_n, applied.tau_nm, disturbances.force_w_n(t),
+                disturbances.torque_b_nm(t)) + common
+
+    a0 = args(t0)
+    am = args(t0 + 0.5 * dt_s)
+    a1 = args(t0 + dt_s)
+    x = dynamics.rk4_step(dynamics.rhs, state.x, dt_s, a0, am, a1)
+    return replace(state, t_s=t0 + dt_s, x=x), applied

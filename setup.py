@@ -1,0 +1,32 @@
+"""ament_python package: `colcon build` / `ros2 run quad_control <node>` on a full ROS install,
+`pip install -e .` into a venv here (the Makefile does it)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "quad_control"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
+        (f"share/{package_name}", ["package.xml"]),
+        (f"share/{package_name}/config", glob("config/*.yaml") + glob("config/*.xml")),
+        (f"share/{package_name}/config/scenarios", glob("config/scenarios/*.yaml")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="quad_control developers",
+    maintainer_email="dev@quad-control.local",
+    description="ASMC-ADRC quadrotor SITL stack with payload changes and disturbances",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "quad-sitl = quad_control.cli:main",
+        ],
+    },
+)
