@@ -37,7 +37,7 @@ def _results(trace, sc):
     from quad_control.core import metrics
 
     mp = sc.metrics
-    return metrics.compute(trace.data, [e.t_s for e in sc.events],
+    return metrics.compute(trace.data, [e.t_s for e in sc.events if e.t_s < trace.sim_s],
                            steady_start_s=mp.steady_start_s,
                            exclude_after_event_s=mp.exclude_after_event_s,
                            settle_band=mp.settle_band, real_time_factor=trace.real_time_factor)
@@ -119,12 +119,25 @@ def build_parser():
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_sweep)
 
-    for register in _EXTENSIONS:
-        register(sub)
+    s = sub.add_parser("run", help="fly a scenario through the four-process ROS 2 node graph")
+    s.add_argument("scenario", nargs="?", default=None)
+    s.add_argument("--namespace", default="/quad", help="vehicle namespace (default /quad)")
+    s.add_argument("--domain-id", type=int, default=None,
+                   help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a random private one)")
+    s.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    s.add_argument("--duration", type=float, default=None, help="stop after SECONDS")
+    s.add_argument("--workdir", default=None, help="where params.yaml and node logs go")
+    s.add_argument("--json", help="write the results as JSON")
+    s.add_argument("--plot", help="write the overview figure as PNG")
+    s.add_argument("--quiet", action="store_true")
+    s.set_defaults(func=cmd_run)
     return p
 
 
-_EXTENSIONS = []
+def cmd_run(args):
+    from quad_control.launch.run import main_run
+
+    return main_run(args)
 
 
 def main(argv=None):

@@ -45,13 +45,14 @@ class Trace:
     data: dict
     wall_s: float
     events: list = field(default_factory=list)
+    sim_s: float = 0.0  #: simulated duration (s)
 
     def __getitem__(self, col):
         return self.data[col]
 
     @property
     def real_time_factor(self) -> float:
-        return self.scenario.duration_s / self.wall_s if self.wall_s > 0 else float("inf")
+        return self.sim_s / self.wall_s if self.wall_s > 0 else float("inf")
 
     def write_csv(self, path, columns=TRACE_COLUMNS):
         cols = [np.asarray(self.data[c]) for c in columns]
@@ -77,6 +78,7 @@ def run(scenario: Scenario, *, asmc_params=None, adrc_params=None, batch: int = 
     dp = adrc_params or sc.adrc
     rates = sc.rates
     h = 1.0 / rates.physics_hz
+    h_ns = 1_000_000_000 // rates.physics_hz  # times as integer ns, like the stamps of the graph
     div_in = rates.physics_hz // rates.inner_hz
     div_out = rates.physics_hz // rates.outer_hz
     n_steps = int(round((duration_s or sc.duration_s) * rates.physics_hz))
@@ -105,7 +107,7 @@ def run(scenario: Scenario, *, asmc_params=None, adrc_params=None, batch: int = 
     t_wall = time.perf_counter()
     report_every = max(1, n_steps // 100)
     for k in range(n_steps):
-        t = k * h
+        t = (k * h_ns) * 1e-9
         while ev_i < len(event_steps) and event_steps[ev_i][0] <= k:
             ev = event_steps[ev_i][1]
             ps = plant_core.change_payload(ps, veh, ev.delta_kg, ev.offset_b_m)
@@ -139,7 +141,8 @@ def run(scenario: Scenario, *, asmc_params=None, adrc_params=None, batch: int = 
     if batch:
         data = {c: np.stack([np.broadcast_to(np.asarray(r[i], dtype=float), (batch,))
                              for r in rows]) for i, c in enumerate(cols)}
+        data["t_s"] = data["t_s"][:, 0].copy()  # one time axis for the whole batch
     else:
         arr = np.asarray(rows, dtype=float)
         data = {c: arr[:, i] for i, c in enumerate(cols)}
-    return Trace(sc, data, wall, events)
+    return Trace(sc, data, wall, events, sim_s=n_steps * h)

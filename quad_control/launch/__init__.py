@@ -1,0 +1,1 @@
+"""The quad-sitl launcher: start the node graph as processes, watch it, collect what it says."""

@@ -1,0 +1,189 @@
+"""Start the four nodes as separate processes, watch them, stop them — the launcher's API.
+
+``Graph(scenario, namespace=..., domain_id=..., mode=...)`` writes one parameter file in the
+``ros__parameters`` form (``<workdir>/params.yaml``) from the scenario, starts each node with
+``--ros-args -r __ns:=NS --params-file params.yaml`` in the chosen ROS domain with discovery on
+localhost, logs each node's output to ``<workdir>/<node>.log``, and stops them by PID: SIGINT in
+reverse start order, then SIGTERM, then SIGKILL, each after a timeout. Children get
+PR_SET_PDEATHSIG so that they end if the launcher itself is killed.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from quad_control import scenario as scenario_mod
+from quad_control.core.params import to_mapping
+
+
+@dataclass
+class NodeSpec:
+    name: str  #: node name (also the log file's name)
+    module: str  #: python module with a main()
+    params: dict = field(default_factory=dict)
+    argv: list | None = None  #: full command instead of ``python -m module``
+
+
+@dataclass
+class NodeProcess:
+    spec: NodeSpec
+    popen: subprocess.Popen
+    log_path: Path
+
+    @property
+    def pid(self):
+        return self.popen.pid
+
+    def tail(self, n=15) -> str:
+        try:
+            lines = self.log_path.read_text(errors="replace").splitlines()
+        except OSError:
+            return ""
+        return "\n".join(lines[-n:])
+
+
+def _pdeathsig():
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+def free_domain_id() -> int:
+    """A ROS domain id for a private graph (1..101, chosen at random)."""
+    return random.SystemRandom().randint(1, 101)
+
+
+def child_env(domain_id: int, extra: dict | None = None) -> dict:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    env["PYTHONUNBUFFERED"] = "1"
+    # Synchronous publication: the publishing thread writes to the transport itself instead of
+    # handing the sample to Fast DDS's asynchronous writer thread. Measured here: an
+    # Odometry/Wrench round trip of ~0.3 ms instead of ~0.45-0.8 ms (bench/bench_graph.py).
+    env.setdefault("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
+    env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+    root = str(Path(__file__).resolve().parents[2])
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    if extra:
+        env.update(extra)
+    return env
+
+
+def node_specs(sc: scenario_mod.Scenario, scenario_path: str, mode: str, duration_s=None,
+               expected_odom_subscribers=2, expected_clock_subscribers=4,
+               step_timeout_s=10.0, vehicle: NodeSpec | None = None):
+    """The four nodes with their parameters, derived from the scenario."""
+    r = sc.rates
+    sim_time = mode == "lockstep"
+    sim = vehicle or NodeSpec("quad_sim_node", "quad_sim_node.node")
+    sim.params = {"scenario": scenario_path, "mode": mode,
+                  "duration_s": float(duration_s or 0.0),
+                  "expected_odom_subscribers": int(expected_odom_subscribers),
+                  "expected_clock_subscribers": int(expected_clock_subscribers),
+                  "step_timeout_s": float(step_timeout_s), **sim.params}
+    traj = NodeSpec("trajectory_node", "quad_control.nodes.trajectory_node",
+                    {"scenario": scenario_path, "mode": mode, "rate_hz": float(r.outer_hz),
+                     "use_sim_time": sim_time})
+    asmc = NodeSpec("asmc_position_node", "quad_control.nodes.asmc_position_node",
+                    {**to_mapping(sc.asmc), "mode": mode, "rate_hz": float(r.outer_hz),
+                     "use_sim_time": sim_time})
+    adrc = NodeSpec("adrc_attitude_node", "quad_control.nodes.adrc_attitude_node",
+                    {**to_mapping(sc.adrc), "mode": mode, "rate_hz": float(r.inner_hz),
+                     "setpoint_rate_hz": float(r.outer_hz), "use_sim_time": sim_time})
+    return [sim, traj, asmc, adrc]
+
+
+def params_yaml(specs, namespace: str) -> str:
+    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    doc = {f"{ns}/{s.name}": {"ros__parameters": s.params} for s in specs}
+    return yaml.safe_dump(doc, sort_keys=False)
+
+
+class GraphError(RuntimeError):
+    pass
+
+
+class Graph:
+    """A running node graph. Use as a context manager, or call start()/stop()."""
+
+    def __init__(self, specs, namespace="/quad", domain_id=None, workdir=None, env=None):
+        self.specs = list(specs)
+        self.namespace = "/" + namespace.strip("/") if namespace.strip("/") else "/"
+        self.domain_id = free_domain_id() if domain_id is None else int(domain_id)
+        self.workdir = Path(workdir or tempfile.mkdtemp(prefix="quad-sitl-"))
+        self.workdir.mkdir(parents=True, exist_ok=True)
+        self.env = child_env(self.domain_id, env)
+        self.procs: list[NodeProcess] = []
+        self.exit_codes: dict[str, int] = {}
+
+    def start(self):
+        pfile = self.workdir / "params.yaml"
+        pfile.write_text(params_yaml(self.specs, self.namespace))
+        for spec in self.specs:
+            log = self.workdir / f"{spec.name}.log"
+            cmd = spec.argv or [sys.executable, "-m", spec.module]
+            cmd = cmd + ["--ros-args", "-r", f"__ns:={self.namespace}", "-r",
+                         f"__node:={spec.name}", "--params-file", str(pfile)]
+            fh = open(log, "wb")  # noqa: SIM115 - lives as long as the process
+            p = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=self.env,
+                                 stdin=subprocess.DEVNULL, start_new_session=True,
+                                 preexec_fn=_pdeathsig)
+            fh.close()
+            self.procs.append(NodeProcess(spec, p, log))
+        return self
+
+    def dead(self):
+        """Processes that have exited: [(NodeProcess, returncode)]."""
+        out = []
+        for p in self.procs:
+            rc = p.popen.poll()
+            if rc is not None:
+                out.append((p, rc))
+        return out
+
+    def by_name(self, name) -> NodeProcess:
+        for p in self.procs:
+            if p.spec.name == name:
+                return p
+        raise KeyError(name)
+
+    def stop(self, timeout_s: float = 2.0) -> dict:
+        """Stop every process by PID (SIGINT, then SIGTERM, then SIGKILL); return exit codes."""
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            alive = [p for p in reversed(self.procs) if p.popen.poll() is None]
+            if not alive:
+                break
+            for p in alive:
+                try:
+                    os.kill(p.pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + (timeout_s if sig != signal.SIGKILL else 5.0)
+            for p in alive:
+                try:
+                    p.popen.wait(max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
+        self.exit_codes = {p.spec.name: p.popen.poll() for p in self.procs}
+        return self.exit_codes
+
+    def __enter__(self):
+        return self.start()
+
+    def __exit__(self, *exc):
+        self.stop()

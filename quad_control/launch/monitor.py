@@ -1,0 +1,134 @@
+"""The launcher's listener: records every topic of the contract as serialized messages and turns
+them into the same trace and metrics as the in-process run.
+
+Subscriptions are raw (``raw=True``): a callback only stores bytes and a receive time, so the
+listener stays cheap on a 2-core machine; messages are deserialized once, after the run. The same
+store feeds the bag recorder (quad_control.bag) when recording.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import defaultdict
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
+
+from quad_control.bag.reader import get_message_class as get_message
+from quad_control.core.frames import euler_from_quaternion
+from quad_control.ros import interface
+from quad_control.ros.convert import stamp_to_ns
+from quad_control.sim import EXTRA_COLUMNS, TRACE_COLUMNS
+
+
+class Monitor(Node):
+    """Raw subscriber to every contract topic in ``namespace``; counts and stores messages."""
+
+    def __init__(self, namespace: str, topics=interface.TOPICS, store=True, sink=None,
+                 context=None):
+        super().__init__("quad_sitl_monitor", namespace=namespace, context=context)
+        self.lock = threading.Lock()
+        self.msgs = defaultdict(list)  # topic -> [(recv_ns, bytes)]
+        self.counts = defaultdict(int)
+        self.types = {}
+        self.qos = {}
+        self.store = store
+        self.sink = sink  # callable(topic, type, bytes, recv_ns) e.g. a bag writer
+        self.clock_ns = -1
+        self.first_clock_wall = None
+        self.clock_wall = None
+        for name, type_str, qos in topics:
+            full = interface.resolve(namespace, name)
+            cls = get_message(type_str)
+            self.types[full] = type_str
+            self.qos[full] = qos
+            self.create_subscription(cls, full, self._cb(full, type_str), qos, raw=True)
+        self.create_subscription(Clock, interface.CLOCK, self._on_clock, interface.CLOCK_QOS)
+
+    def _cb(self, topic, type_str):
+        def cb(data):
+            now = time.time_ns()
+            self.counts[topic] += 1
+            if self.store:
+                self.msgs[topic].append((now, data))
+            if self.sink is not None:
+                self.sink(topic, type_str, data, now)
+        return cb
+
+    def _on_clock(self, msg):
+        t = stamp_to_ns(msg.clock)
+        if t > self.clock_ns:
+            self.clock_ns = t
+            self.clock_wall = time.monotonic()
+            if self.first_clock_wall is None:
+                self.first_clock_wall = self.clock_wall
+
+    def decoded(self, topic):
+        """[(recv_ns, msg)] for a topic (absolute name)."""
+        cls = get_message(self.types[topic])
+        return [(t, deserialize_message(b, cls)) for t, b in self.msgs.get(topic, [])]
+
+
+def _by_stamp(items, fn):
+    out = {}
+    for _, m in items:
+        t = stamp_to_ns(m.header.stamp)
+        if t not in out:
+            out[t] = fn(m)
+    return out
+
+
+def build_trace(mon: Monitor, namespace: str, outer_period_ns: int, end_ns: int):
+    """Rows at every outer tick t < end_ns for which every signal arrived, as trace columns."""
+    ns = lambda name: interface.resolve(namespace, name)  # noqa: E731
+    q = interface
+
+    def eta(o):
+        return euler_from_quaternion(o.w, o.x, o.y, o.z)
+
+    odom = _by_stamp(mon.decoded(ns(q.ODOM)), lambda m: (
+        (m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z),
+        eta(m.pose.pose.orientation)))
+    ref = _by_stamp(mon.decoded(ns(q.REFERENCE)), lambda m: (
+        m.points[0].transforms[0].translation.x, m.points[0].transforms[0].translation.y,
+        m.points[0].transforms[0].translation.z))
+    att = _by_stamp(mon.decoded(ns(q.ATTITUDE_SETPOINT)), lambda m: eta(m.quaternion))
+    thr = _by_stamp(mon.decoded(ns(q.THRUST_SETPOINT)), lambda m: m.vector.z)
+    wr = _by_stamp(mon.decoded(ns(q.WRENCH_CMD)), lambda m: (
+        m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z))
+    mass = _by_stamp(mon.decoded(ns(q.PAYLOAD_INERTIA)), lambda m: m.inertia.m)
+    mhat = _by_stamp(mon.decoded(ns(q.INERTIA_ESTIMATE)), lambda m: m.inertia.m)
+    vec = lambda m: (m.vector.x, m.vector.y, m.vector.z)  # noqa: E731
+    s = _by_stamp(mon.decoded(ns(q.SLIDING_SURFACE)), vec)
+    dh = _by_stamp(mon.decoded(ns(q.FORCE_DISTURBANCE_ESTIMATE)), vec)
+    eso = _by_stamp(mon.decoded(ns(q.ESO_DISTURBANCE)), vec)
+    rows, missing = [], 0
+    nan3 = (float("nan"),) * 3
+    for t in range(0, end_ns, outer_period_ns):
+        try:
+            (p, e), r, a = odom[t], ref[t], att[t]
+            row = (t * 1e-9, *p, *r, *e, *a, mass[t], mhat[t], thr[t], *wr[t],
+                   *nan3, *s.get(t, nan3), *dh.get(t, nan3), *eso.get(t, nan3))
+        except KeyError:
+            missing += 1
+            continue
+        rows.append(row)
+    cols = TRACE_COLUMNS + EXTRA_COLUMNS
+    arr = np.asarray(rows, dtype=float).reshape(-1, len(cols))
+    return {c: arr[:, i] for i, c in enumerate(cols)}, missing
+
+
+def event_times(mon: Monitor, namespace: str, fallback):
+    """Payload event times from ``payload/event`` ("t=30.000 s ..."), else ``fallback``."""
+    out = []
+    for _, m in mon.decoded(interface.resolve(namespace, interface.PAYLOAD_EVENT)):
+        head = m.data.split(" ", 1)[0]
+        if head.startswith("t="):
+            try:
+                out.append(float(head[2:]))
+            except ValueError:
+                pass
+    return sorted(set(out)) if out else list(fallback)

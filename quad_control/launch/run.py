@@ -1,0 +1,232 @@
+"""``quad-sitl run``: the paper scenario (or any) through the four-process graph.
+
+Starts the graph (quad_control.launch.graph), listens to every topic (quad_control.launch.monitor),
+shows progress (sim time, real-time factor), stops everything when the scenario ends or on
+Ctrl-C / SIGTERM (exit 0), and when a node dies stops the rest and exits 1 naming the node and the
+tail of its output. Ends with the results table and ``--json`` computed from what the topics
+carried, with the same keys as ``quad-sitl sim``.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+import rclpy
+from rclpy.signals import SignalHandlerOptions
+
+from quad_control import scenario as scenario_mod
+from quad_control.core import metrics
+from quad_control.launch import graph as graph_mod
+from quad_control.launch import monitor as monitor_mod
+from quad_control.ros.runtime import make_executor, spin
+
+
+@dataclass
+class RunResult:
+    exit_code: int
+    reason: str
+    results: dict | None = None
+    data: dict | None = None
+    wall_s: float = 0.0
+    sim_s: float = 0.0
+    exit_codes: dict = field(default_factory=dict)
+    counts: dict = field(default_factory=dict)
+    workdir: str = ""
+    event_times: list = field(default_factory=list)
+    monitor: object = None  #: the listener, with every message received (``decoded(topic)``)
+
+    @property
+    def real_time_factor(self):
+        return self.sim_s / self.wall_s if self.wall_s > 0 else 0.0
+
+
+class GraphDied(RuntimeError):
+    """A node of the graph exited while a caller was waiting on it."""
+
+
+class Runner:
+    """One run of a scenario through the node graph; ``run()`` returns a :class:`RunResult`.
+
+    The pieces (``graph``, ``monitor``) are attributes so that tests and tools can reach them.
+    """
+
+    def __init__(self, scenario_name=None, *, namespace="/quad", domain_id=None,
+                 mode="lockstep", duration_s=None, workdir=None, progress=None,
+                 step_timeout_s=10.0, start_timeout_s=60.0, sink=None, vehicle=None):
+        self.scenario_path = str(scenario_mod.resolve(scenario_name).resolve())
+        self.sc = scenario_mod.load(self.scenario_path)
+        self.namespace = "/" + namespace.strip("/")
+        self.mode = mode
+        self.duration_s = float(duration_s or self.sc.duration_s)
+        self.progress = progress
+        self.start_timeout_s = start_timeout_s
+        # listeners on odom: ASMC, ADRC, monitor; on /clock: trajectory_node's own subscription,
+        # the monitor's, and the sim-time TimeSource of each of the three controller-side nodes
+        specs = graph_mod.node_specs(self.sc, self.scenario_path, mode, self.duration_s,
+                                     expected_odom_subscribers=3,
+                                     expected_clock_subscribers=5 if mode == "lockstep" else 0,
+                                     step_timeout_s=step_timeout_s, vehicle=vehicle)
+        self.graph = graph_mod.Graph(specs, namespace=self.namespace, domain_id=domain_id,
+                                     workdir=workdir)
+        self.sink = sink
+        self.monitor = None
+        self._stop = threading.Event()
+        self._stop_reason = None
+
+    def request_stop(self, reason="stopped"):
+        self._stop_reason = reason
+        self._stop.set()
+
+    def __enter__(self):
+        """Bring up the listener (private rclpy context) and the graph."""
+        self._ctx = rclpy.context.Context()
+        rclpy.init(context=self._ctx, domain_id=self.graph.domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.monitor = monitor_mod.Monitor(self.namespace, sink=self.sink, context=self._ctx)
+        self._executor = make_executor(context=self._ctx)
+        self._executor.add_node(self.monitor)
+        self._done = threading.Event()
+        self._spinner = threading.Thread(target=_spin, args=(self._executor, self._ctx,
+                                                             self._done), daemon=True)
+        self._spinner.start()
+        self.graph.start()
+        self._t_start = time.monotonic()
+        return self
+
+    def __exit__(self, *exc):
+        """Stop every process by PID, then the listener."""
+        self.graph.stop()
+        self._done.set()
+        self._spinner.join(timeout=2.0)
+        self.monitor.destroy_node()
+        rclpy.try_shutdown(context=self._ctx)
+
+    def wait_until(self, predicate, timeout_s: float, poll_s: float = 0.02) -> bool:
+        """Poll ``predicate()`` until true (True) or ``timeout_s`` passes (False); raises
+        GraphDied if a node exits meanwhile."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            dead = self.graph.dead()
+            if dead:
+                p, rc = dead[0]
+                raise GraphDied(f"node {p.spec.name} exited with code {rc}:\n{p.tail()}")
+            if predicate():
+                return True
+            time.sleep(poll_s)
+        return False
+
+    def run(self) -> RunResult:
+        """Fly the scenario to its end (or a stop request, or a node's death)."""
+        with self:
+            return self._watch()
+
+    def _watch(self) -> RunResult:
+        mon, g = self.monitor, self.graph
+        end_ns = int(round(self.duration_s * 1e9))
+        t_start = self._t_start
+        last_prog = 0.0
+        reason, code = "finished", 0
+        while True:
+            time.sleep(0.02)
+            dead = g.dead()
+            if dead:
+                p, rc = dead[0]
+                reason = (f"node {p.spec.name} (pid {p.pid}) exited with code {rc}; "
+                          f"its last output:\n{p.tail()}")
+                code = 1
+                break
+            if self._stop.is_set():
+                reason, code = self._stop_reason or "stopped", 0
+                break
+            if mon.clock_ns >= end_ns and self.mode == "lockstep":
+                break
+            if self.mode == "realtime" and time.monotonic() - t_start >= self.duration_s:
+                break
+            if mon.first_clock_wall is None and time.monotonic() - t_start > self.start_timeout_s:
+                reason, code = f"no /clock after {self.start_timeout_s:g} s: graph did not start", 1
+                break
+            now = time.monotonic()
+            if self.progress is not None and now - last_prog > 0.5:
+                last_prog = now
+                self.progress(max(mon.clock_ns, 0) * 1e-9, self._wall(t_start))
+        sim_s = max(mon.clock_ns, 0) * 1e-9 if self.mode == "lockstep" else self.duration_s
+        wall = self._wall(t_start)
+        if self.progress is not None:
+            self.progress(sim_s, wall)
+        time.sleep(0.2)  # let the last telemetry in
+        codes = g.stop()
+        if code == 0:
+            bad = {n: c for n, c in codes.items() if c not in (0, None)}
+            if bad:
+                code, reason = 1, f"nodes exited with non-zero codes: {bad}"
+        res = RunResult(code, reason, wall_s=wall, sim_s=sim_s, exit_codes=codes,
+                        counts=dict(mon.counts), workdir=str(g.workdir), monitor=mon)
+        if self.mode == "lockstep" and sim_s > 0:
+            outer_ns = 1_000_000_000 // self.sc.rates.outer_hz
+            data, _missing = monitor_mod.build_trace(mon, self.namespace, outer_ns,
+                                                     min(end_ns, int(sim_s * 1e9) + 1))
+            evs = [t for t in monitor_mod.event_times(mon, self.namespace,
+                                                      [e.t_s for e in self.sc.events])
+                   if t < sim_s]
+            mp = self.sc.metrics
+            if len(data["t_s"]):
+                res.results = metrics.compute(data, evs, steady_start_s=mp.steady_start_s,
+                                              exclude_after_event_s=mp.exclude_after_event_s,
+                                              settle_band=mp.settle_band,
+                                              real_time_factor=res.real_time_factor)
+            res.data, res.event_times = data, evs
+        return res
+
+    def _wall(self, t_start):
+        mon = self.monitor
+        if self.mode == "lockstep" and mon.first_clock_wall is not None:
+            return (mon.clock_wall or time.monotonic()) - mon.first_clock_wall
+        return time.monotonic() - t_start
+
+
+def _spin(executor, ctx, done):
+    try:
+        spin(executor, ctx, stop=done.is_set)
+    except Exception:  # noqa: BLE001 - context shut down at the end of the run
+        pass
+
+
+def install_signal_handlers(runner: Runner):
+    def handler(signum, _frame):
+        runner.request_stop(f"stopped by {signal.Signals(signum).name}")
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+
+
+def main_run(args) -> int:
+    from quad_control.cli import _progress_printer, write_outputs
+
+    domain = args.domain_id
+    if domain is None and os.environ.get("ROS_DOMAIN_ID"):
+        domain = int(os.environ["ROS_DOMAIN_ID"])
+    runner = Runner(args.scenario, namespace=args.namespace, domain_id=domain, mode=args.mode,
+                    duration_s=args.duration, workdir=args.workdir)
+    dur = runner.duration_s
+    print(f"quad-sitl run: {runner.sc.name}, {args.mode}, namespace {runner.namespace}, "
+          f"ROS_DOMAIN_ID={runner.graph.domain_id}, logs in {runner.graph.workdir}",
+          flush=True)
+    runner.progress = None if args.quiet else _progress_printer(dur, label="graph")
+    install_signal_handlers(runner)
+    res = runner.run()
+    print("messages received: " + ", ".join(
+        f"{t.rsplit('/', 1)[-1] if t.count('/') < 3 else t}={n}"
+        for t, n in sorted(res.counts.items())), flush=True)
+    if res.exit_code != 0:
+        print(f"quad-sitl run: {res.reason}", file=sys.stderr)
+        return res.exit_code
+    print(f"{res.reason}: {res.sim_s:.1f} s simulated in {res.wall_s:.1f} s "
+          f"({res.real_time_factor:.1f}x real time); node exit codes {res.exit_codes}")
+    if res.results is not None:
+        write_outputs(res.results, res.data, runner.sc, args, "node graph")
+    return 0

@@ -1,0 +1,90 @@
+"""trajectory_node: publishes the scenario's reference on ``reference`` at the outer-loop rate.
+
+lockstep: driven by /clock. When the clock reads t it publishes every reference up to
+t + ``lead_s``, stamped with the time each is valid for, so the ASMC normally holds the reference
+for its next steps before it needs them (no extra hop on the critical path). ``lead_s`` must be
+at least the /clock period.
+realtime: a timer at ``rate_hz`` publishes the reference for the current time, the trajectory's
+t = 0 being the node's first tick; stamps are the node's clock.
+"""
+
+from __future__ import annotations
+
+from geometry_msgs.msg import Transform, Twist
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from quad_control import scenario as scenario_mod
+from quad_control.ros import diagnostics, interface
+from quad_control.ros.convert import ns_to_stamp, set_quaternion, set_vector3, stamp_to_ns
+from quad_control.ros.params import declare_simple
+from quad_control.ros.runtime import main_for
+
+
+class TrajectoryNode(Node):
+    NODE_NAME = "trajectory_node"
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        path = declare_simple(self, "scenario", "paper", doc="scenario whose trajectory to fly")
+        self.mode = declare_simple(self, "mode", "lockstep", doc="time mode",
+                                   choices=("lockstep", "realtime"))
+        sc = scenario_mod.load(path)
+        rate = declare_simple(self, "rate_hz", float(sc.rates.outer_hz), 0.1, 10000.0, "Hz",
+                              "reference rate (= the ASMC rate)")
+        self.traj = sc.trajectory
+        self.period_ns = int(round(1e9 / rate))
+        lead = declare_simple(self, "lead_s", 0.2, 0.0, 60.0, "s",
+                              "lockstep: publish references this far ahead of /clock")
+        self.lead_ns = int(round(lead * 1e9))
+        self.next_ns = 0
+        self.t_start_ns = None  # realtime: the trajectory's t = 0
+        self.pub = self.create_publisher(MultiDOFJointTrajectory, interface.REFERENCE,
+                                         interface.CONTROL_QOS)
+        self.diag = diagnostics.Diagnostics(self)
+        self.count = 0
+        if self.mode == "lockstep":
+            self.create_subscription(Clock, interface.CLOCK, self.on_clock, interface.CLOCK_QOS)
+        else:
+            self.create_timer(self.period_ns * 1e-9, self.on_timer)
+        self.diag.set(diagnostics.OK, f"{type(self.traj).__name__} at {rate:g} Hz")
+
+    def _publish(self, t_ns: int, t_traj_ns: int | None = None):
+        ref = self.traj.sample((t_ns if t_traj_ns is None else t_traj_ns) * 1e-9)
+        msg = MultiDOFJointTrajectory()
+        ns_to_stamp(t_ns, msg.header.stamp)
+        msg.header.frame_id = interface.WORLD_FRAME
+        msg.joint_names = [interface.BODY_FRAME]
+        tr, vel, acc = Transform(), Twist(), Twist()
+        set_vector3(tr.translation, ref.pos_m)
+        set_quaternion(tr.rotation, 0.0, 0.0, ref.yaw_rad)
+        set_vector3(vel.linear, ref.vel_m_s)
+        vel.angular.z = float(ref.yaw_rate_rad_s)
+        set_vector3(acc.linear, ref.acc_m_s2)
+        msg.points = [MultiDOFJointTrajectoryPoint(transforms=[tr], velocities=[vel],
+                                                   accelerations=[acc])]
+        self.pub.publish(msg)
+        self.count += 1
+
+    def on_clock(self, msg):
+        t_ns = stamp_to_ns(msg.clock)
+        horizon = t_ns + max(self.lead_ns, self.period_ns)
+        while self.next_ns <= horizon:
+            self._publish(self.next_ns)
+            self.next_ns += self.period_ns
+        if self.count % 100 == 0:
+            self.diag.set(diagnostics.OK, "publishing", published=self.count,
+                          sim_time_s=t_ns * 1e-9)
+
+    def on_timer(self):
+        now = self.get_clock().now().nanoseconds
+        if self.t_start_ns is None:
+            self.t_start_ns = now
+        self._publish(now, now - self.t_start_ns)
+
+
+main = main_for(TrajectoryNode)
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,79 @@
+"""The topic contract, in code. docs/interfaces.md is the same table with the reasons.
+
+Names are relative (resolved in the vehicle's namespace, default /quad) except /clock and
+/diagnostics, which are global by ROS convention.
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+WORLD_FRAME = "world"  #: ENU (REP 103)
+BODY_FRAME = "base_link"  #: FLU (REP 103)
+
+CLOCK = "/clock"
+DIAGNOSTICS = "/diagnostics"
+ODOM = "odom"
+REFERENCE = "reference"
+ATTITUDE_SETPOINT = "attitude_setpoint"
+THRUST_SETPOINT = "thrust_setpoint"
+WRENCH_CMD = "wrench_cmd"
+WRENCH_APPLIED = "wrench_applied"
+MASS_ESTIMATE = "mass_estimate"
+INERTIA_ESTIMATE = "inertia_estimate"
+PAYLOAD_MASS = "payload/mass"
+PAYLOAD_INERTIA = "payload/inertia"
+PAYLOAD_EVENT = "payload/event"
+SLIDING_SURFACE = "asmc/sliding_surface"
+FORCE_DISTURBANCE_ESTIMATE = "asmc/disturbance_estimate"
+TRACKING_ERROR = "tracking_error"
+ESO_DISTURBANCE = "adrc/disturbance_estimate"
+RATE_SETPOINT = "adrc/euler_rate_setpoint"
+
+#: Streams on the control path: reliable, keep last 1000. In lockstep nothing may be lost; the deep
+#: history lets a recorder that falls behind by up to 1000 messages (2 s of odometry) catch up
+#: without a loss (a reliable KEEP_LAST writer overwrites what a slow reader has not acknowledged).
+CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+#: Telemetry for plots and tests: reliable, deeper queue so a busy subscriber does not lose any.
+TELEMETRY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.VOLATILE)
+#: Payload events: reliable and transient-local, so a late subscriber still sees what happened.
+EVENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+
+#: (relative name, type string, QoS) of every topic of the contract, for tools and tests.
+TOPICS = (
+    (CLOCK, "rosgraph_msgs/msg/Clock", CLOCK_QOS),
+    (ODOM, "nav_msgs/msg/Odometry", CONTROL_QOS),
+    (REFERENCE, "trajectory_msgs/msg/MultiDOFJointTrajectory", CONTROL_QOS),
+    (ATTITUDE_SETPOINT, "geometry_msgs/msg/QuaternionStamped", CONTROL_QOS),
+    (THRUST_SETPOINT, "geometry_msgs/msg/Vector3Stamped", CONTROL_QOS),
+    (WRENCH_CMD, "geometry_msgs/msg/WrenchStamped", CONTROL_QOS),
+    (WRENCH_APPLIED, "geometry_msgs/msg/WrenchStamped", TELEMETRY_QOS),
+    (MASS_ESTIMATE, "std_msgs/msg/Float64", TELEMETRY_QOS),
+    (INERTIA_ESTIMATE, "geometry_msgs/msg/InertiaStamped", TELEMETRY_QOS),
+    (PAYLOAD_MASS, "std_msgs/msg/Float64", TELEMETRY_QOS),
+    (PAYLOAD_INERTIA, "geometry_msgs/msg/InertiaStamped", TELEMETRY_QOS),
+    (PAYLOAD_EVENT, "std_msgs/msg/String", EVENT_QOS),
+    (SLIDING_SURFACE, "geometry_msgs/msg/Vector3Stamped", TELEMETRY_QOS),
+    (FORCE_DISTURBANCE_ESTIMATE, "geometry_msgs/msg/Vector3Stamped", TELEMETRY_QOS),
+    (TRACKING_ERROR, "geometry_msgs/msg/Vector3Stamped", TELEMETRY_QOS),
+    (ESO_DISTURBANCE, "geometry_msgs/msg/Vector3Stamped", TELEMETRY_QOS),
+    (RATE_SETPOINT, "geometry_msgs/msg/Vector3Stamped", TELEMETRY_QOS),
+    (DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", TELEMETRY_QOS),
+)
+
+
+def resolve(namespace: str, name: str) -> str:
+    """Absolute topic name of a relative contract name in ``namespace``."""
+    if name.startswith("/"):
+        return name
+    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    return f"{ns}/{name}"

@@ -1,0 +1,71 @@
+"""launch_testing-style helpers for pytest: bring a graph up in a private ROS domain, wait for
+topics with timeouts, and after shutdown assert every exit code.
+
+launch_testing / launch_pytest are not installable here; this module gives the same shape with
+the launcher's own API, and works the same on a full ROS install. Use it in your own tests::
+
+    from quad_control.testing import launched_graph, run_scenario
+
+    def test_my_vehicle_hovers():
+        with launched_graph("hover", duration_s=10) as g:      # processes are up
+            assert g.wait_until(lambda: g.monitor.clock_ns >= 5e9, timeout_s=60)
+            odom = g.monitor.decoded(g.topic("odom"))
+            assert odom[-1][1].header.frame_id == "world"
+        assert g.exit_codes == {n: 0 for n in g.exit_codes}   # after shutdown
+
+    def test_my_gains():
+        res = run_scenario("paper", duration_s=40)             # start, fly, stop
+        assert res.exit_code == 0
+        assert res.results["steady_state"]["max_abs_error_m"]["x"] < 0.01
+
+Every graph gets its own ROS_DOMAIN_ID (:func:`private_domain_id`) and discovery stays on
+localhost, so that two test runs never hear each other; every process is ended by its PID.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+
+from quad_control.launch.run import GraphDied, Runner, RunResult  # noqa: F401 - re-exported
+from quad_control.ros import interface
+
+_counter = [0]
+
+
+def private_domain_id() -> int:
+    """A domain id in 1..101 that differs between graphs of this process and, very likely,
+    between concurrent test processes (it mixes the pid in)."""
+    _counter[0] += 1
+    return 1 + (os.getpid() * 7 + _counter[0] * 13) % 101
+
+
+class LaunchedGraph(Runner):
+    """A :class:`Runner` that exposes its pieces while the graph is up."""
+
+    exit_codes: dict = {}
+
+    def topic(self, name: str) -> str:
+        return interface.resolve(self.namespace, name)
+
+    def __exit__(self, *exc):
+        super().__exit__(*exc)
+        self.exit_codes = dict(self.graph.exit_codes)
+
+
+@contextlib.contextmanager
+def launched_graph(scenario="paper", *, duration_s=None, namespace="/quad", mode="lockstep",
+                   domain_id=None, **kw):
+    """Context manager: the four nodes + a listener, up; stopped (by PID) on exit."""
+    g = LaunchedGraph(scenario, namespace=namespace, mode=mode, duration_s=duration_s,
+                      domain_id=private_domain_id() if domain_id is None else domain_id, **kw)
+    with g:
+        yield g
+
+
+def run_scenario(scenario="paper", *, duration_s=None, namespace="/quad", mode="lockstep",
+                 domain_id=None, **kw) -> RunResult:
+    """Fly a scenario through the graph to its end and return the :class:`RunResult`."""
+    r = Runner(scenario, namespace=namespace, mode=mode, duration_s=duration_s,
+               domain_id=private_domain_id() if domain_id is None else domain_id, **kw)
+    return r.run()

@@ -1,0 +1,268 @@
+"""quad_sim_node: the simulated vehicle as a ROS 2 node (thin wrapper of quad_sim_node.core).
+
+Publishes odometry (inner-loop rate), /clock and telemetry (outer-loop rate) and payload events;
+takes ``wrench_cmd``. Two modes (docs/interfaces.md, "Time"):
+
+* ``lockstep`` (simulation default): the node owns time. At each inner tick t_k it publishes
+  /clock (on outer ticks) and ``odom`` stamped t_k, then waits for the ``wrench_cmd`` stamped t_k;
+  only then does it integrate to t_{k+1}. A missing answer is re-sent after ``resend_after_s``;
+  after ``step_timeout_s`` the node exits with code 3 naming the missing topic.
+* ``realtime``: a wall-clock timer at the inner rate integrates with the latest wrench and stamps
+  with the wall clock, as a real vehicle would; it starts on the first wrench received.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+from geometry_msgs.msg import InertiaStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64, String
+
+from quad_control import scenario as scenario_mod
+from quad_control.core.frames import quaternion_from_euler, world_to_body
+from quad_control.ros import diagnostics, interface
+from quad_control.ros.convert import ns_to_stamp, stamp_to_ns
+from quad_control.ros.params import declare_simple
+from quad_control.ros.runtime import NodeExit, main_for
+from quad_sim_node.core import plant
+
+
+class QuadSimNode(Node):
+    NODE_NAME = "quad_sim_node"
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        # --- parameters
+        path = declare_simple(self, "scenario", "paper", doc="scenario file or name")
+        self.mode = declare_simple(self, "mode", "lockstep", doc="time mode",
+                                   choices=("lockstep", "realtime"))
+        dur = declare_simple(self, "duration_s", 0.0, 0.0, 1e5, "s",
+                             "stop after this (0: the scenario's duration)")
+        self.expected_odom_subs = declare_simple(self, "expected_odom_subscribers", 2, 0, 100,
+                                                 doc="lockstep starts once this many listen")
+        self.expected_clock_subs = declare_simple(self, "expected_clock_subscribers", 1, 0, 100,
+                                                  doc="lockstep starts once this many listen")
+        self.start_timeout_s = declare_simple(self, "start_timeout_s", 60.0, 0.1, 3600.0, "s",
+                                              "give up if the graph is not up by then")
+        self.step_timeout_s = declare_simple(self, "step_timeout_s", 10.0, 0.01, 3600.0, "s",
+                                             "lockstep: exit 3 if a step gets no wrench_cmd")
+        clock_hz = declare_simple(self, "clock_rate_hz", 20.0, 0.1, 100000.0, "Hz",
+                                  "lockstep: /clock rate (every subscriber costs each tick)")
+        self.resend_after_s = declare_simple(self, "resend_after_s", 0.5, 0.001, 60.0, "s",
+                                             "lockstep: re-send the tick after this")
+        sc = scenario_mod.load(path)
+        self.sc = sc
+        self.veh = sc.vehicle
+        r = sc.rates
+        self.h_ns = 1_000_000_000 // r.physics_hz
+        self.h_s = 1.0 / r.physics_hz
+        self.div_in = r.physics_hz // r.inner_hz
+        self.inner_ns = self.h_ns * self.div_in
+        self.outer_ns = 1_000_000_000 // r.outer_hz
+        self.clock_ns = max(self.inner_ns, int(round(1e9 / clock_hz)) // self.inner_ns
+                            * self.inner_ns)
+        self.duration_ns = int(round((dur or sc.duration_s) * 1e9))
+        self.events = [(int(round(e.t_s * r.physics_hz)), e) for e in sc.events]
+        self.ev_i = 0
+        self.ps = plant.initial_state(self.veh, sc.payload.initial_kg, sc.payload.offset_b_m)
+        self.k = 0
+        self.cmd = (0.0, (0.0, 0.0, 0.0))
+        self.applied = None
+        self.done = False
+        self.started = False
+        self.waiting_ns = None
+        self.tick_wall = 0.0
+        self.sent_wall = 0.0
+        self.rejected = 0
+        self.saturated_steps = 0
+        self.t0_wall = time.monotonic()
+        # --- publishers
+        q = interface
+        self.pub_odom = self.create_publisher(Odometry, q.ODOM, q.CONTROL_QOS)
+        self.pub_clock = self.create_publisher(Clock, q.CLOCK, q.CLOCK_QOS) \
+            if self.mode == "lockstep" else None
+        self.pub_applied = self.create_publisher(WrenchStamped, q.WRENCH_APPLIED, q.TELEMETRY_QOS)
+        self.pub_mass = self.create_publisher(Float64, q.PAYLOAD_MASS, q.TELEMETRY_QOS)
+        self.pub_inertia = self.create_publisher(InertiaStamped, q.PAYLOAD_INERTIA,
+                                                 q.TELEMETRY_QOS)
+        self.pub_event = self.create_publisher(String, q.PAYLOAD_EVENT, q.EVENT_QOS)
+        self.diag = diagnostics.Diagnostics(self)
+        # --- subscriptions
+        self.create_subscription(WrenchStamped, q.WRENCH_CMD, self.on_wrench, q.CONTROL_QOS)
+        # reusable messages
+        self.m_odom = Odometry()
+        self.m_odom.header.frame_id = q.WORLD_FRAME
+        self.m_odom.child_frame_id = q.BODY_FRAME
+        self.m_clock = Clock()
+        self.m_applied = WrenchStamped()
+        self.m_applied.header.frame_id = q.BODY_FRAME
+        self.m_inertia = InertiaStamped()
+        self.m_inertia.header.frame_id = q.BODY_FRAME
+        self.m_mass = Float64()
+        if self.mode == "lockstep":
+            self.watchdog = self.create_timer(0.02, self.on_watchdog)
+        else:
+            self.timer = self.create_timer(self.inner_ns * 1e-9, self.on_realtime_tick)
+        self._apply_events()
+        self.get_logger().info(
+            f"{sc.name}: {self.mode}, physics {r.physics_hz} Hz, odom {r.inner_hz} Hz, "
+            f"{self.duration_ns * 1e-9:g} s")
+
+    # ---------------------------------------------------------------- physics
+    def _apply_events(self):
+        while self.ev_i < len(self.events) and self.events[self.ev_i][0] <= self.k:
+            ev = self.events[self.ev_i][1]
+            self.ps = plant.change_payload(self.ps, self.veh, ev.delta_kg, ev.offset_b_m)
+            self.ev_i += 1
+            m = self.ps.mass_kg(self.veh)
+            what = "pick-up" if ev.delta_kg > 0 else "release"
+            self.pub_event.publish(String(data=(
+                f"t={self.k * self.h_s:.3f} s {what} {abs(ev.delta_kg):g} kg: total {m:g} kg")))
+            self.get_logger().info(f"payload {what} {abs(ev.delta_kg):g} kg -> {m:g} kg")
+
+    def _advance(self):
+        thrust, tau = self.cmd
+        for _ in range(self.div_in):
+            self.ps, self.applied = plant.step(self.ps, thrust, tau, self.h_s, self.veh,
+                                               self.sc.disturbances)
+            self.k += 1
+            self._apply_events()  # events due at the new step, before anything sees it
+        if self.applied.saturated:
+            self.saturated_steps += 1
+
+    # ---------------------------------------------------------------- output
+    def _publish_tick(self, t_ns: int):
+        x = self.ps.x
+        eta = x[6:9]
+        outer = t_ns % self.outer_ns == 0
+        if self.pub_clock is not None and (t_ns % self.clock_ns == 0 or self.done):
+            ns_to_stamp(t_ns, self.m_clock.clock)
+            self.pub_clock.publish(self.m_clock)
+        m = self.m_odom
+        ns_to_stamp(t_ns, m.header.stamp)
+        pp, tw = m.pose.pose, m.twist.twist
+        pp.position.x, pp.position.y, pp.position.z = x[0], x[1], x[2]
+        o = pp.orientation
+        o.w, o.x, o.y, o.z = quaternion_from_euler(*eta)
+        tw.linear.x, tw.linear.y, tw.linear.z = world_to_body(eta, x[3:6])
+        tw.angular.x, tw.angular.y, tw.angular.z = x[9], x[10], x[11]
+        self.pub_odom.publish(m)
+        if outer:
+            self._publish_telemetry(t_ns)
+
+    def _publish_telemetry(self, t_ns):
+        mass = self.ps.mass_kg(self.veh)
+        self.m_mass.data = mass
+        self.pub_mass.publish(self.m_mass)
+        mi = self.m_inertia
+        ns_to_stamp(t_ns, mi.header.stamp)
+        mi.inertia.m = mass
+        i6 = self.ps.inertia
+        inn = mi.inertia
+        inn.ixx, inn.iyy, inn.izz, inn.ixy, inn.ixz, inn.iyz = (float(v) for v in i6)
+        off = self.ps.payload_offset_b_m
+        k = self.ps.payload_kg / mass if mass > 0 else 0.0
+        inn.com.x, inn.com.y, inn.com.z = k * off[0], k * off[1], k * off[2]
+        self.pub_inertia.publish(mi)
+        if self.applied is not None:
+            ma = self.m_applied
+            ns_to_stamp(t_ns, ma.header.stamp)
+            ma.wrench.force.z = float(self.applied.thrust_n)
+            tq = self.applied.tau_nm
+            ma.wrench.torque.x, ma.wrench.torque.y, ma.wrench.torque.z = (float(v) for v in tq)
+            self.pub_applied.publish(ma)
+
+    def _send_tick(self):
+        self.waiting_ns = self.k * self.h_ns
+        self.sent_wall = time.monotonic()
+        self._publish_tick(self.waiting_ns)
+
+    # ---------------------------------------------------------------- lockstep
+    def _graph_ready(self):
+        return (self.count_subscribers(self.pub_odom.topic_name) >= self.expected_odom_subs
+                and self.count_subscribers(interface.CLOCK) >= self.expected_clock_subs
+                and self.count_publishers(interface.resolve(self.get_namespace(),
+                                                            interface.WRENCH_CMD)) >= 1)
+
+    def on_watchdog(self):
+        now = time.monotonic()
+        if self.done:
+            return
+        if not self.started:
+            if self._graph_ready():
+                self.started = True
+                self.tick_wall = now
+                self.get_logger().info("graph is up: lockstep starts")
+                self.diag.set(diagnostics.OK, "running")
+                self._send_tick()
+            elif now - self.t0_wall > self.start_timeout_s:
+                wrench = interface.resolve(self.get_namespace(), interface.WRENCH_CMD)
+                raise NodeExit(3, f"graph not up after {self.start_timeout_s:g} s: odom has "
+                               f"{self.count_subscribers(self.pub_odom.topic_name)} of "
+                               f"{self.expected_odom_subs} subscribers, /clock "
+                               f"{self.count_subscribers(interface.CLOCK)} of "
+                               f"{self.expected_clock_subs}, {wrench} "
+                               f"{self.count_publishers(wrench)} publishers")
+            return
+        if now - self.tick_wall > self.step_timeout_s:
+            raise NodeExit(3, f"lockstep step timeout: no wrench_cmd stamped "
+                           f"t={self.waiting_ns * 1e-9:.3f} s within {self.step_timeout_s:g} s "
+                           "(adrc_attitude_node, or what it waits for, is not answering)")
+        if now - self.sent_wall > self.resend_after_s:
+            self.sent_wall = now
+            self._publish_tick(self.waiting_ns)
+
+    def on_wrench(self, msg):
+        t_ns = stamp_to_ns(msg.header.stamp)
+        f, tq = msg.wrench.force, msg.wrench.torque
+        vals = (f.z, tq.x, tq.y, tq.z)
+        if not all(math.isfinite(v) for v in vals):
+            self.rejected += 1
+            self.get_logger().warn("wrench_cmd with a non-finite value rejected",
+                                   throttle_duration_sec=1.0)
+            return
+        if self.mode == "realtime":
+            self.cmd = (vals[0], vals[1:])
+            self.started = True
+            return
+        if self.done or t_ns != self.waiting_ns:
+            return  # a duplicate answer to a re-sent tick, or one for another step
+        self.cmd = (vals[0], vals[1:])
+        self._advance()
+        self.tick_wall = time.monotonic()
+        t_next = self.k * self.h_ns
+        if t_next >= self.duration_ns:
+            self.done = True
+            self.waiting_ns = None
+            self._publish_tick(t_next)
+            self.diag.set(diagnostics.OK, "finished", sim_time_s=t_next * 1e-9)
+            self.get_logger().info(f"scenario finished at t={t_next * 1e-9:.3f} s")
+            return
+        self._send_tick()
+        if self.k % 500 == 0:
+            self.diag.set(diagnostics.OK, "running", sim_time_s=self.k * self.h_s,
+                          rejected_wrench=self.rejected, saturated_ticks=self.saturated_steps,
+                          mass_kg=self.ps.mass_kg(self.veh))
+
+    # ---------------------------------------------------------------- realtime
+    def on_realtime_tick(self):
+        if not self.started or self.done:
+            return
+        self._advance()
+        now_ns = self.get_clock().now().nanoseconds
+        self._publish_tick(now_ns - now_ns % self.outer_ns if self.k % (self.outer_ns //
+                                                                       self.h_ns) == 0
+                           else now_ns)
+        if self.k * self.h_ns >= self.duration_ns:
+            self.done = True
+            self.get_logger().info("scenario finished")
+
+
+main = main_for(QuadSimNode)
+
+if __name__ == "__main__":
+    main()

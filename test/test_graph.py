@@ -1,0 +1,146 @@
+"""The node graph as real processes (launch_testing style): contract, rates, frames, results."""
+
+import math
+import signal
+import subprocess
+import sys
+import threading
+
+import numpy as np
+import pytest
+
+from quad_control import scenario, sim
+from quad_control.core import metrics
+from quad_control.ros import interface
+from quad_control.testing import launched_graph, private_domain_id, run_scenario
+
+pytestmark = pytest.mark.graph
+
+
+@pytest.fixture(scope="module")
+def paper_graph():
+    """The tuned paper scenario, 120 s, through the four processes (module scope: run once)."""
+    res = run_scenario("paper")
+    assert res.exit_code == 0, res.reason
+    return res
+
+
+@pytest.fixture(scope="module")
+def paper_inprocess():
+    sc = scenario.load("paper")
+    tr = sim.run(sc)
+    return metrics.compute(tr.data, [e.t_s for e in sc.events]), tr
+
+
+def test_every_node_exits_cleanly(paper_graph):
+    assert paper_graph.exit_codes == {"quad_sim_node": 0, "trajectory_node": 0,
+                                      "asmc_position_node": 0, "adrc_attitude_node": 0}
+
+
+def test_every_contract_topic_appears_with_its_type(paper_graph):
+    mon = paper_graph.monitor
+    for name, type_str, _ in interface.TOPICS:
+        full = interface.resolve("/quad", name)
+        assert paper_graph.counts.get(full, 0) > 0, f"{full} carried nothing"
+        msgs = mon.decoded(full)
+        assert type(msgs[0][1]).__module__.split(".")[0] == type_str.split("/")[0], full
+
+
+def _stamps(mon, name):
+    return np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+                     for _, m in mon.decoded(interface.resolve("/quad", name))])
+
+
+@pytest.mark.parametrize("name,rate_hz", [
+    ("odom", 500), ("wrench_cmd", 500), ("reference", 100), ("attitude_setpoint", 100),
+    ("thrust_setpoint", 100), ("inertia_estimate", 100), ("payload/inertia", 100),
+    ("adrc/disturbance_estimate", 100), ("asmc/sliding_surface", 100),
+])
+def test_rates_are_as_configured_in_sim_time(paper_graph, name, rate_hz):
+    st = np.unique(_stamps(paper_graph.monitor, name))
+    steps = np.diff(st)
+    assert np.all(steps == 10**9 // rate_hz), (name, np.unique(steps)[:5])
+    assert st[0] == 0 and st[-1] >= 119 * 10**9
+
+
+def test_messages_are_finite_and_in_the_documented_frames(paper_graph):
+    mon = paper_graph.monitor
+    odom = mon.decoded(interface.resolve("/quad", "odom"))
+    for _, m in odom[::50]:
+        assert m.header.frame_id == "world" and m.child_frame_id == "base_link"
+        p, q = m.pose.pose.position, m.pose.pose.orientation
+        vals = (p.x, p.y, p.z, q.w, q.x, q.y, q.z, m.twist.twist.linear.x,
+                m.twist.twist.angular.z)
+        assert all(math.isfinite(v) for v in vals)
+        assert abs(q.w**2 + q.x**2 + q.y**2 + q.z**2 - 1.0) < 1e-9
+    for _, m in mon.decoded(interface.resolve("/quad", "wrench_cmd"))[::50]:
+        assert m.header.frame_id == "base_link"
+        w = m.wrench
+        assert all(math.isfinite(v) for v in (w.force.z, w.torque.x, w.torque.y, w.torque.z))
+        assert w.force.z > 0
+    for _, m in mon.decoded(interface.resolve("/quad", "reference"))[::20]:
+        assert m.header.frame_id == "world" and len(m.points) == 1
+    evs = [m.data for _, m in mon.decoded(interface.resolve("/quad", "payload/event"))]
+    assert [e.split()[0] for e in evs] == ["t=30.000", "t=55.000", "t=80.000"]
+
+
+def test_graph_meets_the_acceptance_figures(paper_graph):
+    ss = paper_graph.results["steady_state"]
+    for a in "xyz":
+        assert ss["max_abs_error_m"][a] <= 0.01
+    assert ss["max_attitude_error_deg"] <= 0.25
+    assert len(paper_graph.data["t_s"]) == 12000  # every outer tick was carried
+
+
+def test_graph_agrees_with_the_in_process_run(paper_graph, paper_inprocess):
+    """Same core, same steps: a gap above 1 mm / 0.01 deg would be a plumbing bug."""
+    r_in, tr = paper_inprocess
+    d = paper_graph.data
+    for a in "xyz":
+        np.testing.assert_allclose(d[f"{a}_m"], tr[f"{a}_m"], atol=1e-3)
+    for a in ("roll", "pitch", "yaw"):
+        np.testing.assert_allclose(np.degrees(d[f"{a}_rad"]), np.degrees(tr[f"{a}_rad"]),
+                                   atol=0.01)
+    np.testing.assert_allclose(d["mass_est_kg"], tr["mass_est_kg"], atol=1e-6)
+    g, i = paper_graph.results["steady_state"], r_in["steady_state"]
+    for a in "xyz":
+        assert g["max_abs_error_m"][a] == pytest.approx(i["max_abs_error_m"][a], abs=1e-4)
+
+
+def test_two_lockstep_runs_give_identical_metrics():
+    a = run_scenario("paper", duration_s=35.0)
+    b = run_scenario("paper", duration_s=35.0)
+    assert a.exit_code == b.exit_code == 0
+    assert a.results == {**b.results, "real_time_factor": a.results["real_time_factor"]}
+    for col in ("x_m", "y_m", "z_m", "roll_rad", "thrust_n", "mass_est_kg"):
+        np.testing.assert_array_equal(a.data[col], b.data[col])
+
+
+def test_killing_a_node_stops_the_rest_and_the_launcher_exits_non_zero():
+    with launched_graph("paper", duration_s=60.0) as g:
+        assert g.wait_until(lambda: g.monitor.clock_ns >= 2 * 10**9, timeout_s=60)
+        victim = g.graph.by_name("asmc_position_node")
+        threading.Timer(0.0, lambda: victim.popen.send_signal(signal.SIGKILL)).start()
+        res = g._watch()
+    assert res.exit_code == 1
+    assert "asmc_position_node" in res.reason and "code -9" in res.reason
+    codes = g.exit_codes
+    assert codes["asmc_position_node"] == -9
+    assert all(c is not None for c in codes.values())  # everybody was ended
+
+
+def test_bad_parameter_file_gives_the_documented_error(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    gamma2: -1.0\n")
+    env = dict(__import__("os").environ, ROS_DOMAIN_ID=str(private_domain_id()))
+    r = subprocess.run([sys.executable, "-m", "quad_control.nodes.asmc_position_node",
+                        "--ros-args", "--params-file", str(bad)], capture_output=True,
+                       text=True, timeout=60, env=env)
+    assert r.returncode == 2
+    assert ("asmc_position_node: error: parameter gamma2: -1.0 is out of range "
+            "[0.0, 1000.0] kg s/m^2") in r.stderr
+    bad.write_text("/**:\n  ros__parameters:\n    omega_o_rad_s: [60.0, 60.0]\n")
+    r = subprocess.run([sys.executable, "-m", "quad_control.nodes.adrc_attitude_node",
+                        "--ros-args", "--params-file", str(bad)], capture_output=True,
+                       text=True, timeout=60, env=env)
+    assert r.returncode == 2 and "omega_o_rad_s" in r.stderr and "list of 3" in r.stderr
