@@ -16,12 +16,16 @@ $(VENV)/.installed: requirements.txt requirements-dev.txt setup.py
 	$(PY) -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
 	touch $@
 
-# The paper scenario, end to end, with its results table (and figure/JSON under out/).
+# The paper scenario, end to end through the four-process ROS 2 graph, with its results table
+# (and figure/JSON under out/).
 run: venv
 	mkdir -p $(OUT)
-	$(SITL) sim $(SCENARIO) --json $(OUT)/$(SCENARIO).json --plot $(OUT)/$(SCENARIO).png
+	$(SITL) run $(SCENARIO) --json $(OUT)/$(SCENARIO).json --plot $(OUT)/$(SCENARIO).png
 
-sim: run
+# The same scenario in-process, no ROS (~30x real time).
+sim: venv
+	mkdir -p $(OUT)
+	$(SITL) sim $(SCENARIO) --json $(OUT)/$(SCENARIO)-sim.json --plot $(OUT)/$(SCENARIO)-sim.png
 
 test: venv
 	$(PY) -m ruff check .
@@ -32,6 +36,7 @@ lint: venv
 
 bench: venv
 	$(PY) bench/bench_core.py
+	$(PY) bench/bench_graph.py
 
 sweep: venv
 	$(SITL) sweep $(SCENARIO)

@@ -27,6 +27,10 @@ setup(
     entry_points={
         "console_scripts": [
             "quad-sitl = quad_control.cli:main",
+            "quad_sim_node = quad_sim_node.node:main",
+            "trajectory_node = quad_control.nodes.trajectory_node:main",
+            "asmc_position_node = quad_control.nodes.asmc_position_node:main",
+            "adrc_attitude_node = quad_control.nodes.adrc_attitude_node:main",
         ],
     },
 )

@@ -1,5 +1,6 @@
 """The node graph as real processes (launch_testing style): contract, rates, frames, results."""
 
+import json
 import math
 import signal
 import subprocess
@@ -111,7 +112,8 @@ def test_two_lockstep_runs_give_identical_metrics():
     a = run_scenario("paper", duration_s=35.0)
     b = run_scenario("paper", duration_s=35.0)
     assert a.exit_code == b.exit_code == 0
-    assert a.results == {**b.results, "real_time_factor": a.results["real_time_factor"]}
+    same = {**b.results, "real_time_factor": a.results["real_time_factor"]}
+    assert json.dumps(a.results, sort_keys=True) == json.dumps(same, sort_keys=True)  # NaN-safe
     for col in ("x_m", "y_m", "z_m", "roll_rad", "thrust_n", "mass_est_kg"):
         np.testing.assert_array_equal(a.data[col], b.data[col])
 

@@ -122,9 +122,9 @@ def format_table(results: dict, title: str = "results") -> str:
         f"{'':28s}{'X error':>12s}{'Y error':>12s}{'Z error':>12s}{'Attitude':>12s}",
         f"{'paper (max steady-state)':28s}{'< 0.08 m':>12s}{'< 0.08 m':>12s}"
         f"{'< 0.05 m':>12s}{'< 0.5 deg':>12s}",
-        f"{title + ' max':28s}" + "".join(f"{mx[a]:>10.4f} m" for a in AXES)
+        f"{title + ' max':28s}" + "".join(f"{mx[a]:>10.5f} m" for a in AXES)
         + f"{ss['max_attitude_error_deg']:>8.3f} deg",
-        f"{title + ' rms':28s}" + "".join(f"{rms[a]:>10.4f} m" for a in AXES),
+        f"{title + ' rms':28s}" + "".join(f"{rms[a]:>10.5f} m" for a in AXES),
     ]
     if results["mass_events"]:
         lines.append("")

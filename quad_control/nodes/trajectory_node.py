@@ -39,6 +39,7 @@ class TrajectoryNode(Node):
                               "lockstep: publish references this far ahead of /clock")
         self.lead_ns = int(round(lead * 1e9))
         self.next_ns = 0
+        self.last_clock_ns = -1
         self.t_start_ns = None  # realtime: the trajectory's t = 0
         self.pub = self.create_publisher(MultiDOFJointTrajectory, interface.REFERENCE,
                                          interface.CONTROL_QOS)
@@ -70,6 +71,12 @@ class TrajectoryNode(Node):
     def on_clock(self, msg):
         t_ns = stamp_to_ns(msg.clock)
         horizon = t_ns + max(self.lead_ns, self.period_ns)
+        if t_ns <= self.last_clock_ns:  # a re-sent tick: a reader may have missed these
+            k = t_ns - t_ns % self.period_ns
+            while k < self.next_ns:
+                self._publish(k)
+                k += self.period_ns
+        self.last_clock_ns = max(self.last_clock_ns, t_ns)
         while self.next_ns <= horizon:
             self._publish(self.next_ns)
             self.next_ns += self.period_ns
