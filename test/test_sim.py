@@ -108,3 +108,18 @@ def test_cli_sim_writes_json_trace_and_plot(tmp_path):
     assert header == ",".join(sim.TRACE_COLUMNS)
     assert len(csv.read_text().splitlines()) == 1 + 20 * 100
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_sweep_ranks_a_grid_over_a_scenario_with_payload_events():
+    from quad_control import sweep
+
+    sc = scenario.load("paper", overrides={
+        "payload": {"events": [{"t_s": 3.0, "delta_kg": -1.0}]},
+        "metrics": {"steady_start_s": 1.0, "exclude_after_event_s": 1.0}})
+    keys, combos, res, _ = sweep.run_grid(sc, [("asmc.lambda_[0,1]", (0.2, 2.0)),
+                                               ("asmc.gamma2", (0.5, 1.0))], duration_s=6.0)
+    rows = sweep.ranked_rows(keys, combos, res)
+    assert len(rows) == 4 and rows[0][0] <= rows[-1][0]
+    assert rows[0][-1][0] == 2.0  # the stiffer surface wins
+    assert len(res["mass_events"]) == 1
+    assert "rank" in sweep.format_ranked(keys, rows)
