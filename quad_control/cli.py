@@ -1,5 +1,6 @@
 """The ``quad-sitl`` command line (also ``python -m quad_control``).
 
+Subcommands: sim, sweep, run (``--record`` a bag), play, report, replay-check (docs/bags.md).
 Exit codes: 0 success, 1 a run failed (a node died, a check did not pass), 2 bad input
 (scenario, parameter, bag) with one line naming the problem.
 """
@@ -130,7 +131,57 @@ def build_parser():
     s.add_argument("--json", help="write the results as JSON")
     s.add_argument("--plot", help="write the overview figure as PNG")
     s.add_argument("--quiet", action="store_true")
+    s.add_argument("--record", nargs="?", const="", default=None, metavar="DIR",
+                   help="record every topic to a rosbag2 MCAP bag folder DIR (default "
+                        "bags/<scenario>-<YYYYmmdd-HHMMSS>) and write its report in DIR/report")
+    s.add_argument("--record-topics", action="append", metavar="T1,T2",
+                   help="record only these topics (relative to the namespace, or absolute; "
+                        "repeat or comma-separate; default: all of the interface)")
+    s.add_argument("--no-report", action="store_true", help="with --record: no report")
     s.set_defaults(func=cmd_run)
+
+    s = sub.add_parser("play", help="publish a bag with its recorded timing and QoS")
+    s.add_argument("bag", help="bag folder (holds metadata.yaml)")
+    s.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1)")
+    s.add_argument("--start-offset", type=float, default=0.0, metavar="SECONDS",
+                   help="skip the first SECONDS of the bag")
+    s.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
+    s.add_argument("--loop", action="store_true", help="play again from the start, until Ctrl-C")
+    s.add_argument("--clock", nargs="?", type=float, const=100.0, default=None, metavar="HZ",
+                   help="publish /clock from the bag's time at HZ (default 100) so that "
+                        "use_sim_time nodes follow it (the recorded /clock is then not played)")
+    s.add_argument("--delay", type=float, default=0.5, metavar="SECONDS",
+                   help="wait this long after creating the publishers (discovery; default 0.5)")
+    s.add_argument("--domain-id", type=int, default=None,
+                   help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else 0)")
+    s.add_argument("--quiet", action="store_true")
+    s.set_defaults(func=cmd_play)
+
+    s = sub.add_parser("report", help="results table, JSON and figures of a bag")
+    s.add_argument("bag", help="bag folder (ours, or any rosbag2 MCAP bag with the interface)")
+    s.add_argument("--out", default=None, metavar="DIR", help="output folder (default BAG/report)")
+    s.add_argument("--scenario", default=None,
+                   help="scenario for the metrics windows and rates (default: the recorded one)")
+    s.add_argument("--namespace", default=None, help="vehicle namespace (default: detected)")
+    s.set_defaults(func=cmd_report)
+
+    s = sub.add_parser("replay-check",
+                       help="recorded inputs through the controllers; outputs vs the recorded")
+    s.add_argument("bag", help="bag folder of a lockstep run")
+    s.add_argument("--scenario", default=None,
+                   help="take the controller gains and rates from this scenario "
+                        "(default: the recorded one)")
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a gain, e.g. asmc.gamma2=0.5, 'adrc.omega_c_rad_s=20,20,15', "
+                        "'asmc.k[2]=12' (repeatable)")
+    s.add_argument("--tolerance", type=float, default=1e-9,
+                   help="largest allowed |replayed - recorded| (absolute, in SI units; "
+                        "default 1e-9)")
+    s.add_argument("--nodes", action="store_true",
+                   help="run the real controller node processes (slower) instead of the cores")
+    s.add_argument("--namespace", default=None, help="vehicle namespace (default: detected)")
+    s.add_argument("--domain-id", type=int, default=None, help="with --nodes: ROS_DOMAIN_ID")
+    s.set_defaults(func=cmd_replay_check)
     return p
 
 
@@ -140,12 +191,33 @@ def cmd_run(args):
     return main_run(args)
 
 
+def cmd_play(args):
+    from quad_control.bagtools import play
+
+    return play.main_play(args)
+
+
+def cmd_report(args):
+    from quad_control.bagtools import report
+
+    report.run_report(args.bag, args.out, scenario=args.scenario, namespace=args.namespace)
+    return 0
+
+
+def cmd_replay_check(args):
+    from quad_control.bagtools import replay
+
+    return replay.main_replay_check(args)
+
+
 def main(argv=None):
+    from quad_control.bag import BagError
+
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except ParamError as exc:
+    except (ParamError, BagError) as exc:
         print(f"quad-sitl: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

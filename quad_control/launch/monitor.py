@@ -2,8 +2,11 @@
 them into the same trace and metrics as the in-process run.
 
 Subscriptions are raw (``raw=True``): a callback only stores bytes and a receive time, so the
-listener stays cheap on a 2-core machine; messages are deserialized once, after the run. The same
-store feeds the bag recorder (quad_control.bag) when recording.
+listener stays cheap on a 2-core machine; messages are deserialized once, after the run. With
+``sink=`` every message is also handed on as it arrives (``quad-sitl run --record`` passes the bag
+recorder of quad_control.bagtools). :func:`build_trace` and :func:`event_times` take the decoded
+messages of a Monitor or of a bag (quad_control.bagtools.BagSource), so that ``quad-sitl report``
+computes the same trace from a bag.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ class Monitor(Node):
     """Raw subscriber to every contract topic in ``namespace``; counts and stores messages."""
 
     def __init__(self, namespace: str, topics=interface.TOPICS, store=True, sink=None,
-                 context=None):
+                 context=None, gate_topic=interface.ODOM):
         super().__init__("quad_sitl_monitor", namespace=namespace, context=context)
         self.lock = threading.Lock()
         self.msgs = defaultdict(list)  # topic -> [(recv_ns, bytes)]
@@ -40,13 +43,33 @@ class Monitor(Node):
         self.clock_ns = -1
         self.first_clock_wall = None
         self.clock_wall = None
+        self._subs = {}
+        self._gate = None
         for name, type_str, qos in topics:
             full = interface.resolve(namespace, name)
-            cls = get_message(type_str)
             self.types[full] = type_str
             self.qos[full] = qos
-            self.create_subscription(cls, full, self._cb(full, type_str), qos, raw=True)
+            if name == gate_topic:
+                self._gate = (full, type_str, qos)
+                continue
+            self._subscribe(full, type_str, qos)
         self.create_subscription(Clock, interface.CLOCK, self._on_clock, interface.CLOCK_QOS)
+
+    def _subscribe(self, full, type_str, qos):
+        self._subs[full] = self.create_subscription(get_message(type_str), full,
+                                                    self._cb(full, type_str), qos, raw=True)
+
+    def unmatched(self, optional=(interface.DIAGNOSTICS,)):
+        """Topics whose subscription has no matched publisher yet."""
+        return [t for t, s in self._subs.items()
+                if s.get_publisher_count() == 0 and t not in optional]
+
+    def open_gate(self):
+        """Subscribe to the gate topic (odom) last: the simulator starts only once it counts
+        this subscriber, i.e. once every other topic of the listener is matched, so that
+        nothing is published before the listener can hear it."""
+        if self._gate is not None and self._gate[0] not in self._subs:
+            self._subscribe(*self._gate)
 
     def _cb(self, topic, type_str):
         def cb(data):
@@ -81,30 +104,42 @@ def _by_stamp(items, fn):
     return out
 
 
-def build_trace(mon: Monitor, namespace: str, outer_period_ns: int, end_ns: int):
-    """Rows at every outer tick t < end_ns for which every signal arrived, as trace columns."""
+def _decoder(source):
+    """``decoded(topic) -> [(time_ns, msg)]`` of a Monitor, a bag source, or a callable."""
+    return source if callable(source) else source.decoded
+
+
+def build_trace(mon, namespace: str, outer_period_ns: int, end_ns: int):
+    """Rows at every outer tick t < end_ns for which every signal arrived, as trace columns.
+
+    ``mon`` is anything with ``decoded(topic) -> [(time_ns, msg)]`` (absolute topic names): this
+    module's :class:`Monitor`, or a bag source (quad_control.bagtools), or such a callable. Rows
+    are matched by header stamp (the first message of each stamp counts); returns
+    ``(columns, missing)``, ``missing`` being the number of outer ticks left out.
+    """
+    decoded = _decoder(mon)
     ns = lambda name: interface.resolve(namespace, name)  # noqa: E731
     q = interface
 
     def eta(o):
         return euler_from_quaternion(o.w, o.x, o.y, o.z)
 
-    odom = _by_stamp(mon.decoded(ns(q.ODOM)), lambda m: (
+    odom = _by_stamp(decoded(ns(q.ODOM)), lambda m: (
         (m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z),
         eta(m.pose.pose.orientation)))
-    ref = _by_stamp(mon.decoded(ns(q.REFERENCE)), lambda m: (
+    ref = _by_stamp(decoded(ns(q.REFERENCE)), lambda m: (
         m.points[0].transforms[0].translation.x, m.points[0].transforms[0].translation.y,
         m.points[0].transforms[0].translation.z))
-    att = _by_stamp(mon.decoded(ns(q.ATTITUDE_SETPOINT)), lambda m: eta(m.quaternion))
-    thr = _by_stamp(mon.decoded(ns(q.THRUST_SETPOINT)), lambda m: m.vector.z)
-    wr = _by_stamp(mon.decoded(ns(q.WRENCH_CMD)), lambda m: (
+    att = _by_stamp(decoded(ns(q.ATTITUDE_SETPOINT)), lambda m: eta(m.quaternion))
+    thr = _by_stamp(decoded(ns(q.THRUST_SETPOINT)), lambda m: m.vector.z)
+    wr = _by_stamp(decoded(ns(q.WRENCH_CMD)), lambda m: (
         m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z))
-    mass = _by_stamp(mon.decoded(ns(q.PAYLOAD_INERTIA)), lambda m: m.inertia.m)
-    mhat = _by_stamp(mon.decoded(ns(q.INERTIA_ESTIMATE)), lambda m: m.inertia.m)
+    mass = _by_stamp(decoded(ns(q.PAYLOAD_INERTIA)), lambda m: m.inertia.m)
+    mhat = _by_stamp(decoded(ns(q.INERTIA_ESTIMATE)), lambda m: m.inertia.m)
     vec = lambda m: (m.vector.x, m.vector.y, m.vector.z)  # noqa: E731
-    s = _by_stamp(mon.decoded(ns(q.SLIDING_SURFACE)), vec)
-    dh = _by_stamp(mon.decoded(ns(q.FORCE_DISTURBANCE_ESTIMATE)), vec)
-    eso = _by_stamp(mon.decoded(ns(q.ESO_DISTURBANCE)), vec)
+    s = _by_stamp(decoded(ns(q.SLIDING_SURFACE)), vec)
+    dh = _by_stamp(decoded(ns(q.FORCE_DISTURBANCE_ESTIMATE)), vec)
+    eso = _by_stamp(decoded(ns(q.ESO_DISTURBANCE)), vec)
     rows, missing = [], 0
     nan3 = (float("nan"),) * 3
     for t in range(0, end_ns, outer_period_ns):
@@ -121,10 +156,13 @@ def build_trace(mon: Monitor, namespace: str, outer_period_ns: int, end_ns: int)
     return {c: arr[:, i] for i, c in enumerate(cols)}, missing
 
 
-def event_times(mon: Monitor, namespace: str, fallback):
-    """Payload event times from ``payload/event`` ("t=30.000 s ..."), else ``fallback``."""
+def event_times(mon, namespace: str, fallback):
+    """Payload event times from ``payload/event`` ("t=30.000 s ..."), else ``fallback``.
+
+    ``mon``: as for :func:`build_trace`.
+    """
     out = []
-    for _, m in mon.decoded(interface.resolve(namespace, interface.PAYLOAD_EVENT)):
+    for _, m in _decoder(mon)(interface.resolve(namespace, interface.PAYLOAD_EVENT)):
         head = m.data.split(" ", 1)[0]
         if head.startswith("t="):
             try:

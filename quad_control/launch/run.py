@@ -5,11 +5,16 @@ shows progress (sim time, real-time factor), stops everything when the scenario 
 Ctrl-C / SIGTERM (exit 0), and when a node dies stops the rest and exits 1 naming the node and the
 tail of its output. Ends with the results table and ``--json`` computed from what the topics
 carried, with the same keys as ``quad-sitl sim``.
+
+``--record [DIR]`` also writes every message the listener receives to a rosbag2 MCAP bag folder
+(quad_control.bagtools.record; default ``bags/<scenario>-<YYYYmmdd-HHMMSS>``), finalises it however
+the run ends, and writes the bag's report into ``DIR/report`` (docs/bags.md).
 """
 
 from __future__ import annotations
 
 import os
+import queue
 import signal
 import sys
 import threading
@@ -74,6 +79,9 @@ class Runner:
         self.graph = graph_mod.Graph(specs, namespace=self.namespace, domain_id=domain_id,
                                      workdir=workdir)
         self.sink = sink
+        #: called with the final sim time (ns) instead of the fixed 0.2 s wait for the last
+        #: telemetry when set (``--record``: until the recorder has every topic's final tick)
+        self.settle = None
         self.monitor = None
         self._stop = threading.Event()
         self._stop_reason = None
@@ -91,11 +99,21 @@ class Runner:
         self._executor = make_executor(context=self._ctx)
         self._executor.add_node(self.monitor)
         self._done = threading.Event()
+        self._calls = queue.SimpleQueue()  # run in the spinning thread between spin_once calls
         self._spinner = threading.Thread(target=_spin, args=(self._executor, self._ctx,
-                                                             self._done), daemon=True)
+                                                             self._done, self._calls),
+                                         daemon=True)
         self._spinner.start()
         self.graph.start()
         self._t_start = time.monotonic()
+        # The listener must hear every publisher before the simulator starts (volatile topics:
+        # what is published before a match is lost to that reader).
+        ok = self.wait_until(lambda: not self.monitor.unmatched(), self.start_timeout_s)
+        if not ok:
+            self.__exit__(None, None, None)
+            raise GraphDied(f"publishers not matched after {self.start_timeout_s:g} s: "
+                            f"{', '.join(self.monitor.unmatched())}")
+        self._calls.put(self.monitor.open_gate)
         return self
 
     def __exit__(self, *exc):
@@ -158,7 +176,10 @@ class Runner:
         wall = self._wall(t_start)
         if self.progress is not None:
             self.progress(sim_s, wall)
-        time.sleep(0.2)  # let the last telemetry in
+        if self.settle is not None and code == 0 and not self._stop.is_set():
+            self.settle(mon.clock_ns)
+        else:
+            time.sleep(0.2)  # let the last telemetry in
         codes = g.stop()
         if code == 0:
             bad = {n: c for n, c in codes.items() if c not in (0, None)}
@@ -189,9 +210,14 @@ class Runner:
         return time.monotonic() - t_start
 
 
-def _spin(executor, ctx, done):
+def _spin(executor, ctx, done, calls):
+    def stop():
+        while not calls.empty():
+            calls.get()()
+        return done.is_set()
+
     try:
-        spin(executor, ctx, stop=done.is_set)
+        spin(executor, ctx, stop=stop)
     except Exception:  # noqa: BLE001 - context shut down at the end of the run
         pass
 
@@ -212,16 +238,26 @@ def main_run(args) -> int:
         domain = int(os.environ["ROS_DOMAIN_ID"])
     runner = Runner(args.scenario, namespace=args.namespace, domain_id=domain, mode=args.mode,
                     duration_s=args.duration, workdir=args.workdir)
+    recorder = _make_recorder(runner, args)
     dur = runner.duration_s
     print(f"quad-sitl run: {runner.sc.name}, {args.mode}, namespace {runner.namespace}, "
           f"ROS_DOMAIN_ID={runner.graph.domain_id}, logs in {runner.graph.workdir}",
           flush=True)
+    if recorder is not None:
+        print(f"recording to {recorder.path}", flush=True)
     runner.progress = None if args.quiet else _progress_printer(dur, label="graph")
     install_signal_handlers(runner)
-    res = runner.run()
+    res = None
+    try:
+        res = runner.run()
+    finally:
+        if recorder is not None:
+            stats = _close_recorder(recorder, runner, res)
     print("messages received: " + ", ".join(
         f"{t.rsplit('/', 1)[-1] if t.count('/') < 3 else t}={n}"
         for t, n in sorted(res.counts.items())), flush=True)
+    if recorder is not None:
+        _print_record_summary(stats, res)
     if res.exit_code != 0:
         print(f"quad-sitl run: {res.reason}", file=sys.stderr)
         return res.exit_code
@@ -229,4 +265,78 @@ def main_run(args) -> int:
           f"({res.real_time_factor:.1f}x real time); node exit codes {res.exit_codes}")
     if res.results is not None:
         write_outputs(res.results, res.data, runner.sc, args, "node graph")
+    if recorder is not None and not getattr(args, "no_report", False):
+        _report_bag(recorder.path, args.mode)
     return 0
+
+
+# -- --record ----------------------------------------------------------------------------------
+def _make_recorder(runner: Runner, args):
+    """The bag recorder for ``--record [DIR]`` (None without it); its sink goes to the monitor."""
+    record = getattr(args, "record", None)
+    if record is None:
+        return None
+    import json
+    from pathlib import Path
+
+    from quad_control.bagtools import record as rec
+
+    path = Path(record) if record else rec.default_bag_path(runner.sc.name)
+    names = [n for item in (getattr(args, "record_topics", None) or [])
+             for n in item.split(",") if n.strip()]
+    topics = rec.select_topics(runner.namespace, [n.strip() for n in names])
+    info = {"quad_sitl.scenario": runner.sc.name,
+            "quad_sitl.scenario_config": json.dumps(runner.sc.raw, sort_keys=True),
+            "quad_sitl.namespace": runner.namespace,
+            "quad_sitl.duration_s": repr(runner.duration_s)}
+    recorder = rec.Recorder(path, topics, mode=runner.mode, custom_data=info)
+    runner.sink = recorder.sink
+    if runner.mode == "lockstep":
+        outer_ns = 1_000_000_000 // runner.sc.rates.outer_hz
+        runner.settle = lambda end_ns: recorder.wait_final_tick(end_ns - end_ns % outer_ns)
+    return recorder
+
+
+def _close_recorder(recorder, runner: Runner, res):
+    """Finish the bag (also after an exception or a node's death); returns RecordStats."""
+    summary = {}
+    if res is not None:
+        summary = {"quad_sitl.end": res.reason.splitlines()[0] if res.reason else "",
+                   "quad_sitl.exit_code": res.exit_code, "quad_sitl.wall_s": f"{res.wall_s:.6f}",
+                   "quad_sitl.sim_s": f"{res.sim_s:.6f}",
+                   "quad_sitl.real_time_factor": f"{res.real_time_factor:.6f}"}
+    else:
+        summary = {"quad_sitl.end": "launcher error", "quad_sitl.exit_code": 1}
+    return recorder.close(summary)
+
+
+def _print_record_summary(stats, res):
+    """One line for the bag; the recorder's losses (never silent)."""
+    n_topics = sum(1 for v in stats.counts.values() if v)
+    print(f"recorded {stats.total} messages on {n_topics} topics to {stats.path} "
+          f"(bag finalised)", flush=True)
+    if stats.dropped:
+        print("quad-sitl run: warning: the recorder could not keep up and DROPPED "
+              f"{stats.total_dropped} messages: " + ", ".join(
+                  f"{t}={n}" for t, n in sorted(stats.dropped.items())), file=sys.stderr)
+    short = {t: res.counts.get(t, 0) - stats.counts.get(t, 0) - stats.dropped.get(t, 0)
+             for t in stats.counts}
+    short = {t: n for t, n in short.items() if n}
+    if short:
+        print("quad-sitl run: warning: bag and listener counts differ: " + ", ".join(
+            f"{t}={n:+d}" for t, n in sorted(short.items())), file=sys.stderr)
+
+
+def _report_bag(path, mode):
+    """``quad-sitl report`` of the new bag into ``<bag>/report``."""
+    if mode != "lockstep":
+        print("report: not produced for a realtime bag (its stamps are not on one tick grid; "
+              "docs/bags.md)")
+        return
+    from quad_control.bag import BagError
+    from quad_control.bagtools import report
+
+    try:
+        report.run_report(path, None, quiet_table=True)
+    except BagError as exc:
+        print(f"quad-sitl run: report: {exc}", file=sys.stderr)
