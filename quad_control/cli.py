@@ -152,6 +152,10 @@ def build_parser():
                         "use_sim_time nodes follow it (the recorded /clock is then not played)")
     s.add_argument("--delay", type=float, default=0.5, metavar="SECONDS",
                    help="wait this long after creating the publishers (discovery; default 0.5)")
+    s.add_argument("--wait-for-subscribers", nargs="?", type=float, const=30.0, default=None,
+                   metavar="TIMEOUT",
+                   help="before playing, wait until every played topic has a subscriber "
+                        "(at most TIMEOUT s, default 30), then --delay")
     s.add_argument("--domain-id", type=int, default=None,
                    help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else 0)")
     s.add_argument("--quiet", action="store_true")

@@ -14,6 +14,7 @@ takes ``wrench_cmd``. Two modes (docs/interfaces.md, "Time"):
 from __future__ import annotations
 
 import math
+import struct
 import time
 
 from geometry_msgs.msg import InertiaStamped, WrenchStamped
@@ -25,7 +26,13 @@ from std_msgs.msg import Float64, String
 from quad_control import scenario as scenario_mod
 from quad_control.core.frames import quaternion_from_euler, world_to_body
 from quad_control.ros import diagnostics, interface
-from quad_control.ros.convert import ns_to_stamp, stamp_to_ns
+from quad_control.ros.convert import (
+    OdometryWriter,
+    StampedWriter,
+    clock_cdr,
+    float64_cdr,
+    read_wrench,
+)
 from quad_control.ros.params import declare_simple
 from quad_control.ros.runtime import NodeExit, main_for
 from quad_sim_node.core import plant
@@ -34,8 +41,9 @@ from quad_sim_node.core import plant
 class QuadSimNode(Node):
     NODE_NAME = "quad_sim_node"
 
-    def __init__(self):
-        super().__init__(self.NODE_NAME)
+    def __init__(self, **node_kwargs):
+        # node_kwargs (context, namespace, parameter_overrides): composition in one process
+        super().__init__(self.NODE_NAME, **node_kwargs)
         # --- parameters
         path = declare_simple(self, "scenario", "paper", doc="scenario file or name")
         self.mode = declare_simple(self, "mode", "lockstep", doc="time mode",
@@ -52,6 +60,10 @@ class QuadSimNode(Node):
                                              "lockstep: exit 3 if a step gets no wrench_cmd")
         clock_hz = declare_simple(self, "clock_rate_hz", 20.0, 0.1, 100000.0, "Hz",
                                   "lockstep: /clock rate (every subscriber costs each tick)")
+        self.start_delay_s = declare_simple(self, "start_delay_s", 0.5, 0.0, 60.0, "s",
+                                            "lockstep: wait this long after the graph is up "
+                                            "(discovery settles) before the first tick")
+        self.ready_wall = None
         self.resend_after_s = declare_simple(self, "resend_after_s", 0.5, 0.001, 60.0, "s",
                                              "lockstep: re-send the tick after this")
         sc = scenario_mod.load(path)
@@ -92,17 +104,12 @@ class QuadSimNode(Node):
         self.pub_event = self.create_publisher(String, q.PAYLOAD_EVENT, q.EVENT_QOS)
         self.diag = diagnostics.Diagnostics(self)
         # --- subscriptions
-        self.create_subscription(WrenchStamped, q.WRENCH_CMD, self.on_wrench, q.CONTROL_QOS)
-        # reusable messages
-        self.m_odom = Odometry()
-        self.m_odom.header.frame_id = q.WORLD_FRAME
-        self.m_odom.child_frame_id = q.BODY_FRAME
-        self.m_clock = Clock()
-        self.m_applied = WrenchStamped()
-        self.m_applied.header.frame_id = q.BODY_FRAME
-        self.m_inertia = InertiaStamped()
-        self.m_inertia.header.frame_id = q.BODY_FRAME
-        self.m_mass = Float64()
+        # raw: messages in and out are CDR bytes (quad_control.ros.convert, "CDR fast path")
+        self.create_subscription(WrenchStamped, q.WRENCH_CMD, self.on_wrench, q.CONTROL_QOS,
+                                 raw=True)
+        self.w_odom = OdometryWriter(q.WORLD_FRAME, q.BODY_FRAME)
+        self.w_applied = StampedWriter(q.BODY_FRAME, 6)
+        self.w_inertia = StampedWriter(q.BODY_FRAME, 10)
         if self.mode == "lockstep":
             self.watchdog = self.create_timer(0.02, self.on_watchdog)
         else:
@@ -136,45 +143,29 @@ class QuadSimNode(Node):
 
     # ---------------------------------------------------------------- output
     def _publish_tick(self, t_ns: int):
+        """odom first (the ADRC and the ASMC wait for it), then /clock and telemetry."""
         x = self.ps.x
         eta = x[6:9]
-        outer = t_ns % self.outer_ns == 0
+        self.pub_odom.publish(self.w_odom.pack(
+            t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12]))
         if self.pub_clock is not None and (t_ns % self.clock_ns == 0 or self.done):
-            ns_to_stamp(t_ns, self.m_clock.clock)
-            self.pub_clock.publish(self.m_clock)
-        m = self.m_odom
-        ns_to_stamp(t_ns, m.header.stamp)
-        pp, tw = m.pose.pose, m.twist.twist
-        pp.position.x, pp.position.y, pp.position.z = x[0], x[1], x[2]
-        o = pp.orientation
-        o.w, o.x, o.y, o.z = quaternion_from_euler(*eta)
-        tw.linear.x, tw.linear.y, tw.linear.z = world_to_body(eta, x[3:6])
-        tw.angular.x, tw.angular.y, tw.angular.z = x[9], x[10], x[11]
-        self.pub_odom.publish(m)
-        if outer:
+            self.pub_clock.publish(clock_cdr(t_ns))
+        if t_ns % self.outer_ns == 0:
             self._publish_telemetry(t_ns)
 
     def _publish_telemetry(self, t_ns):
         mass = self.ps.mass_kg(self.veh)
-        self.m_mass.data = mass
-        self.pub_mass.publish(self.m_mass)
-        mi = self.m_inertia
-        ns_to_stamp(t_ns, mi.header.stamp)
-        mi.inertia.m = mass
-        i6 = self.ps.inertia
-        inn = mi.inertia
-        inn.ixx, inn.iyy, inn.izz, inn.ixy, inn.ixz, inn.iyz = (float(v) for v in i6)
+        self.pub_mass.publish(float64_cdr(mass))
+        ixx, iyy, izz, ixy, ixz, iyz = (float(v) for v in self.ps.inertia)
         off = self.ps.payload_offset_b_m
         k = self.ps.payload_kg / mass if mass > 0 else 0.0
-        inn.com.x, inn.com.y, inn.com.z = k * off[0], k * off[1], k * off[2]
-        self.pub_inertia.publish(mi)
+        self.pub_inertia.publish(self.w_inertia.pack(
+            t_ns, mass, k * off[0], k * off[1], k * off[2], ixx, ixy, ixz, iyy, iyz, izz))
         if self.applied is not None:
-            ma = self.m_applied
-            ns_to_stamp(t_ns, ma.header.stamp)
-            ma.wrench.force.z = float(self.applied.thrust_n)
             tq = self.applied.tau_nm
-            ma.wrench.torque.x, ma.wrench.torque.y, ma.wrench.torque.z = (float(v) for v in tq)
-            self.pub_applied.publish(ma)
+            self.pub_applied.publish(self.w_applied.pack(
+                t_ns, 0.0, 0.0, float(self.applied.thrust_n), float(tq[0]), float(tq[1]),
+                float(tq[2])))
 
     def _send_tick(self):
         self.waiting_ns = self.k * self.h_ns
@@ -193,7 +184,9 @@ class QuadSimNode(Node):
         if self.done:
             return
         if not self.started:
-            if self._graph_ready():
+            if self.ready_wall is None and self._graph_ready():
+                self.ready_wall = now  # every reader is discovered; let the writers match too
+            if self.ready_wall is not None and now - self.ready_wall >= self.start_delay_s:
                 self.started = True
                 self.tick_wall = now
                 self.get_logger().info("graph is up: lockstep starts")
@@ -216,10 +209,14 @@ class QuadSimNode(Node):
             self.sent_wall = now
             self._publish_tick(self.waiting_ns)
 
-    def on_wrench(self, msg):
-        t_ns = stamp_to_ns(msg.header.stamp)
-        f, tq = msg.wrench.force, msg.wrench.torque
-        vals = (f.z, tq.x, tq.y, tq.z)
+    def on_wrench(self, data: bytes):
+        try:
+            t_ns, f, tq = read_wrench(data)
+        except (struct.error, ValueError):
+            self.rejected += 1
+            self.get_logger().warn("malformed wrench_cmd rejected", throttle_duration_sec=1.0)
+            return
+        vals = (f[2], tq[0], tq[1], tq[2])
         if not all(math.isfinite(v) for v in vals):
             self.rejected += 1
             self.get_logger().warn("wrench_cmd with a non-finite value rejected",
@@ -250,9 +247,10 @@ class QuadSimNode(Node):
 
     # ---------------------------------------------------------------- realtime
     def on_realtime_tick(self):
-        if not self.started or self.done:
+        if self.done:
             return
-        self._advance()
+        if self.started:  # armed by the first wrench; until then the vehicle rests, reported
+            self._advance()
         now_ns = self.get_clock().now().nanoseconds
         self._publish_tick(now_ns - now_ns % self.outer_ns if self.k % (self.outer_ns //
                                                                        self.h_ns) == 0

@@ -5,7 +5,8 @@
 ``--ros-args -r __ns:=NS --params-file params.yaml`` in the chosen ROS domain with discovery on
 localhost, logs each node's output to ``<workdir>/<node>.log``, and stops them by PID: SIGINT in
 reverse start order, then SIGTERM, then SIGKILL, each after a timeout. Children get
-PR_SET_PDEATHSIG so that they end if the launcher itself is killed.
+PR_SET_PDEATHSIG so that they end if the launcher itself is killed, and the nodes on the lockstep
+critical path get real-time (SCHED_FIFO) priority where permitted (:data:`RT_NODES`).
 """
 
 from __future__ import annotations
@@ -59,6 +60,55 @@ def _pdeathsig():
         libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
     except OSError:
         pass
+
+
+#: Nodes on the lockstep critical path (every tick waits for them) and their SCHED_FIFO priority.
+#: A woken real-time thread runs at once instead of waiting for a busy CPU's time slice: on the
+#: 2-CPU reference machine the 120 s paper scenario runs ~1.5-2x faster through the graph, and a
+#: tick costs ~15 context switches instead of ~45 (docs/performance.md). The nodes block between
+#: messages; the kernel's RT throttling (95 %) still bounds them. QUAD_RT_PRIORITY=0 turns it off,
+#: QUAD_RT_PRIORITY=N sets the priority; without the privilege (CAP_SYS_NICE or RLIMIT_RTPRIO)
+#: the nodes run normally and their log says so.
+RT_NODES = ("quad_sim_node", "adrc_attitude_node", "asmc_position_node")
+RT_PRIORITY = 10
+
+
+def rt_priority(name: str) -> int:
+    """The SCHED_FIFO priority the launcher gives node ``name`` (0: normal scheduling)."""
+    if name not in RT_NODES:
+        return 0
+    text = os.environ.get("QUAD_RT_PRIORITY", "").strip().lower()
+    if text in ("0", "off", "no", "false"):
+        return 0
+    try:
+        return max(0, min(99, int(text))) if text else RT_PRIORITY
+    except ValueError:
+        return RT_PRIORITY
+
+
+def set_realtime(priority: int) -> bool:
+    """Make the calling process SCHED_FIFO at ``priority``; False (and one line on stderr) if
+    that is not permitted."""
+    if priority <= 0:
+        return False
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        return True
+    except (OSError, AttributeError) as exc:
+        os.write(2, f"quad-sitl: no real-time priority ({exc}); running with normal "
+                 "scheduling\n".encode())
+        return False
+
+
+def _child_setup(name):
+    """preexec_fn of a node: PR_SET_PDEATHSIG, and real-time priority for the critical path."""
+    prio = rt_priority(name)
+
+    def setup():
+        _pdeathsig()
+        set_realtime(prio)
+
+    return setup
 
 
 def free_domain_id() -> int:
@@ -142,7 +192,7 @@ class Graph:
             fh = open(log, "wb")  # noqa: SIM115 - lives as long as the process
             p = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=self.env,
                                  stdin=subprocess.DEVNULL, start_new_session=True,
-                                 preexec_fn=_pdeathsig)
+                                 preexec_fn=_child_setup(spec.name))
             fh.close()
             self.procs.append(NodeProcess(spec, p, log))
         return self

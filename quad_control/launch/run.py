@@ -28,6 +28,7 @@ from quad_control import scenario as scenario_mod
 from quad_control.core import metrics
 from quad_control.launch import graph as graph_mod
 from quad_control.launch import monitor as monitor_mod
+from quad_control.ros import interface
 from quad_control.ros.runtime import make_executor, spin
 
 
@@ -48,6 +49,13 @@ class RunResult:
     @property
     def real_time_factor(self):
         return self.sim_s / self.wall_s if self.wall_s > 0 else 0.0
+
+
+#: stamped topics the results table is built from (their last tick must be in before stopping)
+_RESULT_TOPICS = (interface.ODOM, interface.REFERENCE, interface.ATTITUDE_SETPOINT,
+                  interface.THRUST_SETPOINT, interface.WRENCH_CMD, interface.INERTIA_ESTIMATE,
+                  interface.PAYLOAD_INERTIA, interface.ESO_DISTURBANCE,
+                  interface.SLIDING_SURFACE, interface.FORCE_DISTURBANCE_ESTIMATE)
 
 
 class GraphDied(RuntimeError):
@@ -92,6 +100,11 @@ class Runner:
 
     def __enter__(self):
         """Bring up the listener (private rclpy context) and the graph."""
+        # The listener must keep up with real-time-priority nodes (graph.RT_NODES): it gets a
+        # lower real-time priority itself, so that it runs whenever the critical path blocks.
+        prio = graph_mod.rt_priority(graph_mod.RT_NODES[0])
+        if prio > 1 and self.mode == "lockstep":
+            graph_mod.set_realtime(prio - 1)
         self._ctx = rclpy.context.Context()
         rclpy.init(context=self._ctx, domain_id=self.graph.domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
@@ -108,11 +121,13 @@ class Runner:
         self._t_start = time.monotonic()
         # The listener must hear every publisher before the simulator starts (volatile topics:
         # what is published before a match is lost to that reader).
-        ok = self.wait_until(lambda: not self.monitor.unmatched(), self.start_timeout_s)
+        optional = (interface.DIAGNOSTICS,) + ((interface.CLOCK,) if self.mode != "lockstep"
+                                                else ())
+        ok = self.wait_until(lambda: not self.monitor.unmatched(optional), self.start_timeout_s)
         if not ok:
             self.__exit__(None, None, None)
             raise GraphDied(f"publishers not matched after {self.start_timeout_s:g} s: "
-                            f"{', '.join(self.monitor.unmatched())}")
+                            f"{', '.join(self.monitor.unmatched(optional))}")
         self._calls.put(self.monitor.open_gate)
         return self
 
@@ -178,6 +193,8 @@ class Runner:
             self.progress(sim_s, wall)
         if self.settle is not None and code == 0 and not self._stop.is_set():
             self.settle(mon.clock_ns)
+        elif code == 0 and self.mode == "lockstep" and not self._stop.is_set():
+            self._settle_listener(mon.clock_ns)
         else:
             time.sleep(0.2)  # let the last telemetry in
         codes = g.stop()
@@ -202,6 +219,26 @@ class Runner:
                                               real_time_factor=res.real_time_factor)
             res.data, res.event_times = data, evs
         return res
+
+    def _settle_listener(self, end_ns, timeout_s=5.0):
+        """Wait until the listener holds the last outer tick of every topic the results use
+        (it may lag the graph on a loaded machine); warn if it does not come."""
+        from quad_control.ros.convert import peek_stamp_ns
+
+        outer_ns = 1_000_000_000 // self.sc.rates.outer_hz
+        last = end_ns - outer_ns if end_ns % outer_ns == 0 else end_ns - end_ns % outer_ns
+        names = [interface.resolve(self.namespace, n) for n in _RESULT_TOPICS]
+
+        def have_all():
+            for n in names:
+                msgs = self.monitor.msgs.get(n)
+                if not msgs or peek_stamp_ns(msgs[-1][1]) < last:
+                    return False
+            return True
+
+        if not self.wait_until(have_all, timeout_s):
+            print(f"quad-sitl run: warning: the listener did not receive every topic's last "
+                  f"tick (t={last * 1e-9:.2f} s) within {timeout_s:g} s", file=sys.stderr)
 
     def _wall(self, t_start):
         mon = self.monitor
@@ -257,7 +294,7 @@ def main_run(args) -> int:
         f"{t.rsplit('/', 1)[-1] if t.count('/') < 3 else t}={n}"
         for t, n in sorted(res.counts.items())), flush=True)
     if recorder is not None:
-        _print_record_summary(stats, res)
+        _print_record_summary(stats, res, recorder.missing_final_tick)
     if res.exit_code != 0:
         print(f"quad-sitl run: {res.reason}", file=sys.stderr)
         return res.exit_code
@@ -307,10 +344,15 @@ def _close_recorder(recorder, runner: Runner, res):
                    "quad_sitl.real_time_factor": f"{res.real_time_factor:.6f}"}
     else:
         summary = {"quad_sitl.end": "launcher error", "quad_sitl.exit_code": 1}
+    if recorder.missing_final_tick:
+        import json
+
+        summary["quad_sitl.missing_final_tick_s"] = json.dumps(recorder.missing_final_tick,
+                                                               sort_keys=True)
     return recorder.close(summary)
 
 
-def _print_record_summary(stats, res):
+def _print_record_summary(stats, res, missing_final_tick=None):
     """One line for the bag; the recorder's losses (never silent)."""
     n_topics = sum(1 for v in stats.counts.values() if v)
     print(f"recorded {stats.total} messages on {n_topics} topics to {stats.path} "
@@ -319,6 +361,11 @@ def _print_record_summary(stats, res):
         print("quad-sitl run: warning: the recorder could not keep up and DROPPED "
               f"{stats.total_dropped} messages: " + ", ".join(
                   f"{t}={n}" for t, n in sorted(stats.dropped.items())), file=sys.stderr)
+    if missing_final_tick:
+        print("quad-sitl run: warning: the nodes were stopped before these topics reached the "
+              "final tick (the bag ends early by): " + ", ".join(
+                  f"{t}={s:.3f} s" for t, s in sorted(missing_final_tick.items())),
+              file=sys.stderr)
     short = {t: res.counts.get(t, 0) - stats.counts.get(t, 0) - stats.dropped.get(t, 0)
              for t in stats.counts}
     short = {t: n for t, n in short.items() if n}

@@ -13,6 +13,8 @@ realtime: every odometry message is answered at once with the latest setpoint.
 
 from __future__ import annotations
 
+import struct
+
 from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -20,11 +22,12 @@ from rclpy.node import Node
 from quad_control.core import adrc
 from quad_control.ros import diagnostics, interface
 from quad_control.ros.convert import (
+    StampedWriter,
     all_finite,
-    ns_to_stamp,
-    quaternion_euler,
-    set_vector3,
-    stamp_to_ns,
+    quaternion_euler_wxyz,
+    read_odometry,
+    read_quaternion,
+    read_vector3,
 )
 from quad_control.ros.params import declare_dataclass, declare_simple, validating_callback
 from quad_control.ros.runtime import main_for
@@ -33,8 +36,9 @@ from quad_control.ros.runtime import main_for
 class AdrcAttitudeNode(Node):
     NODE_NAME = "adrc_attitude_node"
 
-    def __init__(self):
-        super().__init__(self.NODE_NAME)
+    def __init__(self, **node_kwargs):
+        # node_kwargs (context, namespace, parameter_overrides): composition in one process
+        super().__init__(self.NODE_NAME, **node_kwargs)
         self.params = declare_dataclass(self, adrc.AdrcParams)
         self.mode = declare_simple(self, "mode", "lockstep", doc="time mode",
                                    choices=("lockstep", "realtime"))
@@ -51,11 +55,12 @@ class AdrcAttitudeNode(Node):
         self.pub_eso = self.create_publisher(Vector3Stamped, q.ESO_DISTURBANCE, q.TELEMETRY_QOS)
         self.pub_rate = self.create_publisher(Vector3Stamped, q.RATE_SETPOINT, q.TELEMETRY_QOS)
         self.diag = diagnostics.Diagnostics(self)
-        self.create_subscription(Odometry, q.ODOM, self.on_odom, q.CONTROL_QOS)
+        # raw: messages in and out are CDR bytes (quad_control.ros.convert, "CDR fast path")
+        self.create_subscription(Odometry, q.ODOM, self.on_odom, q.CONTROL_QOS, raw=True)
         self.create_subscription(QuaternionStamped, q.ATTITUDE_SETPOINT, self.on_attitude,
-                                 q.CONTROL_QOS)
+                                 q.CONTROL_QOS, raw=True)
         self.create_subscription(Vector3Stamped, q.THRUST_SETPOINT, self.on_thrust,
-                                 q.CONTROL_QOS)
+                                 q.CONTROL_QOS, raw=True)
         self.att = {}  # stamp_ns -> (roll, pitch, yaw)
         self.thr = {}  # stamp_ns -> thrust N
         self.latest_sp = None  # (t_ns, eta_d, thrust)
@@ -65,10 +70,9 @@ class AdrcAttitudeNode(Node):
         self.rejected = 0
         self.saturated = 0
         self.steps = 0
-        self.m_w = WrenchStamped()
-        self.m_w.header.frame_id = q.BODY_FRAME
-        self.m_eso, self.m_rate = Vector3Stamped(), Vector3Stamped()
-        self.m_eso.header.frame_id = self.m_rate.header.frame_id = q.BODY_FRAME
+        self.w_wrench = StampedWriter(q.BODY_FRAME, 6)
+        self.w_vec = StampedWriter(q.BODY_FRAME, 3)
+        self.last_wrench = None  # the bytes of the last answer, for a re-sent tick
         self.diag.set(diagnostics.OK, "waiting for odom and setpoints")
 
     def _set_params(self, p):
@@ -80,18 +84,21 @@ class AdrcAttitudeNode(Node):
         self.get_logger().warn(f"{what} rejected: {why}", throttle_duration_sec=1.0)
 
     # ---------------------------------------------------------------- inputs
-    def on_attitude(self, msg):
-        t_ns = stamp_to_ns(msg.header.stamp)
+    def on_attitude(self, data: bytes):
         try:
-            eta_d = quaternion_euler(msg.quaternion)
-        except ValueError as exc:
+            t_ns, quat = read_quaternion(data)
+            eta_d = quaternion_euler_wxyz(*quat)
+        except (struct.error, ValueError) as exc:
             return self._reject("attitude_setpoint", str(exc))
         self.att[t_ns] = eta_d
         self._setpoint_in(t_ns)
 
-    def on_thrust(self, msg):
-        t_ns = stamp_to_ns(msg.header.stamp)
-        thrust = msg.vector.z
+    def on_thrust(self, data: bytes):
+        try:
+            t_ns, vec = read_vector3(data)
+        except (struct.error, ValueError) as exc:
+            return self._reject("thrust_setpoint", str(exc))
+        thrust = vec[2]
         if not all_finite(thrust) or thrust < 0.0:
             return self._reject("thrust_setpoint", f"thrust {thrust!r} N is not finite and >= 0")
         self.thr[t_ns] = thrust
@@ -107,14 +114,14 @@ class AdrcAttitudeNode(Node):
             if self.pending is not None:
                 self._try_step()
 
-    def on_odom(self, msg):
-        t_ns = stamp_to_ns(msg.header.stamp)
+    def on_odom(self, data: bytes):
         try:
-            eta = quaternion_euler(msg.pose.pose.orientation)
-        except ValueError as exc:
+            t_ns, _, quat, _, _ = read_odometry(data)
+            eta = quaternion_euler_wxyz(*quat)
+        except (struct.error, ValueError) as exc:
             return self._reject("odom", str(exc))
         if self.mode == "lockstep" and t_ns == self.last_t_ns:
-            self.pub_wrench.publish(self.m_w)  # a re-sent tick: same answer, no second step
+            self.pub_wrench.publish(self.last_wrench)  # a re-sent tick: same answer, no 2nd step
             return
         self.pending = (t_ns, eta)
         self._try_step()
@@ -141,18 +148,14 @@ class AdrcAttitudeNode(Node):
         self.steps += 1
         self.saturated += bool(out.saturated)
         self.last_t_ns = t_ns
-        m = self.m_w
-        ns_to_stamp(t_ns, m.header.stamp)
-        m.wrench.force.z = float(sp[2])
-        set_vector3(m.wrench.torque, out.tau_nm)
-        self.pub_wrench.publish(m)
+        tau = out.tau_nm
+        self.last_wrench = self.w_wrench.pack(t_ns, 0.0, 0.0, float(sp[2]), float(tau[0]),
+                                              float(tau[1]), float(tau[2]))
+        self.pub_wrench.publish(self.last_wrench)  # first: the simulator waits for it
         if t_ns % self.sp_period_ns == 0:
-            ns_to_stamp(t_ns, self.m_eso.header.stamp)
-            ns_to_stamp(t_ns, self.m_rate.header.stamp)
-            set_vector3(self.m_eso.vector, out.disturbance_rad_s2)
-            set_vector3(self.m_rate.vector, out.eta_d_dot_rad_s)
-            self.pub_eso.publish(self.m_eso)
-            self.pub_rate.publish(self.m_rate)
+            d, r = out.disturbance_rad_s2, out.eta_d_dot_rad_s
+            self.pub_eso.publish(self.w_vec.pack(t_ns, float(d[0]), float(d[1]), float(d[2])))
+            self.pub_rate.publish(self.w_vec.pack(t_ns, float(r[0]), float(r[1]), float(r[2])))
         if self.steps % 500 == 0:
             self.diag.set(diagnostics.WARN if out.saturated else diagnostics.OK,
                           "torque saturated" if out.saturated else "tracking",

@@ -12,24 +12,25 @@ realtime: a timer at ``rate_hz`` computes from the latest odometry and reference
 
 from __future__ import annotations
 
+import struct
+
 from geometry_msgs.msg import InertiaStamped, QuaternionStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from quad_control.core import asmc
+from quad_control.core.frames import quaternion_from_euler
 from quad_control.ros import diagnostics, interface
 from quad_control.ros.convert import (
+    StampedWriter,
     all_finite,
-    ns_to_stamp,
-    odom_to_state,
+    float64_cdr,
+    odometry_state,
     peek_stamp_ns,
-    reference_from_msg,
-    set_quaternion,
-    set_vector3,
-    stamp_to_ns,
+    read_odometry,
+    read_reference,
 )
 from quad_control.ros.params import declare_dataclass, declare_simple, validating_callback
 from quad_control.ros.runtime import main_for
@@ -38,8 +39,9 @@ from quad_control.ros.runtime import main_for
 class AsmcPositionNode(Node):
     NODE_NAME = "asmc_position_node"
 
-    def __init__(self):
-        super().__init__(self.NODE_NAME)
+    def __init__(self, **node_kwargs):
+        # node_kwargs (context, namespace, parameter_overrides): composition in one process
+        super().__init__(self.NODE_NAME, **node_kwargs)
         self.params = declare_dataclass(self, asmc.AsmcParams)
         self.mode = declare_simple(self, "mode", "lockstep", doc="time mode",
                                    choices=("lockstep", "realtime"))
@@ -59,10 +61,11 @@ class AsmcPositionNode(Node):
                                                q.TELEMETRY_QOS)
         self.pub_err = self.create_publisher(Vector3Stamped, q.TRACKING_ERROR, q.TELEMETRY_QOS)
         self.diag = diagnostics.Diagnostics(self)
-        # raw: the stamp is read from the bytes, and only outer-tick odometry is deserialized
+        # raw: messages in and out are CDR bytes (quad_control.ros.convert, "CDR fast path");
+        # the odometry stamp is peeked first, and only outer-tick odometry is decoded
         self.create_subscription(Odometry, q.ODOM, self.on_odom_raw, q.CONTROL_QOS, raw=True)
         self.create_subscription(MultiDOFJointTrajectory, q.REFERENCE, self.on_reference,
-                                 q.CONTROL_QOS)
+                                 q.CONTROL_QOS, raw=True)
         self.refs = {}  # stamp_ns -> Reference (lockstep)
         self.latest_ref = None
         self.latest_odom = None
@@ -72,15 +75,10 @@ class AsmcPositionNode(Node):
         self.rejected = 0
         self.saturated = 0
         self.steps = 0
-        # reusable messages
-        self.m_att, self.m_thr = QuaternionStamped(), Vector3Stamped()
-        self.m_att.header.frame_id = q.WORLD_FRAME
-        self.m_thr.header.frame_id = q.BODY_FRAME
-        self.m_s, self.m_delta, self.m_err = Vector3Stamped(), Vector3Stamped(), Vector3Stamped()
-        for m in (self.m_s, self.m_delta, self.m_err):
-            m.header.frame_id = q.WORLD_FRAME
-        self.m_inertia = InertiaStamped()
-        self.m_inertia.header.frame_id = q.BODY_FRAME
+        self.w_att = StampedWriter(q.WORLD_FRAME, 4)
+        self.w_thr = StampedWriter(q.BODY_FRAME, 3)
+        self.w_vec = StampedWriter(q.WORLD_FRAME, 3)
+        self.w_inertia = StampedWriter(q.BODY_FRAME, 10)
         if self.mode == "realtime":
             self.create_timer(self.dt_s, self.on_timer)
         self.diag.set(diagnostics.OK, "waiting for odom and reference")
@@ -93,15 +91,12 @@ class AsmcPositionNode(Node):
         self.get_logger().warn(f"{what} rejected: {why}", throttle_duration_sec=1.0)
 
     def on_odom_raw(self, data: bytes):
-        if self.mode == "lockstep" and peek_stamp_ns(data) % self.period_ns:
-            return  # between outer ticks: the ASMC does not need this one
-        self.on_odom(deserialize_message(data, Odometry))
-
-    def on_odom(self, msg):
-        t_ns = stamp_to_ns(msg.header.stamp)
         try:
-            meas = odom_to_state(msg)
-        except ValueError as exc:
+            if self.mode == "lockstep" and peek_stamp_ns(data) % self.period_ns:
+                return  # between outer ticks: the ASMC does not need this one
+            t_ns, *fields = read_odometry(data)
+            meas = odometry_state(*fields)
+        except (struct.error, ValueError) as exc:
             return self._reject("odom", str(exc))
         if not all_finite(*meas[0], *meas[1]):
             return self._reject("odom", "non-finite position or velocity")
@@ -113,11 +108,10 @@ class AsmcPositionNode(Node):
         self.pending = (t_ns, meas)
         self._try_step()
 
-    def on_reference(self, msg):
-        t_ns = stamp_to_ns(msg.header.stamp)
+    def on_reference(self, data: bytes):
         try:
-            ref = reference_from_msg(msg)
-        except ValueError as exc:
+            t_ns, ref = read_reference(data)
+        except (struct.error, ValueError) as exc:
             return self._reject("reference", str(exc))
         if not all_finite(*ref.pos_m, *ref.vel_m_s, *ref.acc_m_s2, ref.yaw_rad):
             return self._reject("reference", "non-finite value")
@@ -159,21 +153,17 @@ class AsmcPositionNode(Node):
                           error_norm_m=sum(e * e for e in out.error_m) ** 0.5)
 
     def _publish(self, t_ns, out, used):
-        for m in (self.m_att, self.m_thr, self.m_s, self.m_delta, self.m_err, self.m_inertia):
-            ns_to_stamp(t_ns, m.header.stamp)
-        set_quaternion(self.m_att.quaternion, out.roll_rad, out.pitch_rad, out.yaw_rad)
-        self.m_thr.vector.z = float(out.thrust_n)
-        self.pub_att.publish(self.m_att)
-        self.pub_thr.publish(self.m_thr)
-        self.pub_mass.publish(Float64(data=float(used.mass_hat_kg)))
-        self.m_inertia.inertia.m = float(used.mass_hat_kg)
-        self.pub_inertia.publish(self.m_inertia)
-        set_vector3(self.m_s.vector, out.s)
-        set_vector3(self.m_delta.vector, used.delta_hat_n)
-        set_vector3(self.m_err.vector, out.error_m)
-        self.pub_s.publish(self.m_s)
-        self.pub_delta.publish(self.m_delta)
-        self.pub_err.publish(self.m_err)
+        """The setpoints first (the ADRC waits for them), then telemetry."""
+        w, x, y, z = quaternion_from_euler(out.roll_rad, out.pitch_rad, out.yaw_rad)
+        self.pub_att.publish(self.w_att.pack(t_ns, x, y, z, w))
+        self.pub_thr.publish(self.w_thr.pack(t_ns, 0.0, 0.0, float(out.thrust_n)))
+        m_hat = float(used.mass_hat_kg)
+        self.pub_mass.publish(float64_cdr(m_hat))
+        self.pub_inertia.publish(self.w_inertia.pack(t_ns, m_hat, *(0.0,) * 9))
+        vec = self.w_vec
+        for pub, v in ((self.pub_s, out.s), (self.pub_delta, used.delta_hat_n),
+                       (self.pub_err, out.error_m)):
+            pub.publish(vec.pack(t_ns, float(v[0]), float(v[1]), float(v[2])))
 
 
 main = main_for(AsmcPositionNode)

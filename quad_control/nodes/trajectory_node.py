@@ -10,14 +10,14 @@ t = 0 being the node's first tick; stamps are the node's clock.
 
 from __future__ import annotations
 
-from geometry_msgs.msg import Transform, Twist
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from quad_control import scenario as scenario_mod
+from quad_control.core.frames import quaternion_from_euler
 from quad_control.ros import diagnostics, interface
-from quad_control.ros.convert import ns_to_stamp, set_quaternion, set_vector3, stamp_to_ns
+from quad_control.ros.convert import ReferenceWriter, read_clock
 from quad_control.ros.params import declare_simple
 from quad_control.ros.runtime import main_for
 
@@ -25,8 +25,9 @@ from quad_control.ros.runtime import main_for
 class TrajectoryNode(Node):
     NODE_NAME = "trajectory_node"
 
-    def __init__(self):
-        super().__init__(self.NODE_NAME)
+    def __init__(self, **node_kwargs):
+        # node_kwargs (context, namespace, parameter_overrides): composition in one process
+        super().__init__(self.NODE_NAME, **node_kwargs)
         path = declare_simple(self, "scenario", "paper", doc="scenario whose trajectory to fly")
         self.mode = declare_simple(self, "mode", "lockstep", doc="time mode",
                                    choices=("lockstep", "realtime"))
@@ -43,33 +44,27 @@ class TrajectoryNode(Node):
         self.t_start_ns = None  # realtime: the trajectory's t = 0
         self.pub = self.create_publisher(MultiDOFJointTrajectory, interface.REFERENCE,
                                          interface.CONTROL_QOS)
+        # published as CDR bytes (quad_control.ros.convert, "CDR fast path")
+        self.writer = ReferenceWriter(interface.WORLD_FRAME, interface.BODY_FRAME)
         self.diag = diagnostics.Diagnostics(self)
         self.count = 0
         if self.mode == "lockstep":
-            self.create_subscription(Clock, interface.CLOCK, self.on_clock, interface.CLOCK_QOS)
+            self.create_subscription(Clock, interface.CLOCK, self.on_clock, interface.CLOCK_QOS,
+                                     raw=True)
         else:
             self.create_timer(self.period_ns * 1e-9, self.on_timer)
         self.diag.set(diagnostics.OK, f"{type(self.traj).__name__} at {rate:g} Hz")
 
     def _publish(self, t_ns: int, t_traj_ns: int | None = None):
         ref = self.traj.sample((t_ns if t_traj_ns is None else t_traj_ns) * 1e-9)
-        msg = MultiDOFJointTrajectory()
-        ns_to_stamp(t_ns, msg.header.stamp)
-        msg.header.frame_id = interface.WORLD_FRAME
-        msg.joint_names = [interface.BODY_FRAME]
-        tr, vel, acc = Transform(), Twist(), Twist()
-        set_vector3(tr.translation, ref.pos_m)
-        set_quaternion(tr.rotation, 0.0, 0.0, ref.yaw_rad)
-        set_vector3(vel.linear, ref.vel_m_s)
-        vel.angular.z = float(ref.yaw_rate_rad_s)
-        set_vector3(acc.linear, ref.acc_m_s2)
-        msg.points = [MultiDOFJointTrajectoryPoint(transforms=[tr], velocities=[vel],
-                                                   accelerations=[acc])]
-        self.pub.publish(msg)
+        f3 = lambda v: (float(v[0]), float(v[1]), float(v[2]))  # noqa: E731
+        self.pub.publish(self.writer.pack(
+            t_ns, f3(ref.pos_m), quaternion_from_euler(0.0, 0.0, ref.yaw_rad), f3(ref.vel_m_s),
+            float(ref.yaw_rate_rad_s), f3(ref.acc_m_s2)))
         self.count += 1
 
-    def on_clock(self, msg):
-        t_ns = stamp_to_ns(msg.clock)
+    def on_clock(self, data: bytes):
+        t_ns = read_clock(data)
         horizon = t_ns + max(self.lead_ns, self.period_ns)
         if t_ns <= self.last_clock_ns:  # a re-sent tick: a reader may have missed these
             k = t_ns - t_ns % self.period_ns

@@ -6,6 +6,11 @@ import math
 import struct
 
 from builtin_interfaces.msg import Time
+from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from quad_control.core.frames import body_to_world, euler_from_quaternion, quaternion_from_euler
 from quad_control.core.trajectory import Reference
@@ -251,8 +256,6 @@ def _header(data):
 
 
 def _fallback(data, cls):
-    from rclpy.serialization import deserialize_message
-
     return deserialize_message(bytes(data), cls)
 
 
@@ -270,8 +273,6 @@ def read_odometry(data):
     twist angular) as tuples of floats."""
     h = _header(data)
     if h is None:
-        from nav_msgs.msg import Odometry
-
         m = _fallback(data, Odometry)
         p, o, tw = m.pose.pose.position, m.pose.pose.orientation, m.twist.twist
         return (stamp_to_ns(m.header.stamp), (p.x, p.y, p.z), (o.w, o.x, o.y, o.z),
@@ -288,8 +289,6 @@ def read_odometry(data):
 
 def read_wrench(data):
     """Serialized geometry_msgs/WrenchStamped -> (t_ns, force, torque)."""
-    from geometry_msgs.msg import WrenchStamped
-
     t_ns, v = _stamped(data, "6d", WrenchStamped, lambda m: (
         m.wrench.force.x, m.wrench.force.y, m.wrench.force.z,
         m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z))
@@ -298,15 +297,11 @@ def read_wrench(data):
 
 def read_vector3(data):
     """Serialized geometry_msgs/Vector3Stamped -> (t_ns, (x, y, z))."""
-    from geometry_msgs.msg import Vector3Stamped
-
     return _stamped(data, "3d", Vector3Stamped, lambda m: (m.vector.x, m.vector.y, m.vector.z))
 
 
 def read_quaternion(data):
     """Serialized geometry_msgs/QuaternionStamped -> (t_ns, (w, x, y, z))."""
-    from geometry_msgs.msg import QuaternionStamped
-
     t_ns, (x, y, z, w) = _stamped(data, "4d", QuaternionStamped, lambda m: (
         m.quaternion.x, m.quaternion.y, m.quaternion.z, m.quaternion.w))
     return t_ns, (w, x, y, z)
@@ -316,8 +311,6 @@ def read_clock(data) -> int:
     """Serialized rosgraph_msgs/Clock -> t_ns."""
     e = _ENCAPSULATION.get(bytes(data[0:2]))
     if e is None:
-        from rosgraph_msgs.msg import Clock
-
         return stamp_to_ns(_fallback(data, Clock).clock)
     sec, nsec = _STRUCTS[e]["iI"].unpack_from(data, 4)
     return sec * 1_000_000_000 + nsec
@@ -328,8 +321,6 @@ def read_reference(data):
     point, as :func:`reference_from_msg`; raises ValueError if it has no point/transform."""
     h = _header(data)
     if h is None:
-        from trajectory_msgs.msg import MultiDOFJointTrajectory
-
         m = _fallback(data, MultiDOFJointTrajectory)
         return stamp_to_ns(m.header.stamp), reference_from_msg(m)
     s, t_ns, off = h
