@@ -30,21 +30,21 @@ TRACKING_ERROR = "tracking_error"
 ESO_DISTURBANCE = "adrc/disturbance_estimate"
 RATE_SETPOINT = "adrc/euler_rate_setpoint"
 
-#: Streams on the control path: reliable, keep last 1000. In lockstep nothing may be lost; the deep
-#: history lets a recorder that falls behind by up to 1000 messages (2 s of odometry) catch up
+#: Streams on the control path: reliable, keep last 5000. In lockstep nothing may be lost; the deep
+#: history lets a recorder that falls behind by up to 5000 messages (10 s of odometry) catch up
 #: without a loss (a reliable KEEP_LAST writer overwrites what a slow reader has not acknowledged).
-CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
 #: Telemetry for plots and tests: reliable, deeper queue so a busy subscriber does not lose any.
-TELEMETRY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+TELEMETRY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                            reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.VOLATILE)
 #: Payload events: reliable and transient-local, so a late subscriber still sees what happened.
 EVENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 
