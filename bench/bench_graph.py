@@ -49,7 +49,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-KEYS = ("inprocess", "graph", "compose", "pingpong", "objects")
+KEYS = ("inprocess", "graph", "compose", "pingpong", "pingpong_rt", "objects")
 INNER_DT_S = 0.002  #: simulated time per ping-pong round trip (one 500 Hz inner-loop tick)
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 
@@ -190,11 +190,12 @@ def bench_compose(scenario_name, duration_s):
 
 
 # ---------------------------------------------------------------------------- 4. ping-pong
-def _pingpong_child(role, rounds, objects):
+def _pingpong_child(role, rounds, objects, realtime):
     """One side of the ping-pong, in its own process (argv: --role ping|pong).
 
     ``objects`` False: raw subscriptions and CDR bytes (quad_control.ros.convert), as the nodes
     do; True: rclpy message objects both ways (what the nodes did before; for comparison).
+    ``realtime``: the SCHED_FIFO priority the launcher gives the sim and the ADRC.
     """
     os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
     import rclpy
@@ -207,9 +208,9 @@ def _pingpong_child(role, rounds, objects):
     from quad_control.ros import interface as q
     from quad_control.ros.runtime import make_executor, spin
 
-    # the scheduling the launcher gives the node this side plays
-    graph.set_realtime(graph.rt_priority("quad_sim_node" if role == "ping"
-                                         else "adrc_attitude_node"))
+    if realtime:  # the scheduling the launcher gives the node this side plays
+        graph.set_realtime(graph.rt_priority("quad_sim_node" if role == "ping"
+                                             else "adrc_attitude_node"))
     rclpy.init()
     node = Node(f"bench_{role}", namespace="/bench")
     state = {"k": 0, "t0": None, "t1": None, "done": False}
@@ -292,7 +293,7 @@ def _pingpong_child(role, rounds, objects):
     return 0
 
 
-def bench_pingpong(rounds, objects=False, timeout_s=600.0):
+def bench_pingpong(rounds, objects=False, realtime=False, timeout_s=600.0):
     from quad_control.launch.graph import child_env
     from quad_control.testing import private_domain_id
 
@@ -300,6 +301,8 @@ def bench_pingpong(rounds, objects=False, timeout_s=600.0):
     cmd = [sys.executable, str(Path(__file__).resolve()), "--rounds", str(rounds)]
     if objects:
         cmd.append("--objects")
+    if realtime:
+        cmd.append("--realtime")
     procs = [subprocess.Popen(cmd + ["--role", role], env=env, stdout=subprocess.PIPE,
                               text=True, stdin=subprocess.DEVNULL) for role in ("pong", "ping")]
     try:
@@ -338,9 +341,10 @@ def main(argv=None):
     ap.add_argument("--role", choices=("ping", "pong"), help=argparse.SUPPRESS)
     ap.add_argument("--rounds", type=int, default=0, help=argparse.SUPPRESS)
     ap.add_argument("--objects", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--realtime", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.role:
-        return _pingpong_child(args.role, args.rounds, args.objects)
+        return _pingpong_child(args.role, args.rounds, args.objects, args.realtime)
     dur = 30.0 if args.quick else args.duration
     rounds = int(round(dur / INNER_DT_S))
     skip = set(filter(None, args.skip.split(",")))
@@ -357,14 +361,17 @@ def main(argv=None):
     print("child environment: " + ", ".join(
         f"{k}={env[k]}" for k in sorted(env) if k.startswith(("RMW_", "FASTRTPS", "FASTDDS",
                                                                "QUAD_", "ROS_AUTOMATIC"))))
-    print("real-time priority (SCHED_FIFO) of the critical-path nodes and of both ping-pong "
-          "sides: " + (", ".join(f"{n} {p}" for n, p in rt.items()) if any(rt.values())
-                       else "off (QUAD_RT_PRIORITY=0)"))
+    print("real-time priority (SCHED_FIFO) of the graph's critical-path nodes and listener: "
+          + (", ".join(f"{n} {p}" for n, p in rt.items()) if any(rt.values())
+             else "off (QUAD_RT_PRIORITY=0)")
+          + "; the floor ping-pong runs with normal scheduling (faster there)")
     print()
     kinds = [("in-process (sim.run)", bench_inprocess, (args.scenario, dur), "inprocess"),
              ("graph, 4 processes", bench_graph, (args.scenario, dur), "graph"),
              ("graph composed, 1 process", bench_compose, (args.scenario, dur), "compose"),
              ("floor: ping-pong, CDR bytes", bench_pingpong, (rounds,), "pingpong"),
+             ("ping-pong, CDR, real-time priority", bench_pingpong, (rounds, False, True),
+              "pingpong_rt"),
              ("ping-pong, rclpy message objects", bench_pingpong, (rounds, True), "objects")]
     kinds = [k for k in kinds if k[3] not in skip]
     results = {k[3]: [] for k in kinds}
@@ -421,7 +428,8 @@ def main(argv=None):
             c = _med([next(iter(r["cpu"].values())) for r in rs])
             print(f"{label}: {c:.2f} CPU s in the one process "
                   f"({1e6 * c / (rs[0]['sim_s'] / INNER_DT_S):.0f} us per tick)")
-    for key, label in (("pingpong", "ping-pong (CDR)"), ("objects", "ping-pong (objects)")):
+    for key, label in (("pingpong", "ping-pong (CDR)"), ("pingpong_rt", "ping-pong (CDR, RT)"),
+                       ("objects", "ping-pong (objects)")):
         if key in results:
             rs = results[key]
             print(f"{label}: round trip {_med([r['rtt_us'] for r in rs]):.0f} us (median); "

@@ -217,7 +217,7 @@ def test_lockstep_run_records_exactly_what_was_published(tmp_path):
 def test_sigint_finalises_the_bag(tmp_path):
     bag = tmp_path / "interrupted"
     p = subprocess.Popen([sys.executable, "-m", "quad_control", "run", "paper", "--duration",
-                          "60", "--record", str(bag), "--no-report", "--quiet"], cwd=REPO,
+                          "120", "--record", str(bag), "--no-report", "--quiet"], cwd=REPO,
                          env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         _wait_for_messages(bag, p, n=1500)
@@ -245,7 +245,7 @@ def test_sigkill_of_the_recorder_leaves_a_bag_reported_as_truncated(tmp_path):
     bag = tmp_path / "killed"
     env = _env(FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
     p = subprocess.Popen([sys.executable, "-m", "quad_control", "run", "paper", "--duration",
-                          "60", "--record", str(bag), "--no-report", "--quiet"], cwd=REPO,
+                          "120", "--record", str(bag), "--no-report", "--quiet"], cwd=REPO,
                          env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     kids = []
     try:
@@ -273,7 +273,7 @@ def test_a_crashing_node_does_not_corrupt_the_bag(tmp_path):
     bag = tmp_path / "crash"
     env = _env(FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
     p = subprocess.Popen([sys.executable, "-m", "quad_control", "run", "paper", "--duration",
-                          "60", "--record", str(bag), "--no-report", "--quiet"], cwd=REPO,
+                          "120", "--record", str(bag), "--no-report", "--quiet"], cwd=REPO,
                          env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         _wait_for_messages(bag, p, n=1000)

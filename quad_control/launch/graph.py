@@ -68,8 +68,9 @@ def _pdeathsig():
 #: tick costs ~15 context switches instead of ~45 (docs/performance.md). The nodes block between
 #: messages; the kernel's RT throttling (95 %) still bounds them. QUAD_RT_PRIORITY=0 turns it off,
 #: QUAD_RT_PRIORITY=N sets the priority; without the privilege (CAP_SYS_NICE or RLIMIT_RTPRIO)
-#: the nodes run normally and their log says so.
-RT_NODES = ("quad_sim_node", "adrc_attitude_node", "asmc_position_node")
+#: the nodes run normally and their log says so. While the nodes run, the launching process's own
+#: threads (its listener) get the same priority (:func:`promote_threads`), restored by stop().
+RT_NODES = ("quad_sim_node", "adrc_attitude_node", "asmc_position_node", "trajectory_node")
 RT_PRIORITY = 10
 
 
@@ -98,6 +99,35 @@ def set_realtime(priority: int) -> bool:
         os.write(2, f"quad-sitl: no real-time priority ({exc}); running with normal "
                  "scheduling\n".encode())
         return False
+
+
+def promote_threads(priority: int) -> dict:
+    """Give every thread of this process SCHED_FIFO ``priority``; returns what to pass to
+    :func:`restore_threads`. Used by :meth:`Graph.start` for the launcher's own listener: with
+    the nodes real-time and the listener not, a busy machine (another graph, say) starves the
+    listener until it falls more than a keep-last-1000 history behind and loses messages
+    (measured: two concurrent graphs, one listener lost 27 % of the outer ticks)."""
+    saved = {}
+    if priority <= 0:
+        return saved
+    for t in os.listdir("/proc/self/task"):
+        tid = int(t)
+        try:
+            policy, param = os.sched_getscheduler(tid), os.sched_getparam(tid)
+            if policy != os.SCHED_FIFO:
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+                saved[tid] = (policy, param)
+        except OSError:  # not permitted, or the thread has ended
+            pass
+    return saved
+
+
+def restore_threads(saved: dict):
+    for tid, (policy, param) in saved.items():
+        try:
+            os.sched_setscheduler(tid, policy, param)
+        except OSError:
+            pass
 
 
 def _child_setup(name):
@@ -179,9 +209,13 @@ class Graph:
         self.workdir.mkdir(parents=True, exist_ok=True)
         self.env = child_env(self.domain_id, env)
         self.procs: list[NodeProcess] = []
+        self._promoted = {}
         self.exit_codes: dict[str, int] = {}
 
     def start(self):
+        # this process listens to the nodes (the launcher's monitor): it must keep up with them
+        self._promoted = promote_threads(max((rt_priority(s.name) for s in self.specs),
+                                             default=0))
         pfile = self.workdir / "params.yaml"
         pfile.write_text(params_yaml(self.specs, self.namespace))
         for spec in self.specs:
@@ -230,6 +264,8 @@ class Graph:
                 except subprocess.TimeoutExpired:
                     pass
         self.exit_codes = {p.spec.name: p.popen.poll() for p in self.procs}
+        restore_threads(self._promoted)
+        self._promoted = {}
         return self.exit_codes
 
     def __enter__(self):

@@ -100,11 +100,6 @@ class Runner:
 
     def __enter__(self):
         """Bring up the listener (private rclpy context) and the graph."""
-        # The listener must keep up with real-time-priority nodes (graph.RT_NODES): it gets a
-        # lower real-time priority itself, so that it runs whenever the critical path blocks.
-        prio = graph_mod.rt_priority(graph_mod.RT_NODES[0])
-        if prio > 1 and self.mode == "lockstep":
-            graph_mod.set_realtime(prio - 1)
         self._ctx = rclpy.context.Context()
         rclpy.init(context=self._ctx, domain_id=self.graph.domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
@@ -113,8 +108,11 @@ class Runner:
         self._executor.add_node(self.monitor)
         self._done = threading.Event()
         self._calls = queue.SimpleQueue()  # run in the spinning thread between spin_once calls
+        # The listener must keep up with the real-time-priority nodes (graph.RT_NODES): its
+        # spinning thread (only that thread) gets a real-time priority one below theirs.
+        prio = graph_mod.rt_priority(graph_mod.RT_NODES[0]) - 1 if self.mode == "lockstep" else 0
         self._spinner = threading.Thread(target=_spin, args=(self._executor, self._ctx,
-                                                             self._done, self._calls),
+                                                             self._done, self._calls, prio),
                                          daemon=True)
         self._spinner.start()
         self.graph.start()
@@ -247,7 +245,10 @@ class Runner:
         return time.monotonic() - t_start
 
 
-def _spin(executor, ctx, done, calls):
+def _spin(executor, ctx, done, calls, rt_priority=0):
+    if rt_priority > 0:
+        graph_mod.set_realtime(rt_priority)  # this thread only (Linux schedules threads)
+
     def stop():
         while not calls.empty():
             calls.get()()
