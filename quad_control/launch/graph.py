@@ -131,12 +131,21 @@ def restore_threads(saved: dict):
 
 
 def _child_setup(name):
-    """preexec_fn of a node: PR_SET_PDEATHSIG, and real-time priority for the critical path."""
+    """preexec_fn of a node: PR_SET_PDEATHSIG, and real-time priority for the critical path;
+    a node not in :data:`RT_NODES` gets normal scheduling even though the launching thread may
+    be real-time by then (:meth:`Graph.start`)."""
     prio = rt_priority(name)
 
     def setup():
         _pdeathsig()
-        set_realtime(prio)
+        if prio > 0:
+            set_realtime(prio)
+        else:
+            try:
+                if os.sched_getscheduler(0) != os.SCHED_OTHER:
+                    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+            except OSError:
+                pass
 
     return setup
 
@@ -214,8 +223,9 @@ class Graph:
 
     def start(self):
         # this process listens to the nodes (the launcher's monitor): it must keep up with them
-        self._promoted = promote_threads(max((rt_priority(s.name) for s in self.specs),
-                                             default=0))
+        prio = max((rt_priority(s.name) for s in self.specs), default=0)
+        off = int(os.environ.get("QUAD_EXP_LISTENER_OFFSET", "1"))  # EXP
+        self._promoted = promote_threads(min(99, prio + off) if prio > 0 else 0)
         pfile = self.workdir / "params.yaml"
         pfile.write_text(params_yaml(self.specs, self.namespace))
         for spec in self.specs:

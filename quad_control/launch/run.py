@@ -109,8 +109,9 @@ class Runner:
         self._done = threading.Event()
         self._calls = queue.SimpleQueue()  # run in the spinning thread between spin_once calls
         # The listener must keep up with the real-time-priority nodes (graph.RT_NODES): its
-        # spinning thread (only that thread) gets a real-time priority one below theirs.
-        prio = graph_mod.rt_priority(graph_mod.RT_NODES[0]) - 1 if self.mode == "lockstep" else 0
+        # spinning thread (only that thread) gets their real-time priority (below it, it starves
+        # while they ping-pong on both cores).
+        prio = graph_mod.rt_priority(graph_mod.RT_NODES[0]) if self.mode == "lockstep" else 0
         self._spinner = threading.Thread(target=_spin, args=(self._executor, self._ctx,
                                                              self._done, self._calls, prio),
                                          daemon=True)
@@ -218,7 +219,7 @@ class Runner:
             res.data, res.event_times = data, evs
         return res
 
-    def _settle_listener(self, end_ns, timeout_s=5.0):
+    def _settle_listener(self, end_ns, timeout_s=30.0):
         """Wait until the listener holds the last outer tick of every topic the results use
         (it may lag the graph on a loaded machine); warn if it does not come."""
         from quad_control.ros.convert import peek_stamp_ns
