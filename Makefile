@@ -20,7 +20,7 @@ $(VENV)/.installed: requirements.txt requirements-dev.txt setup.py
 # (and figure/JSON under out/).
 run: venv
 	mkdir -p $(OUT)
-	$(SITL) run $(SCENARIO) --json $(OUT)/$(SCENARIO).json --plot $(OUT)/$(SCENARIO).png
+	$(SITL) run $(SCENARIO) --record --json $(OUT)/$(SCENARIO).json --plot $(OUT)/$(SCENARIO).png
 
 # The same scenario in-process, no ROS (~30x real time).
 sim: venv
