@@ -127,6 +127,7 @@ def bench_graph(scenario_name, duration_s):
     first, last = {}, {}
     stop_orig = graph.stop
     me = os.getpid()
+    me_cpu0 = cpu_seconds(me)  # the launcher's "total": since this run's start, not the bench's
     done = threading.Event()
 
     def sample():
@@ -163,6 +164,7 @@ def bench_graph(scenario_name, duration_s):
     cs = {k: v[1] - first.get(k, (0.0, 0))[1] if v[1] is not None else nan
           for k, v in last.items()}
     total = {k: v[0] if v[0] is not None else nan for k, v in last.items()}
+    total["launcher (monitor)"] -= me_cpu0
     return {"rtf": res.real_time_factor, "wall_s": res.wall_s, "sim_s": res.sim_s,
             "cpu": cpu, "cpu_total": total, "ctx": cs, **_rows(res, runner.sc)}
 

@@ -222,10 +222,11 @@ class Graph:
         self.exit_codes: dict[str, int] = {}
 
     def start(self):
-        # this process listens to the nodes (the launcher's monitor): it must keep up with them
-        prio = max((rt_priority(s.name) for s in self.specs), default=0)
-        off = int(os.environ.get("QUAD_EXP_LISTENER_OFFSET", "1"))  # EXP
-        self._promoted = promote_threads(min(99, prio + off) if prio > 0 else 0)
+        # This process listens to the nodes (the launcher's monitor records every message): at
+        # their priority, its threads (its DDS receive threads too) are not starved by them.
+        # Threads already real-time keep their priority (run.py sets its spinning thread's).
+        self._promoted = promote_threads(max((rt_priority(s.name) for s in self.specs),
+                                             default=0))
         pfile = self.workdir / "params.yaml"
         pfile.write_text(params_yaml(self.specs, self.namespace))
         for spec in self.specs:
