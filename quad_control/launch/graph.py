@@ -70,7 +70,7 @@ def _pdeathsig():
 #: QUAD_RT_PRIORITY=N sets the priority; without the privilege (CAP_SYS_NICE or RLIMIT_RTPRIO)
 #: the nodes run normally and their log says so. While the nodes run, the launching process's own
 #: threads (its listener) get the same priority (:func:`promote_threads`), restored by stop().
-RT_NODES = ("quad_sim_node", "adrc_attitude_node", "asmc_position_node", "trajectory_node")
+RT_NODES = ("quad_sim_node", "adrc_attitude_node", "asmc_position_node")
 RT_PRIORITY = 10
 
 
