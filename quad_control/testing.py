@@ -31,13 +31,42 @@ from quad_control.launch.run import GraphDied, Runner, RunResult  # noqa: F401 -
 from quad_control.ros import interface
 
 _counter = [0]
+_claimed: list = []  # open lock files: one per domain id this process holds
+_LOCK_DIR = os.path.join(os.environ.get("TMPDIR", "/tmp"), "quad_control-domains")
+_MAX_HELD = 16  # a test process has a few graphs up at once; 6 such processes fit in 101
 
 
 def private_domain_id() -> int:
-    """A domain id in 1..101 that differs between graphs of this process and, very likely,
-    between concurrent test processes (it mixes the pid in)."""
+    """A ROS domain id in 1..101 (the range ROS 2 recommends on Linux: higher ids
+    can meet the ephemeral ports) that no other process on this machine holds.
+
+    Each call claims a fresh id with an exclusive ``flock`` on
+    ``$TMPDIR/quad_control-domains/<id>.lock``; the lock lives as long as this process (the
+    kernel drops it when the process ends, however it ends), so concurrent test runs never
+    share a domain. The search starts at a pid-dependent offset, so that even without the
+    lock directory two processes rarely try the same id first.
+    """
+    import fcntl
+
+    os.makedirs(_LOCK_DIR, exist_ok=True)
+    if len(_claimed) >= _MAX_HELD:  # long sessions: give back the oldest (its graph is gone)
+        os.close(_claimed.pop(0)[1])
     _counter[0] += 1
-    return 1 + (os.getpid() * 7 + _counter[0] * 13) % 101
+    start = (os.getpid() * 7 + _counter[0] * 13) % 101
+    held = {d for d, _ in _claimed}
+    for k in range(101):
+        domain = 1 + (start + k) % 101
+        if domain in held:
+            continue
+        fd = os.open(os.path.join(_LOCK_DIR, f"{domain}.lock"), os.O_CREAT | os.O_RDWR, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue
+        _claimed.append((domain, fd))
+        return domain
+    raise RuntimeError(f"no free ROS domain id in 1..101 (all locked under {_LOCK_DIR})")
 
 
 class LaunchedGraph(Runner):
