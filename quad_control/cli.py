@@ -138,6 +138,9 @@ def build_parser():
                    help="record only these topics (relative to the namespace, or absolute; "
                         "repeat or comma-separate; default: all of the interface)")
     s.add_argument("--no-report", action="store_true", help="with --record: no report")
+    s.add_argument("--compose", action="store_true",
+                   help="lockstep: the four nodes in this one process, on one executor (same "
+                   "topics and results, faster; no per-node processes)")
     s.set_defaults(func=cmd_run)
 
     s = sub.add_parser("play", help="publish a bag with its recorded timing and QoS")

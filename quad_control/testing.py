@@ -85,7 +85,11 @@ class LaunchedGraph(Runner):
 @contextlib.contextmanager
 def launched_graph(scenario="paper", *, duration_s=None, namespace="/quad", mode="lockstep",
                    domain_id=None, **kw):
-    """Context manager: the four nodes + a listener, up; stopped (by PID) on exit."""
+    """Context manager: the four nodes + a listener, up; stopped (by PID) on exit.
+
+    The listener takes every topic of the contract, the 500 Hz ones too (``listen_all=True``;
+    pass ``listen_all=False`` for the launcher's faster results-only listener)."""
+    kw.setdefault("listen_all", True)
     g = LaunchedGraph(scenario, namespace=namespace, mode=mode, duration_s=duration_s,
                       domain_id=private_domain_id() if domain_id is None else domain_id, **kw)
     with g:
@@ -94,7 +98,10 @@ def launched_graph(scenario="paper", *, duration_s=None, namespace="/quad", mode
 
 def run_scenario(scenario="paper", *, duration_s=None, namespace="/quad", mode="lockstep",
                  domain_id=None, **kw) -> RunResult:
-    """Fly a scenario through the graph to its end and return the :class:`RunResult`."""
+    """Fly a scenario through the graph to its end and return the :class:`RunResult`.
+
+    As ``quad-sitl run``, the listener leaves out odom and wrench_cmd (the results come from
+    ``ground_truth/odom`` and ``wrench_applied``); pass ``listen_all=True`` to keep them."""
     r = Runner(scenario, namespace=namespace, mode=mode, duration_s=duration_s,
                domain_id=private_domain_id() if domain_id is None else domain_id, **kw)
     return r.run()

@@ -97,6 +97,7 @@ class QuadSimNode(Node):
         self.pub_odom = self.create_publisher(Odometry, q.ODOM, q.CONTROL_QOS)
         self.pub_clock = self.create_publisher(Clock, q.CLOCK, q.CLOCK_QOS) \
             if self.mode == "lockstep" else None
+        self.pub_truth = self.create_publisher(Odometry, q.GROUND_TRUTH, q.TELEMETRY_QOS)
         self.pub_applied = self.create_publisher(WrenchStamped, q.WRENCH_APPLIED, q.TELEMETRY_QOS)
         self.pub_mass = self.create_publisher(Float64, q.PAYLOAD_MASS, q.TELEMETRY_QOS)
         self.pub_inertia = self.create_publisher(InertiaStamped, q.PAYLOAD_INERTIA,
@@ -154,6 +155,10 @@ class QuadSimNode(Node):
             self._publish_telemetry(t_ns)
 
     def _publish_telemetry(self, t_ns):
+        x = self.ps.x  # the plant's exact state: what results are computed from
+        eta = x[6:9]
+        self.pub_truth.publish(self.w_odom.pack(
+            t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12]))
         mass = self.ps.mass_kg(self.veh)
         self.pub_mass.publish(float64_cdr(mass))
         ixx, iyy, izz, ixy, ixz, iyz = (float(v) for v in self.ps.inertia)
@@ -161,11 +166,16 @@ class QuadSimNode(Node):
         k = self.ps.payload_kg / mass if mass > 0 else 0.0
         self.pub_inertia.publish(self.w_inertia.pack(
             t_ns, mass, k * off[0], k * off[1], k * off[2], ixx, ixy, ixz, iyy, iyz, izz))
-        if self.applied is not None:
-            tq = self.applied.tau_nm
-            self.pub_applied.publish(self.w_applied.pack(
-                t_ns, 0.0, 0.0, float(self.applied.thrust_n), float(tq[0]), float(tq[1]),
-                float(tq[2])))
+        if self.mode != "lockstep" and self.applied is not None:
+            self._publish_applied(t_ns)
+
+    def _publish_applied(self, t_ns):
+        """wrench_applied stamped t: what acts on the plant from t on, the answer to the
+        wrench_cmd stamped t (lockstep: published as soon as that command is in)."""
+        tq = self.applied.tau_nm
+        self.pub_applied.publish(self.w_applied.pack(
+            t_ns, 0.0, 0.0, float(self.applied.thrust_n), float(tq[0]), float(tq[1]),
+            float(tq[2])))
 
     def _send_tick(self):
         self.waiting_ns = self.k * self.h_ns
@@ -231,6 +241,8 @@ class QuadSimNode(Node):
         self.cmd = (vals[0], vals[1:])
         self._advance()
         self.tick_wall = time.monotonic()
+        if t_ns % self.outer_ns == 0:
+            self._publish_applied(t_ns)  # the answer to the command stamped t_ns
         t_next = self.k * self.h_ns
         if t_next >= self.duration_ns:
             self.done = True

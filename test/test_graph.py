@@ -20,8 +20,9 @@ pytestmark = pytest.mark.graph
 
 @pytest.fixture(scope="module")
 def paper_graph():
-    """The tuned paper scenario, 120 s, through the four processes (module scope: run once)."""
-    res = run_scenario("paper")
+    """The tuned paper scenario, 120 s, through the four processes (module scope: run once);
+    the listener takes every topic, the 500 Hz ones too (``listen_all``)."""
+    res = run_scenario("paper", listen_all=True)
     assert res.exit_code == 0, res.reason
     return res
 
@@ -109,12 +110,15 @@ def test_graph_agrees_with_the_in_process_run(paper_graph, paper_inprocess):
 
 
 def test_two_lockstep_runs_give_identical_metrics():
-    a = run_scenario("paper", duration_s=35.0)
+    """...and the listener's fast path (results from ground_truth/odom and wrench_applied, no
+    500 Hz subscription: the default of ``quad-sitl run``) gives the same as the full one."""
+    a = run_scenario("paper", duration_s=35.0, listen_all=True)
     b = run_scenario("paper", duration_s=35.0)
+    assert "/quad/odom" in a.counts and "/quad/odom" not in b.counts
     assert a.exit_code == b.exit_code == 0
     same = {**b.results, "real_time_factor": a.results["real_time_factor"]}
     assert json.dumps(a.results, sort_keys=True) == json.dumps(same, sort_keys=True)  # NaN-safe
-    for col in ("x_m", "y_m", "z_m", "roll_rad", "thrust_n", "mass_est_kg"):
+    for col in ("x_m", "y_m", "z_m", "roll_rad", "thrust_n", "mass_est_kg", "tau_x_nm"):
         np.testing.assert_array_equal(a.data[col], b.data[col])
 
 

@@ -63,7 +63,7 @@ def run_composed(scenario_name=None, duration_s=None, *, namespace="/quad", doma
     duration = float(duration_s or sc.duration_s)
     end_ns = int(round(duration * 1e9))
     specs = graph_mod.node_specs(sc, scenario_path, "lockstep", duration,
-                                 expected_odom_subscribers=3, expected_clock_subscribers=5,
+                                 expected_odom_subscribers=2, expected_clock_subscribers=5,
                                  step_timeout_s=step_timeout_s)
     for s in specs:
         if s.name == "quad_sim_node":

@@ -18,12 +18,11 @@ from collections import defaultdict
 import numpy as np
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-from rosgraph_msgs.msg import Clock
 
 from quad_control.bag.reader import get_message_class as get_message
 from quad_control.core.frames import euler_from_quaternion
 from quad_control.ros import interface
-from quad_control.ros.convert import stamp_to_ns
+from quad_control.ros.convert import peek_stamp_ns, stamp_to_ns
 from quad_control.sim import EXTRA_COLUMNS, TRACE_COLUMNS
 
 
@@ -31,7 +30,12 @@ class Monitor(Node):
     """Raw subscriber to every contract topic in ``namespace``; counts and stores messages."""
 
     def __init__(self, namespace: str, topics=interface.TOPICS, store=True, sink=None,
-                 context=None, gate_topic=interface.ODOM):
+                 context=None, gate_topic=interface.CLOCK, high_rate=None):
+        """``high_rate``: also subscribe to the inner-loop-rate streams (interface.HIGH_RATE:
+        odom, wrench_cmd). Default: only with a ``sink`` (a recorder wants everything); the
+        results need only the outer-rate ``ground_truth/odom`` and ``wrench_applied``, and every
+        500 Hz reader costs the publisher on the lockstep critical path (docs/performance.md).
+        ``gate_topic`` is subscribed last, by :meth:`open_gate`."""
         super().__init__("quad_sitl_monitor", namespace=namespace, context=context)
         self.lock = threading.Lock()
         self.msgs = defaultdict(list)  # topic -> [(recv_ns, bytes)]
@@ -40,6 +44,7 @@ class Monitor(Node):
         self.qos = {}
         self.store = store
         self.sink = sink  # callable(topic, type, bytes, recv_ns) e.g. a bag writer
+        self.high_rate = sink is not None if high_rate is None else bool(high_rate)
         self.clock_ns = -1
         self.first_clock_wall = None
         self.clock_wall = None
@@ -49,11 +54,12 @@ class Monitor(Node):
             full = interface.resolve(namespace, name)
             self.types[full] = type_str
             self.qos[full] = qos
+            if name in interface.HIGH_RATE and not self.high_rate:
+                continue
             if name == gate_topic:
                 self._gate = (full, type_str, qos)
                 continue
             self._subscribe(full, type_str, qos)
-        self.create_subscription(Clock, interface.CLOCK, self._on_clock, interface.CLOCK_QOS)
 
     def _subscribe(self, full, type_str, qos):
         self._subs[full] = self.create_subscription(get_message(type_str), full,
@@ -65,15 +71,19 @@ class Monitor(Node):
                 if s.get_publisher_count() == 0 and t not in optional]
 
     def open_gate(self):
-        """Subscribe to the gate topic (odom) last: the simulator starts only once it counts
+        """Subscribe to the gate topic (/clock) last: the simulator starts only once it counts
         this subscriber, i.e. once every other topic of the listener is matched, so that
         nothing is published before the listener can hear it."""
         if self._gate is not None and self._gate[0] not in self._subs:
             self._subscribe(*self._gate)
 
     def _cb(self, topic, type_str):
+        is_clock = topic == interface.CLOCK
+
         def cb(data):
             now = time.time_ns()
+            if is_clock:
+                self._on_clock_ns(peek_stamp_ns(data))  # Clock starts with its Time, as a Header
             self.counts[topic] += 1
             if self.store:
                 self.msgs[topic].append((now, data))
@@ -81,8 +91,7 @@ class Monitor(Node):
                 self.sink(topic, type_str, data, now)
         return cb
 
-    def _on_clock(self, msg):
-        t = stamp_to_ns(msg.clock)
+    def _on_clock_ns(self, t):
         if t > self.clock_ns:
             self.clock_ns = t
             self.clock_wall = time.monotonic()
@@ -124,7 +133,14 @@ def build_trace(mon, namespace: str, outer_period_ns: int, end_ns: int):
     def eta(o):
         return euler_from_quaternion(o.w, o.x, o.y, o.z)
 
-    odom = _by_stamp(decoded(ns(q.ODOM)), lambda m: (
+    def _try(name):
+        try:
+            return decoded(ns(name))
+        except KeyError:  # a bag recorded without that topic
+            return []
+
+    # the plant's true state (ground_truth/odom, outer rate), else the vehicle's odom
+    odom = _by_stamp(_try(q.GROUND_TRUTH) or decoded(ns(q.ODOM)), lambda m: (
         (m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z),
         eta(m.pose.pose.orientation)))
     ref = _by_stamp(decoded(ns(q.REFERENCE)), lambda m: (
@@ -132,7 +148,8 @@ def build_trace(mon, namespace: str, outer_period_ns: int, end_ns: int):
         m.points[0].transforms[0].translation.z))
     att = _by_stamp(decoded(ns(q.ATTITUDE_SETPOINT)), lambda m: eta(m.quaternion))
     thr = _by_stamp(decoded(ns(q.THRUST_SETPOINT)), lambda m: m.vector.z)
-    wr = _by_stamp(decoded(ns(q.WRENCH_CMD)), lambda m: (
+    # torques commanded (wrench_cmd, inner rate) when it was heard, else applied (outer rate)
+    wr = _by_stamp(_try(q.WRENCH_CMD) or _try(q.WRENCH_APPLIED), lambda m: (
         m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z))
     mass = _by_stamp(decoded(ns(q.PAYLOAD_INERTIA)), lambda m: m.inertia.m)
     mhat = _by_stamp(decoded(ns(q.INERTIA_ESTIMATE)), lambda m: m.inertia.m)

@@ -52,8 +52,8 @@ class RunResult:
 
 
 #: stamped topics the results table is built from (their last tick must be in before stopping)
-_RESULT_TOPICS = (interface.ODOM, interface.REFERENCE, interface.ATTITUDE_SETPOINT,
-                  interface.THRUST_SETPOINT, interface.WRENCH_CMD, interface.INERTIA_ESTIMATE,
+_RESULT_TOPICS = (interface.GROUND_TRUTH, interface.REFERENCE, interface.ATTITUDE_SETPOINT,
+                  interface.THRUST_SETPOINT, interface.WRENCH_APPLIED, interface.INERTIA_ESTIMATE,
                   interface.PAYLOAD_INERTIA, interface.ESO_DISTURBANCE,
                   interface.SLIDING_SURFACE, interface.FORCE_DISTURBANCE_ESTIMATE)
 
@@ -70,7 +70,12 @@ class Runner:
 
     def __init__(self, scenario_name=None, *, namespace="/quad", domain_id=None,
                  mode="lockstep", duration_s=None, workdir=None, progress=None,
-                 step_timeout_s=10.0, start_timeout_s=60.0, sink=None, vehicle=None):
+                 step_timeout_s=10.0, start_timeout_s=60.0, sink=None, vehicle=None,
+                 listen_all=None):
+        """``listen_all``: the listener also takes the 500 Hz streams (odom, wrench_cmd); default:
+        only when recording (``sink``). Off, the results are the same (they come from
+        ``ground_truth/odom`` and ``wrench_applied``) and the graph runs faster."""
+        self.listen_all = listen_all
         self.scenario_path = str(scenario_mod.resolve(scenario_name).resolve())
         self.sc = scenario_mod.load(self.scenario_path)
         self.namespace = "/" + namespace.strip("/")
@@ -78,10 +83,11 @@ class Runner:
         self.duration_s = float(duration_s or self.sc.duration_s)
         self.progress = progress
         self.start_timeout_s = start_timeout_s
-        # listeners on odom: ASMC, ADRC, monitor; on /clock: trajectory_node's own subscription,
-        # the monitor's, and the sim-time TimeSource of each of the three controller-side nodes
+        # listeners on odom: ASMC, ADRC (and the monitor when it records, not waited for); on
+        # /clock: trajectory_node's own subscription, the monitor's (its gate, subscribed last:
+        # Monitor.open_gate) and the sim-time TimeSource of each of the three controller nodes
         specs = graph_mod.node_specs(self.sc, self.scenario_path, mode, self.duration_s,
-                                     expected_odom_subscribers=3,
+                                     expected_odom_subscribers=2,
                                      expected_clock_subscribers=5 if mode == "lockstep" else 0,
                                      step_timeout_s=step_timeout_s, vehicle=vehicle)
         self.graph = graph_mod.Graph(specs, namespace=self.namespace, domain_id=domain_id,
@@ -103,7 +109,8 @@ class Runner:
         self._ctx = rclpy.context.Context()
         rclpy.init(context=self._ctx, domain_id=self.graph.domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
-        self.monitor = monitor_mod.Monitor(self.namespace, sink=self.sink, context=self._ctx)
+        self.monitor = monitor_mod.Monitor(self.namespace, sink=self.sink, context=self._ctx,
+                                           high_rate=self.listen_all)
         self._executor = make_executor(context=self._ctx)
         self._executor.add_node(self.monitor)
         self._done = threading.Event()
@@ -275,6 +282,8 @@ def main_run(args) -> int:
     domain = args.domain_id
     if domain is None and os.environ.get("ROS_DOMAIN_ID"):
         domain = int(os.environ["ROS_DOMAIN_ID"])
+    if getattr(args, "compose", False):
+        return _main_composed(args, domain)
     runner = Runner(args.scenario, namespace=args.namespace, domain_id=domain, mode=args.mode,
                     duration_s=args.duration, workdir=args.workdir)
     recorder = _make_recorder(runner, args)
@@ -306,6 +315,33 @@ def main_run(args) -> int:
         write_outputs(res.results, res.data, runner.sc, args, "node graph")
     if recorder is not None and not getattr(args, "no_report", False):
         _report_bag(recorder.path, args.mode)
+    return 0
+
+
+def _main_composed(args, domain) -> int:
+    """``quad-sitl run --compose``: quad_control.launch.compose, same outputs as the graph."""
+    from quad_control.cli import _progress_printer, write_outputs
+    from quad_control.launch.compose import run_composed
+
+    if args.mode != "lockstep" or args.record is not None:
+        print("quad-sitl run: error: --compose runs lockstep only, without --record",
+              file=sys.stderr)
+        return 2
+    sc = scenario_mod.load(scenario_mod.resolve(args.scenario))
+    dur = float(args.duration or sc.duration_s)
+    print(f"quad-sitl run: {sc.name}, lockstep, composed in one process, namespace "
+          f"{args.namespace}", flush=True)
+    res = run_composed(args.scenario, duration_s=dur, namespace=args.namespace,
+                       domain_id=domain, progress=None if args.quiet else
+                       _progress_printer(dur, label="composed"))
+    if res.exit_code != 0:
+        print(f"quad-sitl run: {res.reason}", file=sys.stderr)
+        return res.exit_code
+    print(f"{res.reason}: {res.sim_s:.1f} s simulated in {res.wall_s:.1f} s "
+          f"({res.real_time_factor:.1f}x real time); node exit codes {res.exit_codes}")
+    if res.results is None:
+        return 1
+    write_outputs(res.results, res.data, sc, args, "composed graph")
     return 0
 
 

@@ -14,6 +14,7 @@ BODY_FRAME = "base_link"  #: FLU (REP 103)
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
 ODOM = "odom"
+GROUND_TRUTH = "ground_truth/odom"
 REFERENCE = "reference"
 ATTITUDE_SETPOINT = "attitude_setpoint"
 THRUST_SETPOINT = "thrust_setpoint"
@@ -52,6 +53,7 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
 TOPICS = (
     (CLOCK, "rosgraph_msgs/msg/Clock", CLOCK_QOS),
     (ODOM, "nav_msgs/msg/Odometry", CONTROL_QOS),
+    (GROUND_TRUTH, "nav_msgs/msg/Odometry", TELEMETRY_QOS),
     (REFERENCE, "trajectory_msgs/msg/MultiDOFJointTrajectory", CONTROL_QOS),
     (ATTITUDE_SETPOINT, "geometry_msgs/msg/QuaternionStamped", CONTROL_QOS),
     (THRUST_SETPOINT, "geometry_msgs/msg/Vector3Stamped", CONTROL_QOS),
@@ -69,6 +71,11 @@ TOPICS = (
     (RATE_SETPOINT, "geometry_msgs/msg/Vector3Stamped", TELEMETRY_QOS),
     (DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", TELEMETRY_QOS),
 )
+
+
+#: The inner-loop-rate streams: what a listener that only computes results leaves out (it takes
+#: the state from GROUND_TRUTH and the torques from WRENCH_APPLIED, both at the outer rate).
+HIGH_RATE = (ODOM, WRENCH_CMD)
 
 
 def resolve(namespace: str, name: str) -> str:
