@@ -31,10 +31,11 @@ class Monitor(Node):
 
     def __init__(self, namespace: str, topics=interface.TOPICS, store=True, sink=None,
                  context=None, gate_topic=interface.CLOCK, high_rate=None):
-        """``high_rate``: also subscribe to the inner-loop-rate streams (interface.HIGH_RATE:
-        odom, wrench_cmd). Default: only with a ``sink`` (a recorder wants everything); the
-        results need only the outer-rate ``ground_truth/odom`` and ``wrench_applied``, and every
-        500 Hz reader costs the publisher on the lockstep critical path (docs/performance.md).
+        """``high_rate``: subscribe to every topic in ``topics``, the inner-loop-rate streams
+        (interface.HIGH_RATE: odom, wrench_cmd) too. Default: only with a ``sink`` (a recorder
+        wants everything); else only to interface.RESULTS — the results need the outer-rate
+        ``ground_truth/odom`` and ``wrench_applied``, not the 500 Hz streams, and every reader
+        costs its publisher on the lockstep critical path (docs/performance.md).
         ``gate_topic`` is subscribed last, by :meth:`open_gate`."""
         super().__init__("quad_sitl_monitor", namespace=namespace, context=context)
         self.lock = threading.Lock()
@@ -54,8 +55,8 @@ class Monitor(Node):
             full = interface.resolve(namespace, name)
             self.types[full] = type_str
             self.qos[full] = qos
-            if name in interface.HIGH_RATE and not self.high_rate:
-                continue
+            if not self.high_rate and name not in interface.RESULTS:
+                continue  # results-only: no 500 Hz stream, no duplicate or unused telemetry
             if name == gate_topic:
                 self._gate = (full, type_str, qos)
                 continue

@@ -76,6 +76,11 @@ TOPICS = (
 #: The inner-loop-rate streams: what a listener that only computes results leaves out (it takes
 #: the state from GROUND_TRUTH and the torques from WRENCH_APPLIED, both at the outer rate).
 HIGH_RATE = (ODOM, WRENCH_CMD)
+#: What the launcher's results and plots are built from (quad_control.launch.monitor.build_trace,
+#: event_times), plus the global topics: all a results-only listener subscribes to.
+RESULTS = (CLOCK, DIAGNOSTICS, GROUND_TRUTH, REFERENCE, ATTITUDE_SETPOINT, THRUST_SETPOINT,
+           WRENCH_APPLIED, INERTIA_ESTIMATE, PAYLOAD_INERTIA, PAYLOAD_EVENT, SLIDING_SURFACE,
+           FORCE_DISTURBANCE_ESTIMATE, ESO_DISTURBANCE)
 
 
 def resolve(namespace: str, name: str) -> str:
