@@ -28,9 +28,16 @@ setup(
         "console_scripts": [
             "quad-sitl = quad_control.cli:main",
             "quad_sim_node = quad_sim_node.node:main",
+            "mujoco_sim_node = quad_sim_node.mujoco_node:main",
             "trajectory_node = quad_control.nodes.trajectory_node:main",
             "asmc_position_node = quad_control.nodes.asmc_position_node:main",
             "adrc_attitude_node = quad_control.nodes.adrc_attitude_node:main",
+        ],
+        # vehicles for `quad-sitl run --vehicle NAME` (quad_control/launch/vehicles.py); a bridge
+        # package registers its own in this group
+        "quad_control.vehicles": [
+            "sim = quad_sim_node.node:main",
+            "mujoco = quad_sim_node.mujoco_node:main",
         ],
     },
 )

@@ -1,6 +1,7 @@
 """The ``quad-sitl`` command line (also ``python -m quad_control``).
 
-Subcommands: sim, sweep, run (``--record`` a bag), play, report, replay-check (docs/bags.md).
+Subcommands: sim, sweep, run (``--record`` a bag, ``--vehicle``), vehicle (the vehicle process
+alone), check-vehicle, play, report, replay-check (docs/bags.md).
 Exit codes: 0 success, 1 a run failed (a node died, a check did not pass), 2 bad input
 (scenario, parameter, bag) with one line naming the problem.
 """
@@ -138,7 +139,38 @@ def build_parser():
                    help="record only these topics (relative to the namespace, or absolute; "
                         "repeat or comma-separate; default: all of the interface)")
     s.add_argument("--no-report", action="store_true", help="with --record: no report")
+    s.add_argument("--vehicle", default=None, metavar="NAME",
+                   help="the vehicle process: sim (default), mujoco, an entry point of "
+                        "'quad_control.vehicles', or an executable (docs/interfaces.md)")
     s.set_defaults(func=cmd_run)
+
+    s = sub.add_parser("vehicle", help="start only the vehicle process (for check-vehicle or "
+                                       "your own controller); Ctrl-C stops it")
+    s.add_argument("scenario", nargs="?", default="check",
+                   help="scenario of the vehicle (default: check, calm air)")
+    s.add_argument("--vehicle", default=None, metavar="NAME", help="as for run (default sim)")
+    s.add_argument("--namespace", default="/quad")
+    s.add_argument("--domain-id", type=int, default=None,
+                   help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a random private one)")
+    s.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    s.add_argument("--duration", type=float, default=None, help="stop after SECONDS")
+    s.add_argument("--workdir", default=None)
+    s.set_defaults(func=cmd_vehicle)
+
+    s = sub.add_parser("check-vehicle",
+                       help="conformance check of a running vehicle against the vehicle-bridge "
+                            "contract: PASS/FAIL per item, exit 1 on any FAIL")
+    s.add_argument("--namespace", default="/quad")
+    s.add_argument("--domain-id", type=int, default=None,
+                   help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else 0)")
+    s.add_argument("--scenario", default=None,
+                   help="mass, inertia and rates to expect when the vehicle does not publish "
+                        "them (default: check, the paper's vehicle with 3 kg)")
+    s.add_argument("--rate-hz", type=float, default=None,
+                   help="configured odometry rate (default: the scenario's inner rate)")
+    s.add_argument("--timeout", type=float, default=60.0,
+                   help="give up after SECONDS of wall time (default 60)")
+    s.set_defaults(func=cmd_check_vehicle)
 
     s = sub.add_parser("play", help="publish a bag with its recorded timing and QoS")
     s.add_argument("bag", help="bag folder (holds metadata.yaml)")
@@ -193,6 +225,18 @@ def cmd_run(args):
     from quad_control.launch.run import main_run
 
     return main_run(args)
+
+
+def cmd_vehicle(args):
+    from quad_control.vehicle_check import main_vehicle
+
+    return main_vehicle(args)
+
+
+def cmd_check_vehicle(args):
+    from quad_control.vehicle_check import main_check
+
+    return main_check(args)
 
 
 def cmd_play(args):

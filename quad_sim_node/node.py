@@ -81,6 +81,7 @@ class QuadSimNode(Node):
         self.events = [(int(round(e.t_s * r.physics_hz)), e) for e in sc.events]
         self.ev_i = 0
         self.ps = plant.initial_state(self.veh, sc.payload.initial_kg, sc.payload.offset_b_m)
+        self.physics = self.make_physics()
         self.k = 0
         self.cmd = (0.0, (0.0, 0.0, 0.0))
         self.applied = None
@@ -120,10 +121,16 @@ class QuadSimNode(Node):
             f"{self.duration_ns * 1e-9:g} s")
 
     # ---------------------------------------------------------------- physics
+    def make_physics(self):
+        """The physics backend: ``step(state, thrust, tau, dt, vehicle, disturbances)`` and
+        ``change_payload(state, vehicle, delta_kg, offset)`` over PlantState. Default: our RK4
+        plant; ``quad_sim_node.mujoco_node`` returns MuJoCo's (quad_sim_node.core.mujoco_plant)."""
+        return plant
+
     def _apply_events(self):
         while self.ev_i < len(self.events) and self.events[self.ev_i][0] <= self.k:
             ev = self.events[self.ev_i][1]
-            self.ps = plant.change_payload(self.ps, self.veh, ev.delta_kg, ev.offset_b_m)
+            self.ps = self.physics.change_payload(self.ps, self.veh, ev.delta_kg, ev.offset_b_m)
             self.ev_i += 1
             m = self.ps.mass_kg(self.veh)
             what = "pick-up" if ev.delta_kg > 0 else "release"
@@ -134,7 +141,7 @@ class QuadSimNode(Node):
     def _advance(self):
         thrust, tau = self.cmd
         for _ in range(self.div_in):
-            self.ps, self.applied = plant.step(self.ps, thrust, tau, self.h_s, self.veh,
+            self.ps, self.applied = self.physics.step(self.ps, thrust, tau, self.h_s, self.veh,
                                                self.sc.disturbances)
             self.k += 1
             self._apply_events()  # events due at the new step, before anything sees it

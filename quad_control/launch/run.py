@@ -78,6 +78,10 @@ class Runner:
         self.duration_s = float(duration_s or self.sc.duration_s)
         self.progress = progress
         self.start_timeout_s = start_timeout_s
+        if vehicle is None or isinstance(vehicle, str):  # a --vehicle name (None: our sim)
+            from quad_control.launch import vehicles
+
+            vehicle = vehicles.resolve(vehicle)
         # listeners on odom: ASMC, ADRC, monitor; on /clock: trajectory_node's own subscription,
         # the monitor's, and the sim-time TimeSource of each of the three controller-side nodes
         specs = graph_mod.node_specs(self.sc, self.scenario_path, mode, self.duration_s,
@@ -276,10 +280,12 @@ def main_run(args) -> int:
     if domain is None and os.environ.get("ROS_DOMAIN_ID"):
         domain = int(os.environ["ROS_DOMAIN_ID"])
     runner = Runner(args.scenario, namespace=args.namespace, domain_id=domain, mode=args.mode,
-                    duration_s=args.duration, workdir=args.workdir)
+                    duration_s=args.duration, workdir=args.workdir,
+                    vehicle=getattr(args, "vehicle", None))
     recorder = _make_recorder(runner, args)
     dur = runner.duration_s
-    print(f"quad-sitl run: {runner.sc.name}, {args.mode}, namespace {runner.namespace}, "
+    print(f"quad-sitl run: {runner.sc.name}, {args.mode}, vehicle "
+          f"{getattr(args, 'vehicle', None) or 'sim'}, namespace {runner.namespace}, "
           f"ROS_DOMAIN_ID={runner.graph.domain_id}, logs in {runner.graph.workdir}",
           flush=True)
     if recorder is not None:
