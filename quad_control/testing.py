@@ -18,6 +18,18 @@ the launcher's own API, and works the same on a full ROS install. Use it in your
         assert res.exit_code == 0
         assert res.results["steady_state"]["max_abs_error_m"]["x"] < 0.01
 
+The vehicle is ``vehicle=`` (``"sim"``, ``"mujoco"``, a registered entry point or an
+executable, as ``quad-sitl run --vehicle``): ``run_scenario("paper", vehicle="mujoco")``.
+
+A bridge to your own vehicle gets the conformance check of the vehicle-bridge contract in its CI
+with the ``vehicle_check`` fixture (import it into your conftest.py)::
+
+    from quad_control.testing import vehicle_check  # noqa: F401 - a pytest fixture
+
+    def test_my_bridge_conforms(vehicle_check):
+        report = vehicle_check("my_bridge")      # started alone, checked, stopped
+        assert report.passed, report.format()
+
 Every graph gets its own ROS_DOMAIN_ID (:func:`private_domain_id`) and discovery stays on
 localhost, so that two test runs never hear each other; every process is ended by its PID.
 """
@@ -98,3 +110,35 @@ def run_scenario(scenario="paper", *, duration_s=None, namespace="/quad", mode="
     r = Runner(scenario, namespace=namespace, mode=mode, duration_s=duration_s,
                domain_id=private_domain_id() if domain_id is None else domain_id, **kw)
     return r.run()
+
+
+def check_vehicle(vehicle="sim", scenario="check", *, namespace="/quad", mode="lockstep",
+                  env=None, timeout_s=120.0):
+    """Start ``vehicle`` alone in a private domain, run ``check-vehicle`` against it, stop it;
+    returns the :class:`quad_control.vehicle_check.Report` (``.passed``, ``.item(name)``,
+    ``.format()``). ``env`` adds environment variables for the vehicle process."""
+    from quad_control import vehicle_check as vc
+
+    g = vc.vehicle_alone_graph(vehicle, scenario, namespace=namespace,
+                               domain_id=private_domain_id(), mode=mode, env=env)
+    with g:
+        rep = vc.check(g.namespace, domain_id=g.domain_id, scenario=scenario,
+                       timeout_s=timeout_s, label=f"vehicle {vehicle}, {mode}")
+        dead = g.dead()
+        if dead:
+            p, rc = dead[0]
+            rep.add("vehicle process alive", False, f"exited with code {rc}:\n{p.tail()}")
+    return rep
+
+
+try:
+    import pytest as _pytest
+except ImportError:  # pragma: no cover - only the fixture needs pytest
+    _pytest = None
+
+if _pytest is not None:
+    @_pytest.fixture
+    def vehicle_check():
+        """A pytest fixture: ``vehicle_check(vehicle, scenario="check", mode=..., env=...)``
+        runs :func:`check_vehicle` (each call a vehicle started and stopped by PID)."""
+        return check_vehicle

@@ -47,7 +47,7 @@ _XML = """
     <flag contact="disable"/>
   </option>
   <worldbody>
-    <body name="quad">
+    <body name="quad" simple="false">
       <freejoint name="root"/>
       <inertial pos="0 0 0" mass="{m}" diaginertia="{ixx} {iyy} {izz}"/>
     </body>
@@ -142,16 +142,6 @@ class MujocoPlant:
         mx = tq[0] + dt_b[0] - q * h
         my = tq[1] + dt_b[1] + p * h
         mz = tq[2] + dt_b[2]
-        off = state.payload_offset_b_m
-        if off[0] != 0.0 or off[1] != 0.0 or off[2] != 0.0:
-            k = state.payload_kg * vehicle.gravity_m_s2
-            rx, ry, rz = k * off[0], k * off[1], k * off[2]
-            st, sf = math.sin(eta[1]), math.sin(eta[0])
-            ct, cf = math.cos(eta[1]), math.cos(eta[0])
-            gx, gy, gz = st, -sf * ct, -cf * ct
-            mx += ry * gz - rz * gy
-            my += rz * gx - rx * gz
-            mz += rx * gy - ry * gx
         # the body-fixed wrench is held in the world frame over the step (xfrc_applied): rotate
         # it with the attitude predicted at mid-step, which makes the hold error second order
         w0, w1, w2 = dynamics.euler_rate_matrix(eta)
@@ -159,6 +149,16 @@ class MujocoPlant:
         eta_mid = (eta[0] + hh * (w0[0] * p + w0[1] * q + w0[2] * r),
                    eta[1] + hh * (w1[0] * p + w1[1] * q + w1[2] * r),
                    eta[2] + hh * (w2[0] * p + w2[1] * q + w2[2] * r))
+        off = state.payload_offset_b_m
+        if off[0] != 0.0 or off[1] != 0.0 or off[2] != 0.0:
+            k = state.payload_kg * vehicle.gravity_m_s2
+            rx, ry, rz = k * off[0], k * off[1], k * off[2]
+            st, sf = math.sin(eta_mid[1]), math.sin(eta_mid[0])
+            ct, cf = math.cos(eta_mid[1]), math.cos(eta_mid[0])
+            gx, gy, gz = st, -sf * ct, -cf * ct
+            mx += ry * gz - rz * gy
+            my += rz * gx - rx * gz
+            mz += rx * gy - ry * gx
         r0, r1, r2 = dynamics.rotation_matrix(eta_mid)
         thrust = float(applied.thrust_n)
         fd = disturbances.force_w_n(t_mid)

@@ -1,0 +1,70 @@
+"""The vehicle-bridge conformance kit (quad-sitl check-vehicle) against real vehicle processes:
+our sim and the MuJoCo vehicle pass; a deliberately broken vehicle fails with a named item."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from quad_control.testing import check_vehicle, private_domain_id, vehicle_check  # noqa: F401
+
+pytestmark = pytest.mark.graph
+
+BROKEN = str(Path(__file__).with_name("broken_vehicle.py"))
+
+
+@pytest.mark.parametrize("vehicle", ["sim", "mujoco"])
+def test_our_vehicles_pass(vehicle_check, vehicle):  # noqa: F811 - the fixture
+    rep = vehicle_check(vehicle)
+    print(rep.format())
+    assert rep.passed, rep.format()
+    names = [i.name for i in rep.items]
+    for name in ("odom type", "frames", "odom rate", "stamps increasing",
+                 "thrust step (+z body force: accelerates up)", "torque step yaw (+tau_z: +r)"):
+        assert name in names
+    # lockstep: the stamps are sim time on the configured tick, exactly
+    assert "2.000 ms" in rep.item("odom rate").detail
+
+
+def test_sim_passes_in_realtime():
+    rep = check_vehicle("sim", mode="realtime")
+    print(rep.format())
+    assert rep.passed, rep.format()
+    assert rep.item("/clock type").optional  # a realtime vehicle publishes no /clock
+
+
+def test_wrong_frame_fails_the_frames_item():
+    rep = check_vehicle(BROKEN, env={"BROKEN_VEHICLE": "frame"})
+    print(rep.format())
+    assert not rep.passed
+    assert rep.failed() == ["frames"]
+    assert "'map'/'base_link'" in rep.item("frames").detail
+
+
+def test_thrust_sign_flip_fails_the_response_items():
+    rep = check_vehicle(BROKEN, env={"BROKEN_VEHICLE": "thrust_sign"})
+    print(rep.format())
+    assert set(rep.failed()) == {"hover (thrust m g: holds)",
+                                 "thrust step (+z body force: accelerates up)"}
+    assert rep.item("frames").ok and rep.item("gravity (no thrust: falls at g, z up)").ok
+
+
+def test_cli_exit_codes_and_report():
+    """quad-sitl vehicle + quad-sitl check-vehicle as a user runs them: exit 0 and PASS lines;
+    against an empty domain: exit 1 with a FAIL naming odometry."""
+    from quad_control import vehicle_check as vc
+
+    domain = private_domain_id()
+    g = vc.vehicle_alone_graph("sim", "check", domain_id=domain)
+    with g:
+        out = subprocess.run([sys.executable, "-m", "quad_control.cli", "check-vehicle",
+                              "--domain-id", str(domain)], capture_output=True, text=True,
+                             timeout=180)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "check-vehicle: PASS" in out.stdout and "FAIL" not in out.stdout
+    empty = subprocess.run([sys.executable, "-m", "quad_control.cli", "check-vehicle",
+                            "--domain-id", str(private_domain_id()), "--timeout", "3"],
+                           capture_output=True, text=True, timeout=60)
+    assert empty.returncode == 1
+    assert "FAIL  odom received" in empty.stdout
