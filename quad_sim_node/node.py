@@ -149,15 +149,16 @@ class QuadSimNode(Node):
             self.saturated_steps += 1
 
     # ---------------------------------------------------------------- output
-    def _publish_tick(self, t_ns: int):
-        """odom first (the ADRC and the ASMC wait for it), then /clock and telemetry."""
+    def _publish_tick(self, t_ns: int, telemetry=None):
+        """odom first (the ADRC and the ASMC wait for it), then /clock and telemetry (on outer
+        ticks: ``t_ns`` on the outer grid, unless ``telemetry`` says)."""
         x = self.ps.x
         eta = x[6:9]
         self.pub_odom.publish(self.w_odom.pack(
             t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12]))
         if self.pub_clock is not None and (t_ns % self.clock_ns == 0 or self.done):
             self.pub_clock.publish(clock_cdr(t_ns))
-        if t_ns % self.outer_ns == 0:
+        if (t_ns % self.outer_ns == 0) if telemetry is None else telemetry:
             self._publish_telemetry(t_ns)
 
     def _publish_telemetry(self, t_ns):
@@ -258,10 +259,11 @@ class QuadSimNode(Node):
             return
         if self.started:  # armed by the first wrench; until then the vehicle rests, reported
             self._advance()
-        now_ns = self.get_clock().now().nanoseconds
-        self._publish_tick(now_ns - now_ns % self.outer_ns if self.k % (self.outer_ns //
-                                                                       self.h_ns) == 0
-                           else now_ns)
+        # stamped with the wall clock as it is (rounding the outer ticks down to the outer grid,
+        # as before, put their stamps up to one outer period before the previous odometry's:
+        # found by check-vehicle's "stamps increasing")
+        self._publish_tick(self.get_clock().now().nanoseconds,
+                           telemetry=self.k % (self.outer_ns // self.h_ns) == 0)
         if self.k * self.h_ns >= self.duration_ns:
             self.done = True
             self.get_logger().info("scenario finished")
