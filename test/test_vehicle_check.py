@@ -95,3 +95,11 @@ def test_paper_scenario_on_the_mujoco_vehicle():
     gap = max(float(np.max(np.abs(res.data[f"{a}_m"] - tr[f"{a}_m"]))) for a in "xyz")
     print(f"max |MuJoCo graph - RK4 in-process| position: {gap:.2e} m")
     assert gap < 2e-3
+
+
+def test_bridge_template_passes_in_realtime():
+    """The minimal bridge of docs/interfaces.md (a NED/FRD vehicle behind it) keeps the
+    contract: frames, rates, stamps, latency, the wrench moves it the right way."""
+    rep = check_vehicle("template", mode="realtime")
+    print(rep.format())
+    assert rep.passed, rep.format()

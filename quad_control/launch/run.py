@@ -78,10 +78,13 @@ class Runner:
         self.duration_s = float(duration_s or self.sc.duration_s)
         self.progress = progress
         self.start_timeout_s = start_timeout_s
-        if vehicle is None or isinstance(vehicle, str):  # a --vehicle name (None: our sim)
-            from quad_control.launch import vehicles
+        from quad_control.launch import vehicles
 
+        if vehicle is None or isinstance(vehicle, str):  # a --vehicle name (None: our sim)
             vehicle = vehicles.resolve(vehicle)
+        #: vehicle-side topics not waited for at start (a bridge may not publish them)
+        self.vehicle_optional = tuple(interface.resolve(self.namespace, n)
+                                      for n in vehicles.optional_topics(vehicle))
         # listeners on odom: ASMC, ADRC, monitor; on /clock: trajectory_node's own subscription,
         # the monitor's, and the sim-time TimeSource of each of the three controller-side nodes
         specs = graph_mod.node_specs(self.sc, self.scenario_path, mode, self.duration_s,
@@ -125,7 +128,7 @@ class Runner:
         # The listener must hear every publisher before the simulator starts (volatile topics:
         # what is published before a match is lost to that reader).
         optional = (interface.DIAGNOSTICS,) + ((interface.CLOCK,) if self.mode != "lockstep"
-                                                else ())
+                                                else ()) + self.vehicle_optional
         ok = self.wait_until(lambda: not self.monitor.unmatched(optional), self.start_timeout_s)
         if not ok:
             self.__exit__(None, None, None)

@@ -2,8 +2,9 @@
 
 ``NAME`` is, in this order:
 
-1. a built-in vehicle: ``sim`` (our RK4 plant, ``quad_sim_node.node``, the default) or ``mujoco``
-   (the same node with MuJoCo physics, ``quad_sim_node.mujoco_node``);
+1. a built-in vehicle: ``sim`` (our RK4 plant, ``quad_sim_node.node``, the default), ``mujoco``
+   (the same node with MuJoCo physics, ``quad_sim_node.mujoco_node``) or ``template`` (the
+   minimal bridge of docs/interfaces.md, ``quad_control.nodes.bridge_template``; realtime);
 2. an entry point of the group ``quad_control.vehicles`` of any installed distribution, e.g. in
    your setup.py ``entry_points={"quad_control.vehicles": ["px4 = my_bridge.node:main"]}``; the
    process runs ``main()`` of that module (``module:function``) or the module itself
@@ -32,7 +33,18 @@ ENTRY_POINT_GROUP = "quad_control.vehicles"
 BUILTIN = {
     "sim": "quad_sim_node.node",
     "mujoco": "quad_sim_node.mujoco_node",
+    "template": "quad_control.nodes.bridge_template",  # the minimal bridge (realtime only)
 }
+#: vehicles that publish every vehicle-side topic of the contract (the simulators); for any
+#: other vehicle the launcher does not wait for the optional ones (:data:`OPTIONAL_TOPICS`)
+FULL = ("quad_sim_node.node", "quad_sim_node.mujoco_node")
+#: vehicle-side topics a bridge may leave out (docs/interfaces.md, "Vehicle bridge")
+OPTIONAL_TOPICS = ("/clock", "wrench_applied", "payload/mass", "payload/inertia", "payload/event")
+
+
+def optional_topics(spec: NodeSpec) -> tuple:
+    """The vehicle-side topics the launcher must not wait for with this vehicle."""
+    return () if spec.module in FULL and spec.argv is None else OPTIONAL_TOPICS
 
 
 def _entry_points():

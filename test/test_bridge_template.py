@@ -1,0 +1,41 @@
+"""The bridge template's NED/FRD <-> ENU/FLU conversions (docs/interfaces.md, "Vehicle bridge")."""
+
+import math
+
+import numpy as np
+
+from quad_control.core.frames import body_to_world, quaternion_from_euler
+from quad_control.nodes import bridge_template as bt
+
+
+def _mat(q):
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def test_vectors():
+    assert bt.ned_to_enu((1.0, 2.0, 3.0)) == (2.0, 1.0, -3.0)  # north 1, east 2, down 3
+    assert bt.frd_to_flu((1.0, 2.0, 3.0)) == (1.0, -2.0, -3.0)
+
+
+def test_attitude_round_trip_and_meaning():
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        eta = rng.uniform([-1.0, -1.0, -math.pi], [1.0, 1.0, math.pi])
+        q_enu_flu = quaternion_from_euler(*eta)
+        q_ned_frd = bt.q_flu_enu_to_frd_ned(q_enu_flu)
+        back = bt.q_frd_ned_to_flu_enu(q_ned_frd)
+        assert abs(abs(np.dot(back, q_enu_flu)) - 1.0) < 1e-12  # same rotation (sign free)
+        # a body vector means the same physical direction in both conventions
+        v_flu = rng.normal(size=3)
+        world_enu = np.array(body_to_world(eta, v_flu))
+        world_ned = _mat(q_ned_frd) @ np.array(bt.flu_to_frd(v_flu))
+        assert np.allclose(bt.ned_to_enu(world_ned), world_enu, atol=1e-12)
+
+
+def test_level_north_facing_vehicle():
+    """ENU yaw 90 deg (nose north) is NED yaw 0, and level stays level."""
+    q_ned = bt.q_flu_enu_to_frd_ned(quaternion_from_euler(0.0, 0.0, math.pi / 2))
+    assert np.allclose(np.abs(q_ned), (1.0, 0.0, 0.0, 0.0), atol=1e-12)
