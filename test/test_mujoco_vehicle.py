@@ -102,6 +102,23 @@ def test_vehicle_registry():
     assert spec.argv[-1] == __file__ and spec.name == vehicles.VEHICLE_NODE
     with pytest.raises(ParamError, match="--vehicle nope: not a known vehicle"):
         vehicles.resolve("nope")
+    assert vehicles.optional_topics(vehicles.resolve("mujoco")) == ()
+    assert "payload/mass" in vehicles.optional_topics(vehicles.resolve("template"))
+
+
+def test_vehicle_entry_points(monkeypatch):
+    """A distribution's ``quad_control.vehicles`` entry point: module:function runs main()."""
+    from importlib.metadata import EntryPoint
+
+    eps = {"px4": EntryPoint("px4", "my_bridge.node:main", vehicles.ENTRY_POINT_GROUP),
+           "bare": EntryPoint("bare", "my_bridge.bare", vehicles.ENTRY_POINT_GROUP)}
+    monkeypatch.setattr(vehicles, "_entry_points", lambda: eps)
+    spec = vehicles.resolve("px4")
+    assert spec.argv[1:] == ["-c", "import sys; from my_bridge.node import main as m; "
+                                   "sys.exit(m())"]
+    assert vehicles.resolve("bare").module == "my_bridge.bare"
+    assert vehicles.resolve("bare").argv is None
+    assert "px4" in vehicles.known()
 
 
 def _samples(sc_name, flip_thrust=False, frame="world"):
