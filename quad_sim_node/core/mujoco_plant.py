@@ -25,8 +25,11 @@ thrust T along body z, the commanded (or saturated) torques, the disturbance for
 torque (body) at the step's midpoint, the gyroscopic rotor moment −ω × (0, 0, J_r Ω_r), and for a
 payload off the centre the moment of its weight. What differs from our plant, by design of the
 engine: ``xfrc_applied`` is held fixed in the world frame over a step, while our RK4 holds the
-body-frame wrench and re-evaluates the state-dependent moments at each stage; both errors are
-O(ω·dt) per step (measured in ``test/test_mujoco_vehicle.py``).
+body-frame wrench and re-evaluates the state-dependent moments (rotor moment, payload weight)
+and the disturbances at each stage. The body-fixed parts are therefore rotated to the world with
+the attitude predicted at mid-step, η + W(η)ω·dt/2 (measured: this took the open-loop difference
+from 14 mm to 0.9 mm over 3 s at 1 kHz); what remains is first order in dt and halves with it
+(``test/test_mujoco_vehicle.py``).
 """
 
 from __future__ import annotations
