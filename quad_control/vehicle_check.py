@@ -212,6 +212,21 @@ def analyse(rep: Report, samples, *, rate_hz, mass_kg, inertia, g, realtime, mas
                 f"{(uniq[-1].t_ns - t0) * 1e-9:.3f} s of the {PROGRAMME[-1][2]:g} s programme "
                 "(does the vehicle take wrench_cmd?)")
         return
+    # every window needs odometry over most of it: a vehicle that stalls (realtime: a gap in
+    # its stamps) cannot be judged on its response, and says so
+    thin = []
+    for name, a, b, _, _ in PROGRAMME:
+        n = len(window(uniq, t0, name))
+        want = (b - a - SKIP_S) * rate_hz
+        if n < 0.5 * want:
+            thin.append(f"{name} {n}/{want:.0f}")
+    gap = max((b.t_ns - a.t_ns for a, b in zip(uniq, uniq[1:])), default=0) * 1e-9
+    rep.add("odom continuity", not thin,
+            f"largest stamp gap {gap * 1e3:.1f} ms" + ("" if not thin else
+            "; too few messages in the programme's windows (received/expected): "
+            + ", ".join(thin)))
+    if thin:
+        return
     a_ff = accel_w(uniq, t0, "free_fall")
     rep.add("gravity (no thrust: falls at g, z up)",
             abs(a_ff[2] + g) <= G_TOL * g and math.hypot(a_ff[0], a_ff[1]) <= G_TOL * g,

@@ -175,3 +175,15 @@ def test_analysis_rejects_wrong_rate_and_nan():
     vc.analyse(rep, bad, rate_hz=500, mass_kg=m, inertia=inertia, g=g, realtime=False,
                mass_source="test")
     assert "finite values" in rep.failed()
+
+
+def test_analysis_names_a_stalled_vehicle():
+    """A 60 ms gap in the odometry (a stalled realtime vehicle) inside the yaw windows: the
+    response cannot be judged, and `odom continuity` says where."""
+    s, m, inertia, g = _samples("check")
+    stalled = [x for x in s if not (1.22e9 < x.t_ns < 1.28e9)]
+    rep = vc.Report("offline")
+    vc.analyse(rep, stalled, rate_hz=500, mass_kg=m, inertia=inertia, g=g, realtime=False,
+               mass_source="test")
+    assert rep.failed() == ["odom continuity"]
+    assert "yaw+" in rep.item("odom continuity").detail

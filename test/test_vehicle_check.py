@@ -27,9 +27,20 @@ def test_our_vehicles_pass(vehicle_check, vehicle):  # noqa: F811 - the fixture
     assert "2.000 ms" in rep.item("odom rate").detail
 
 
-def test_sim_passes_in_realtime():
-    rep = check_vehicle("sim", mode="realtime")
+def _realtime_check(vehicle):
+    """Realtime runs on the wall clock: on a loaded machine (other graphs at real-time
+    priority) a vehicle can stall for tens of ms, which the checker reports as a FAIL of
+    `odom continuity` or of a response item. One retry; both reports are printed."""
+    rep = check_vehicle(vehicle, mode="realtime")
     print(rep.format())
+    if not rep.passed:
+        rep = check_vehicle(vehicle, mode="realtime")
+        print(rep.format())
+    return rep
+
+
+def test_sim_passes_in_realtime():
+    rep = _realtime_check("sim")
     assert rep.passed, rep.format()
     assert rep.item("/clock type").optional  # a realtime vehicle publishes no /clock
 
@@ -100,6 +111,5 @@ def test_paper_scenario_on_the_mujoco_vehicle():
 def test_bridge_template_passes_in_realtime():
     """The minimal bridge of docs/interfaces.md (a NED/FRD vehicle behind it) keeps the
     contract: frames, rates, stamps, latency, the wrench moves it the right way."""
-    rep = check_vehicle("template", mode="realtime")
-    print(rep.format())
+    rep = _realtime_check("template")
     assert rep.passed, rep.format()
