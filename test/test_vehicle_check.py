@@ -14,9 +14,9 @@ pytestmark = pytest.mark.graph
 BROKEN = str(Path(__file__).with_name("broken_vehicle.py"))
 
 
-@pytest.mark.parametrize("vehicle", ["sim", "mujoco"])
-def test_our_vehicles_pass(vehicle_check, vehicle):  # noqa: F811 - the fixture
-    rep = vehicle_check(vehicle)
+@pytest.mark.parametrize("vehicle,namespace", [("sim", "/quad"), ("mujoco", "/uav2")])
+def test_our_vehicles_pass(vehicle_check, vehicle, namespace):  # noqa: F811 - the fixture
+    rep = vehicle_check(vehicle, namespace=namespace)
     print(rep.format())
     assert rep.passed, rep.format()
     names = [i.name for i in rep.items]
@@ -25,6 +25,7 @@ def test_our_vehicles_pass(vehicle_check, vehicle):  # noqa: F811 - the fixture
         assert name in names
     # lockstep: the stamps are sim time on the configured tick, exactly
     assert "2.000 ms" in rep.item("odom rate").detail
+    assert f"{namespace}/odom" in rep.item("odom type").detail
 
 
 def _realtime_check(vehicle):
