@@ -46,8 +46,12 @@ def test_sim_passes_in_realtime():
     assert rep.item("/clock type").optional  # a realtime vehicle publishes no /clock
 
 
-def test_wrong_frame_fails_the_frames_item():
-    rep = check_vehicle(BROKEN, env={"BROKEN_VEHICLE": "frame"})
+def test_wrong_frame_fails_the_frames_item(tmp_path):
+    """Started as an arbitrary executable (a shell script), as --vehicle PATH allows."""
+    exe = tmp_path / "my_vehicle"
+    exe.write_text(f'#!/bin/sh\nexec "{sys.executable}" "{BROKEN}" "$@"\n')
+    exe.chmod(0o755)
+    rep = check_vehicle(str(exe), env={"BROKEN_VEHICLE": "frame"})
     print(rep.format())
     assert not rep.passed
     assert rep.failed() == ["frames"]
