@@ -81,6 +81,7 @@ class QuadSimNode(Node):
         self.events = [(int(round(e.t_s * r.physics_hz)), e) for e in sc.events]
         self.ev_i = 0
         self.ps = plant.initial_state(self.veh, sc.payload.initial_kg, sc.payload.offset_b_m)
+        self.physics = self.make_physics()
         self.k = 0
         self.cmd = (0.0, (0.0, 0.0, 0.0))
         self.applied = None
@@ -121,10 +122,16 @@ class QuadSimNode(Node):
             f"{self.duration_ns * 1e-9:g} s")
 
     # ---------------------------------------------------------------- physics
+    def make_physics(self):
+        """The physics backend: ``step(state, thrust, tau, dt, vehicle, disturbances)`` and
+        ``change_payload(state, vehicle, delta_kg, offset)`` over PlantState. Default: our RK4
+        plant; ``quad_sim_node.mujoco_node`` returns MuJoCo's (quad_sim_node.core.mujoco_plant)."""
+        return plant
+
     def _apply_events(self):
         while self.ev_i < len(self.events) and self.events[self.ev_i][0] <= self.k:
             ev = self.events[self.ev_i][1]
-            self.ps = plant.change_payload(self.ps, self.veh, ev.delta_kg, ev.offset_b_m)
+            self.ps = self.physics.change_payload(self.ps, self.veh, ev.delta_kg, ev.offset_b_m)
             self.ev_i += 1
             m = self.ps.mass_kg(self.veh)
             what = "pick-up" if ev.delta_kg > 0 else "release"
@@ -135,23 +142,24 @@ class QuadSimNode(Node):
     def _advance(self):
         thrust, tau = self.cmd
         for _ in range(self.div_in):
-            self.ps, self.applied = plant.step(self.ps, thrust, tau, self.h_s, self.veh,
-                                               self.sc.disturbances)
+            self.ps, self.applied = self.physics.step(self.ps, thrust, tau, self.h_s, self.veh,
+                                                      self.sc.disturbances)
             self.k += 1
             self._apply_events()  # events due at the new step, before anything sees it
         if self.applied.saturated:
             self.saturated_steps += 1
 
     # ---------------------------------------------------------------- output
-    def _publish_tick(self, t_ns: int):
-        """odom first (the ADRC and the ASMC wait for it), then /clock and telemetry."""
+    def _publish_tick(self, t_ns: int, telemetry=None):
+        """odom first (the ADRC and the ASMC wait for it), then /clock and telemetry (on outer
+        ticks: ``t_ns`` on the outer grid, unless ``telemetry`` says)."""
         x = self.ps.x
         eta = x[6:9]
         self.pub_odom.publish(self.w_odom.pack(
             t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12]))
         if self.pub_clock is not None and (t_ns % self.clock_ns == 0 or self.done):
             self.pub_clock.publish(clock_cdr(t_ns))
-        if t_ns % self.outer_ns == 0:
+        if (t_ns % self.outer_ns == 0) if telemetry is None else telemetry:
             self._publish_telemetry(t_ns)
 
     def _publish_telemetry(self, t_ns):
@@ -263,10 +271,11 @@ class QuadSimNode(Node):
             return
         if self.started:  # armed by the first wrench; until then the vehicle rests, reported
             self._advance()
-        now_ns = self.get_clock().now().nanoseconds
-        self._publish_tick(now_ns - now_ns % self.outer_ns if self.k % (self.outer_ns //
-                                                                       self.h_ns) == 0
-                           else now_ns)
+        # stamped with the wall clock as it is (rounding the outer ticks down to the outer grid,
+        # as before, put their stamps up to one outer period before the previous odometry's:
+        # found by check-vehicle's "stamps increasing")
+        self._publish_tick(self.get_clock().now().nanoseconds,
+                           telemetry=self.k % (self.outer_ns // self.h_ns) == 0)
         if self.k * self.h_ns >= self.duration_ns:
             self.done = True
             self.get_logger().info("scenario finished")

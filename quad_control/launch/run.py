@@ -83,6 +83,15 @@ class Runner:
         self.duration_s = float(duration_s or self.sc.duration_s)
         self.progress = progress
         self.start_timeout_s = start_timeout_s
+        from quad_control.launch import vehicles
+
+        if vehicle is None or isinstance(vehicle, str):  # a --vehicle name (None: our sim)
+            vehicle = vehicles.resolve(vehicle)
+        #: vehicle-side topics not waited for at start (a bridge may not publish them)
+        self.vehicle_optional = tuple(interface.resolve(self.namespace, n)
+                                      for n in vehicles.optional_topics(vehicle))
+        if self.vehicle_optional and self.listen_all is None:
+            self.listen_all = True  # no ground_truth/odom from a bridge: results from odom
         # listeners on odom: ASMC, ADRC (and the monitor when it records, not waited for); on
         # /clock: trajectory_node's own subscription, the monitor's (its gate, subscribed last:
         # Monitor.open_gate) and the sim-time TimeSource of each of the three controller nodes
@@ -128,7 +137,7 @@ class Runner:
         # The listener must hear every publisher before the simulator starts (volatile topics:
         # what is published before a match is lost to that reader).
         optional = (interface.DIAGNOSTICS,) + ((interface.CLOCK,) if self.mode != "lockstep"
-                                                else ())
+                                                else ()) + self.vehicle_optional
         ok = self.wait_until(lambda: not self.monitor.unmatched(optional), self.start_timeout_s)
         if not ok:
             self.__exit__(None, None, None)
@@ -233,7 +242,10 @@ class Runner:
 
         outer_ns = 1_000_000_000 // self.sc.rates.outer_hz
         last = end_ns - outer_ns if end_ns % outer_ns == 0 else end_ns - end_ns % outer_ns
-        names = [interface.resolve(self.namespace, n) for n in _RESULT_TOPICS]
+        swap = {interface.GROUND_TRUTH: interface.ODOM, interface.WRENCH_APPLIED:
+                interface.WRENCH_CMD} if self.monitor.high_rate else {}  # a bridge has these
+        topics = [swap.get(n, n) for n in _RESULT_TOPICS]
+        names = [interface.resolve(self.namespace, n) for n in topics]
 
         def have_all():
             for n in names:
@@ -285,10 +297,12 @@ def main_run(args) -> int:
     if getattr(args, "compose", False):
         return _main_composed(args, domain)
     runner = Runner(args.scenario, namespace=args.namespace, domain_id=domain, mode=args.mode,
-                    duration_s=args.duration, workdir=args.workdir)
+                    duration_s=args.duration, workdir=args.workdir,
+                    vehicle=getattr(args, "vehicle", None))
     recorder = _make_recorder(runner, args)
     dur = runner.duration_s
-    print(f"quad-sitl run: {runner.sc.name}, {args.mode}, namespace {runner.namespace}, "
+    print(f"quad-sitl run: {runner.sc.name}, {args.mode}, vehicle "
+          f"{getattr(args, 'vehicle', None) or 'sim'}, namespace {runner.namespace}, "
           f"ROS_DOMAIN_ID={runner.graph.domain_id}, logs in {runner.graph.workdir}",
           flush=True)
     if recorder is not None:
