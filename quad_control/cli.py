@@ -128,6 +128,10 @@ def build_parser():
     s.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     s.add_argument("--duration", type=float, default=None, help="stop after SECONDS")
     s.add_argument("--workdir", default=None, help="where params.yaml and node logs go")
+    s.add_argument("--nodes", default="all", metavar="WHICH",
+                   help="start only part of the graph: vehicle, controllers, or node names "
+                        "(comma-separated); the rest runs elsewhere, e.g. on another host in "
+                        "realtime mode (default: all)")
     s.add_argument("--json", help="write the results as JSON")
     s.add_argument("--plot", help="write the overview figure as PNG")
     s.add_argument("--quiet", action="store_true")

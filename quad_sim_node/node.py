@@ -33,6 +33,7 @@ from quad_control.ros.convert import (
     float64_cdr,
     read_wrench,
 )
+from quad_control.ros.loss import StreamLoss
 from quad_control.ros.params import declare_simple
 from quad_control.ros.runtime import NodeExit, main_for
 from quad_sim_node.core import plant
@@ -92,9 +93,15 @@ class QuadSimNode(Node):
         self.rejected = 0
         self.saturated_steps = 0
         self.t0_wall = time.monotonic()
+        # realtime: the stamp grid, and the wrench_cmd answers missed (quad_control.ros.loss)
+        self.rt_t0_ns = None
+        self.rt_tick = None
+        self.skipped_ticks = 0
+        self.wrench_loss = StreamLoss("wrench_cmd", self.inner_ns)
         # --- publishers
         q = interface
-        self.pub_odom = self.create_publisher(Odometry, q.ODOM, q.CONTROL_QOS)
+        cq = q.control_qos(self.mode)  # lockstep: reliable, deep; realtime: best effort, 1
+        self.pub_odom = self.create_publisher(Odometry, q.ODOM, cq)
         self.pub_clock = self.create_publisher(Clock, q.CLOCK, q.CLOCK_QOS) \
             if self.mode == "lockstep" else None
         self.pub_applied = self.create_publisher(WrenchStamped, q.WRENCH_APPLIED, q.TELEMETRY_QOS)
@@ -105,7 +112,7 @@ class QuadSimNode(Node):
         self.diag = diagnostics.Diagnostics(self)
         # --- subscriptions
         # raw: messages in and out are CDR bytes (quad_control.ros.convert, "CDR fast path")
-        self.create_subscription(WrenchStamped, q.WRENCH_CMD, self.on_wrench, q.CONTROL_QOS,
+        self.create_subscription(WrenchStamped, q.WRENCH_CMD, self.on_wrench, cq,
                                  raw=True)
         self.w_odom = OdometryWriter(q.WORLD_FRAME, q.BODY_FRAME)
         self.w_applied = StampedWriter(q.BODY_FRAME, 6)
@@ -113,6 +120,10 @@ class QuadSimNode(Node):
         if self.mode == "lockstep":
             self.watchdog = self.create_timer(0.02, self.on_watchdog)
         else:
+            # start the tick timer on an outer-tick boundary of the wall clock, so that its
+            # ticks fall on the stamp grid of _realtime_stamp (late by their latency, never early)
+            now = time.time_ns()
+            time.sleep(((self.outer_ns - now % self.outer_ns) % self.outer_ns) * 1e-9)
             self.timer = self.create_timer(self.inner_ns * 1e-9, self.on_realtime_tick)
         self._apply_events()
         self.get_logger().info(
@@ -223,6 +234,7 @@ class QuadSimNode(Node):
                                    throttle_duration_sec=1.0)
             return
         if self.mode == "realtime":
+            self.wrench_loss.update(t_ns)
             self.cmd = (vals[0], vals[1:])
             self.started = True
             return
@@ -246,15 +258,35 @@ class QuadSimNode(Node):
                           mass_kg=self.ps.mass_kg(self.veh))
 
     # ---------------------------------------------------------------- realtime
+    def _realtime_stamp(self, now_ns: int) -> int:
+        """The tick's time on the inner-rate grid t0 + n/inner_hz (t0 an outer tick; the timer
+        fires on that grid, late by its latency): stamps step by exactly one period, outer ticks
+        are multiples of 1/outer_hz, and a tick the timer skipped (a callback more than a period
+        late) leaves a gap that the controllers count as a missed odometry message; the vehicle
+        counts it too (``skipped_ticks``)."""
+        if self.rt_t0_ns is None:
+            self.rt_t0_ns = now_ns - now_ns % self.outer_ns
+        n = (now_ns - self.rt_t0_ns) // self.inner_ns
+        last = self.rt_tick
+        if last is not None:
+            if n <= last:
+                n = last + 1  # a late tick then an early one: keep the stamps unique
+            else:
+                self.skipped_ticks += n - last - 1
+        self.rt_tick = n
+        return self.rt_t0_ns + n * self.inner_ns
+
     def on_realtime_tick(self):
         if self.done:
             return
         if self.started:  # armed by the first wrench; until then the vehicle rests, reported
             self._advance()
-        now_ns = self.get_clock().now().nanoseconds
-        self._publish_tick(now_ns - now_ns % self.outer_ns if self.k % (self.outer_ns //
-                                                                       self.h_ns) == 0
-                           else now_ns)
+        self._publish_tick(self._realtime_stamp(self.get_clock().now().nanoseconds))
+        if self.rt_tick % 500 == 0:
+            self.diag.set(diagnostics.OK, "running" if self.started else "waiting for wrench_cmd",
+                          sim_time_s=self.k * self.h_s, rejected_wrench=self.rejected,
+                          saturated_ticks=self.saturated_steps, skipped_ticks=self.skipped_ticks,
+                          mass_kg=self.ps.mass_kg(self.veh), **self.wrench_loss.values())
         if self.k * self.h_ns >= self.duration_ns:
             self.done = True
             self.get_logger().info("scenario finished")

@@ -197,6 +197,31 @@ def node_specs(sc: scenario_mod.Scenario, scenario_path: str, mode: str, duratio
     return [sim, traj, asmc, adrc]
 
 
+#: ``quad-sitl run --nodes``: the vehicle side of the graph (the first spec of
+#: :func:`node_specs`, whichever vehicle it is) and the controller side, which may run on two
+#: hosts in realtime mode (README, "Realtime across two hosts"); or node names, comma-separated.
+NODE_GROUPS = ("all", "vehicle", "controllers")
+
+
+def select_nodes(specs, which: str = "all") -> list:
+    """The specs ``which`` names: ``all``, ``vehicle``, ``controllers`` or ``name1,name2``;
+    ValueError naming what is unknown."""
+    which = (which or "all").strip()
+    if which == "all":
+        return list(specs)
+    if which == "vehicle":
+        return list(specs[:1])
+    if which == "controllers":
+        return list(specs[1:])
+    names = [n.strip() for n in which.split(",") if n.strip()]
+    known = [s.name for s in specs]
+    bad = [n for n in names if n not in known]
+    if bad or not names:
+        raise ValueError(f"--nodes {which!r}: unknown node {', '.join(bad) or '(none)'}; "
+                         f"use {', '.join(NODE_GROUPS)} or names from {', '.join(known)}")
+    return [s for s in specs if s.name in names]
+
+
 def params_yaml(specs, namespace: str) -> str:
     ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
     doc = {f"{ns}/{s.name}": {"ros__parameters": s.params} for s in specs}

@@ -28,6 +28,7 @@ from quad_control import scenario as scenario_mod
 from quad_control.core import metrics
 from quad_control.launch import graph as graph_mod
 from quad_control.launch import monitor as monitor_mod
+from quad_control.launch import realtime_stats
 from quad_control.ros import interface
 from quad_control.ros.runtime import make_executor, spin
 
@@ -45,6 +46,7 @@ class RunResult:
     workdir: str = ""
     event_times: list = field(default_factory=list)
     monitor: object = None  #: the listener, with every message received (``decoded(topic)``)
+    realtime: dict | None = None  #: realtime mode: quad_control.launch.realtime_stats.compute
 
     @property
     def real_time_factor(self):
@@ -70,7 +72,8 @@ class Runner:
 
     def __init__(self, scenario_name=None, *, namespace="/quad", domain_id=None,
                  mode="lockstep", duration_s=None, workdir=None, progress=None,
-                 step_timeout_s=10.0, start_timeout_s=60.0, sink=None, vehicle=None):
+                 step_timeout_s=10.0, start_timeout_s=60.0, sink=None, vehicle=None,
+                 nodes="all"):
         self.scenario_path = str(scenario_mod.resolve(scenario_name).resolve())
         self.sc = scenario_mod.load(self.scenario_path)
         self.namespace = "/" + namespace.strip("/")
@@ -84,6 +87,9 @@ class Runner:
                                      expected_odom_subscribers=3,
                                      expected_clock_subscribers=5 if mode == "lockstep" else 0,
                                      step_timeout_s=step_timeout_s, vehicle=vehicle)
+        # --nodes: this host's part of the graph; the listener still hears every topic
+        self.nodes = nodes
+        specs = graph_mod.select_nodes(specs, nodes)
         self.graph = graph_mod.Graph(specs, namespace=self.namespace, domain_id=domain_id,
                                      workdir=workdir)
         self.sink = sink
@@ -103,7 +109,8 @@ class Runner:
         self._ctx = rclpy.context.Context()
         rclpy.init(context=self._ctx, domain_id=self.graph.domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
-        self.monitor = monitor_mod.Monitor(self.namespace, sink=self.sink, context=self._ctx)
+        self.monitor = monitor_mod.Monitor(self.namespace, topics=interface.topics(self.mode),
+                                           sink=self.sink, context=self._ctx)
         self._executor = make_executor(context=self._ctx)
         self._executor.add_node(self.monitor)
         self._done = threading.Event()
@@ -128,6 +135,10 @@ class Runner:
             raise GraphDied(f"publishers not matched after {self.start_timeout_s:g} s: "
                             f"{', '.join(self.monitor.unmatched(optional))}")
         self._calls.put(self.monitor.open_gate)
+        if self.mode == "realtime":
+            # realtime: the flight's duration counts from here, when every topic is matched
+            # (discovery across a lossy link can take seconds; docs/interfaces.md)
+            self._t_start = time.monotonic()
         return self
 
     def __exit__(self, *exc):
@@ -179,7 +190,8 @@ class Runner:
                 break
             if self.mode == "realtime" and time.monotonic() - t_start >= self.duration_s:
                 break
-            if mon.first_clock_wall is None and time.monotonic() - t_start > self.start_timeout_s:
+            if (self.mode == "lockstep" and mon.first_clock_wall is None
+                    and time.monotonic() - t_start > self.start_timeout_s):
                 reason, code = f"no /clock after {self.start_timeout_s:g} s: graph did not start", 1
                 break
             now = time.monotonic()
@@ -217,6 +229,8 @@ class Runner:
                                               settle_band=mp.settle_band,
                                               real_time_factor=res.real_time_factor)
             res.data, res.event_times = data, evs
+        elif self.mode == "realtime":
+            res.realtime = realtime_stats.compute(mon, self.namespace)
         return res
 
     def _settle_listener(self, end_ns, timeout_s=30.0):
@@ -275,8 +289,13 @@ def main_run(args) -> int:
     domain = args.domain_id
     if domain is None and os.environ.get("ROS_DOMAIN_ID"):
         domain = int(os.environ["ROS_DOMAIN_ID"])
-    runner = Runner(args.scenario, namespace=args.namespace, domain_id=domain, mode=args.mode,
-                    duration_s=args.duration, workdir=args.workdir)
+    try:
+        runner = Runner(args.scenario, namespace=args.namespace, domain_id=domain,
+                        mode=args.mode, duration_s=args.duration, workdir=args.workdir,
+                        nodes=getattr(args, "nodes", "all"))
+    except ValueError as exc:
+        print(f"quad-sitl: error: {exc}", file=sys.stderr)
+        return 2
     recorder = _make_recorder(runner, args)
     dur = runner.duration_s
     print(f"quad-sitl run: {runner.sc.name}, {args.mode}, namespace {runner.namespace}, "
@@ -304,9 +323,23 @@ def main_run(args) -> int:
           f"({res.real_time_factor:.1f}x real time); node exit codes {res.exit_codes}")
     if res.results is not None:
         write_outputs(res.results, res.data, runner.sc, args, "node graph")
+    if res.realtime is not None:
+        _write_realtime(res.realtime, runner, args)
     if recorder is not None and not getattr(args, "no_report", False):
         _report_bag(recorder.path, args.mode)
     return 0
+
+
+def _write_realtime(rt: dict, runner: Runner, args):
+    """The realtime table on stdout, and ``--json`` (no lockstep table in realtime mode)."""
+    print(realtime_stats.format_table(rt, f"{runner.sc.name}, realtime, nodes {runner.nodes}"))
+    if getattr(args, "json", None):
+        import json
+
+        with open(args.json, "w") as f:
+            json.dump({"scenario": runner.sc.name, "mode": "realtime", "nodes": runner.nodes,
+                       **rt}, f, indent=2, allow_nan=True)
+        print(f"wrote {args.json}")
 
 
 # -- --record ----------------------------------------------------------------------------------

@@ -29,6 +29,7 @@ from quad_control.ros.convert import (
     read_quaternion,
     read_vector3,
 )
+from quad_control.ros.loss import StreamLoss
 from quad_control.ros.params import declare_dataclass, declare_simple, validating_callback
 from quad_control.ros.runtime import main_for
 
@@ -51,16 +52,17 @@ class AdrcAttitudeNode(Node):
         self.ctl = adrc.Adrc(self.params, self.dt_s)
         validating_callback(self, adrc.AdrcParams, "", lambda: self.params, self._set_params)
         q = interface
-        self.pub_wrench = self.create_publisher(WrenchStamped, q.WRENCH_CMD, q.CONTROL_QOS)
+        cq = q.control_qos(self.mode)  # lockstep: reliable, deep; realtime: best effort, 1
+        self.pub_wrench = self.create_publisher(WrenchStamped, q.WRENCH_CMD, cq)
         self.pub_eso = self.create_publisher(Vector3Stamped, q.ESO_DISTURBANCE, q.TELEMETRY_QOS)
         self.pub_rate = self.create_publisher(Vector3Stamped, q.RATE_SETPOINT, q.TELEMETRY_QOS)
         self.diag = diagnostics.Diagnostics(self)
         # raw: messages in and out are CDR bytes (quad_control.ros.convert, "CDR fast path")
-        self.create_subscription(Odometry, q.ODOM, self.on_odom, q.CONTROL_QOS, raw=True)
+        self.create_subscription(Odometry, q.ODOM, self.on_odom, cq, raw=True)
         self.create_subscription(QuaternionStamped, q.ATTITUDE_SETPOINT, self.on_attitude,
-                                 q.CONTROL_QOS, raw=True)
+                                 cq, raw=True)
         self.create_subscription(Vector3Stamped, q.THRUST_SETPOINT, self.on_thrust,
-                                 q.CONTROL_QOS, raw=True)
+                                 cq, raw=True)
         self.att = {}  # stamp_ns -> (roll, pitch, yaw)
         self.thr = {}  # stamp_ns -> thrust N
         self.latest_sp = None  # (t_ns, eta_d, thrust)
@@ -74,6 +76,12 @@ class AdrcAttitudeNode(Node):
         self.w_vec = StampedWriter(q.BODY_FRAME, 3)
         self.last_wrench = None  # the bytes of the last answer, for a re-sent tick
         self.diag.set(diagnostics.OK, "waiting for odom and setpoints")
+        # odometry messages missed (stamp gaps) and the age of the last, on /diagnostics
+        self.odom_loss = StreamLoss("odom", int(round(1e9 / rate)))
+        self.create_timer(0.5, self._diag_loss)
+
+    def _diag_loss(self):
+        self.diag.set(self.diag.level, self.diag.message, **self.odom_loss.values())
 
     def _set_params(self, p):
         self.params = p
@@ -120,6 +128,7 @@ class AdrcAttitudeNode(Node):
             eta = quaternion_euler_wxyz(*quat)
         except (struct.error, ValueError) as exc:
             return self._reject("odom", str(exc))
+        self.odom_loss.update(t_ns)
         if self.mode == "lockstep" and t_ns == self.last_t_ns:
             self.pub_wrench.publish(self.last_wrench)  # a re-sent tick: same answer, no 2nd step
             return

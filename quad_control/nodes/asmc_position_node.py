@@ -51,8 +51,9 @@ class AsmcPositionNode(Node):
         self.state = asmc.initial_state(self.params)
         validating_callback(self, asmc.AsmcParams, "", lambda: self.params, self._set_params)
         q = interface
-        self.pub_att = self.create_publisher(QuaternionStamped, q.ATTITUDE_SETPOINT, q.CONTROL_QOS)
-        self.pub_thr = self.create_publisher(Vector3Stamped, q.THRUST_SETPOINT, q.CONTROL_QOS)
+        cq = q.control_qos(self.mode)  # lockstep: reliable, deep; realtime: best effort, 1
+        self.pub_att = self.create_publisher(QuaternionStamped, q.ATTITUDE_SETPOINT, cq)
+        self.pub_thr = self.create_publisher(Vector3Stamped, q.THRUST_SETPOINT, cq)
         self.pub_mass = self.create_publisher(Float64, q.MASS_ESTIMATE, q.TELEMETRY_QOS)
         self.pub_inertia = self.create_publisher(InertiaStamped, q.INERTIA_ESTIMATE,
                                                  q.TELEMETRY_QOS)
@@ -63,9 +64,9 @@ class AsmcPositionNode(Node):
         self.diag = diagnostics.Diagnostics(self)
         # raw: messages in and out are CDR bytes (quad_control.ros.convert, "CDR fast path");
         # the odometry stamp is peeked first, and only outer-tick odometry is decoded
-        self.create_subscription(Odometry, q.ODOM, self.on_odom_raw, q.CONTROL_QOS, raw=True)
+        self.create_subscription(Odometry, q.ODOM, self.on_odom_raw, cq, raw=True)
         self.create_subscription(MultiDOFJointTrajectory, q.REFERENCE, self.on_reference,
-                                 q.CONTROL_QOS, raw=True)
+                                 cq, raw=True)
         self.refs = {}  # stamp_ns -> Reference (lockstep)
         self.latest_ref = None
         self.latest_odom = None

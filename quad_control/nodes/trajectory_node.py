@@ -43,7 +43,7 @@ class TrajectoryNode(Node):
         self.last_clock_ns = -1
         self.t_start_ns = None  # realtime: the trajectory's t = 0
         self.pub = self.create_publisher(MultiDOFJointTrajectory, interface.REFERENCE,
-                                         interface.CONTROL_QOS)
+                                         interface.control_qos(self.mode))
         # published as CDR bytes (quad_control.ros.convert, "CDR fast path")
         self.writer = ReferenceWriter(interface.WORLD_FRAME, interface.BODY_FRAME)
         self.diag = diagnostics.Diagnostics(self)

@@ -6,6 +6,8 @@ Names are relative (resolved in the vehicle's namespace, default /quad) except /
 
 from __future__ import annotations
 
+import os
+
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 WORLD_FRAME = "world"  #: ENU (REP 103)
@@ -47,6 +49,36 @@ EVENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
+#: The same streams in realtime mode: best effort, keep last 1. A realtime loop wants the latest
+#: sample, not every one: a reliable reader holds back everything after a lost packet until the
+#: writer's next heartbeat brings the repair (measured across a lossy link: stalls of ~1-3 s,
+#: README "Realtime across two hosts"); a best-effort reader just takes the next sample, 2 ms
+#: later at 500 Hz. A lost odom or wrench costs one inner tick, counted on /diagnostics.
+REALTIME_CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                                  reliability=ReliabilityPolicy.BEST_EFFORT,
+                                  durability=DurabilityPolicy.VOLATILE)
+#: What a recorder (the launcher's listener) subscribes the realtime control streams with: best
+#: effort (a reliable reader does not match a best-effort writer), a deep queue so that a busy
+#: listener does not overwrite what it has not read.
+REALTIME_LISTENER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
+                                   reliability=ReliabilityPolicy.BEST_EFFORT,
+                                   durability=DurabilityPolicy.VOLATILE)
+#: Topics whose QoS depends on the mode (:func:`control_qos`).
+CONTROL_STREAMS = (ODOM, REFERENCE, ATTITUDE_SETPOINT, THRUST_SETPOINT, WRENCH_CMD)
+
+
+def realtime_reliable() -> bool:
+    """``QUAD_REALTIME_QOS=reliable``: realtime streams keep the lockstep profile (reliable, keep
+    last 5000). A measurement switch, to show what the default costs; not for flying."""
+    return os.environ.get("QUAD_REALTIME_QOS", "").strip().lower() == "reliable"
+
+
+def control_qos(mode: str) -> QoSProfile:
+    """QoS of the control streams (:data:`CONTROL_STREAMS`) for a node in ``mode``: lockstep
+    reliable and deep (nothing may be lost), realtime best effort, keep last 1."""
+    if mode == "lockstep" or realtime_reliable():
+        return CONTROL_QOS
+    return REALTIME_CONTROL_QOS
 
 #: (relative name, type string, QoS) of every topic of the contract, for tools and tests.
 TOPICS = (
@@ -69,6 +101,14 @@ TOPICS = (
     (RATE_SETPOINT, "geometry_msgs/msg/Vector3Stamped", TELEMETRY_QOS),
     (DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", TELEMETRY_QOS),
 )
+
+
+def topics(mode: str = "lockstep"):
+    """:data:`TOPICS` with the QoS a listener (recorder) uses in ``mode``."""
+    if mode == "lockstep" or realtime_reliable():
+        return TOPICS
+    return tuple((n, t, REALTIME_LISTENER_QOS if n in CONTROL_STREAMS else q)
+                 for n, t, q in TOPICS)
 
 
 def resolve(namespace: str, name: str) -> str:
