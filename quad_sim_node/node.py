@@ -273,6 +273,8 @@ class QuadSimNode(Node):
                 n = last + 1  # a late tick then an early one: keep the stamps unique
             else:
                 self.skipped_ticks += n - last - 1
+                for k in range(last + 1, n):  # no odometry for these: no answer is missing
+                    self.wrench_loss.excuse(self.rt_t0_ns + k * self.inner_ns)
         self.rt_tick = n
         return self.rt_t0_ns + n * self.inner_ns
 

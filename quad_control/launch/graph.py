@@ -74,9 +74,15 @@ RT_NODES = ("quad_sim_node", "adrc_attitude_node", "asmc_position_node")
 RT_PRIORITY = 10
 
 
-def rt_priority(name: str) -> int:
+#: In realtime mode the trajectory node is on the critical path too: the ASMC flies the latest
+#: reference it has, and at normal priority, on a machine whose CPUs real-time tasks keep busy,
+#: it got the CPU only when the kernel throttled them (measured: reference gaps of 0.3-0.85 s).
+RT_NODES_REALTIME = RT_NODES + ("trajectory_node",)
+
+
+def rt_priority(name: str, mode: str | None = None) -> int:
     """The SCHED_FIFO priority the launcher gives node ``name`` (0: normal scheduling)."""
-    if name not in RT_NODES:
+    if name not in (RT_NODES_REALTIME if mode == "realtime" else RT_NODES):
         return 0
     text = os.environ.get("QUAD_RT_PRIORITY", "").strip().lower()
     if text in ("0", "off", "no", "false"):
@@ -130,11 +136,11 @@ def restore_threads(saved: dict):
             pass
 
 
-def _child_setup(name):
+def _child_setup(name, mode=None):
     """preexec_fn of a node: PR_SET_PDEATHSIG, and real-time priority for the critical path;
     a node not in :data:`RT_NODES` gets normal scheduling even though the launching thread may
     be real-time by then (:meth:`Graph.start`)."""
-    prio = rt_priority(name)
+    prio = rt_priority(name, mode)
 
     def setup():
         _pdeathsig()
@@ -262,7 +268,8 @@ class Graph:
             fh = open(log, "wb")  # noqa: SIM115 - lives as long as the process
             p = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=self.env,
                                  stdin=subprocess.DEVNULL, start_new_session=True,
-                                 preexec_fn=_child_setup(spec.name))
+                                 preexec_fn=_child_setup(spec.name,
+                                                         spec.params.get("mode")))
             fh.close()
             self.procs.append(NodeProcess(spec, p, log))
         return self

@@ -28,7 +28,8 @@ STREAMS = (interface.ODOM, interface.WRENCH_CMD, interface.REFERENCE,
 
 
 def stream_gaps(recv_ns, warmup_s=1.0) -> dict:
-    """Count, mean rate and the largest / 99th-percentile arrival gap (ms) of one stream."""
+    """Count, mean rate and the largest / 99th-percentile arrival gap (ms) of one stream, and
+    where the largest is (s after the first message, s before the last)."""
     recv = np.sort(np.asarray(recv_ns, dtype=np.int64)) * 1e-9
     out = {"received": int(len(recv))}
     if len(recv) < 3:
@@ -37,8 +38,10 @@ def stream_gaps(recv_ns, warmup_s=1.0) -> dict:
     if len(w) < 3:
         return out
     gaps = np.diff(w)
+    i = int(np.argmax(gaps))
     out.update(window_s=float(w[-1] - w[0]), rate_hz=float((len(w) - 1) / (w[-1] - w[0])),
-               max_gap_ms=float(gaps.max() * 1e3),
+               max_gap_ms=float(gaps[i] * 1e3), max_gap_at_s=float(w[i] - recv[0]),
+               max_gap_before_end_s=float(w[-1] - w[i + 1]),
                p99_gap_ms=float(np.percentile(gaps, 99) * 1e3))
     return out
 

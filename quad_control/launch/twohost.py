@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import re
 import shutil
 import signal
 import subprocess
@@ -32,6 +33,17 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 FASTDDS_PROFILE = ROOT / "config" / "fastdds_udp.xml"
+#: SCHED_FIFO priority of the realtime nodes and listeners (graph.rt_priority)
+REALTIME_PRIORITY = "20"
+
+
+def default_heartbeat_profile(path) -> Path:
+    """A copy of :data:`FASTDDS_PROFILE` without its heartbeat setting (Fast DDS's default
+    3 s heartbeat), to measure what reliable QoS costs with the DDS defaults (bench)."""
+    text = re.sub(r"\s*<times>.*?</times>", "", FASTDDS_PROFILE.read_text(), flags=re.S)
+    path = Path(path)
+    path.write_text(text)
+    return path
 
 
 def _run(*cmd, check=True, ns=None):
@@ -141,17 +153,24 @@ class TwoHosts:
                          "tx_packets": int(s64["tx"]["packets"]), "dropped_by_rule": dropped}
         return out
 
-    def env(self, side: str, domain_id: int, extra: dict | None = None) -> dict:
+    def env(self, side: str, domain_id: int, extra: dict | None = None,
+            profile=FASTDDS_PROFILE) -> dict:
         """The environment of a process on ``side``: discovery to the peer, UDP-only Fast DDS."""
         peer = self.addr["controllers" if side == "vehicle" else "vehicle"]
         env = dict(os.environ)
         env.update({"ROS_DOMAIN_ID": str(domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",
                     "ROS_STATIC_PEERS": peer,
-                    "FASTRTPS_DEFAULT_PROFILES_FILE": str(FASTDDS_PROFILE),
-                    "FASTDDS_DEFAULT_PROFILES_FILE": str(FASTDDS_PROFILE),
+                    "FASTRTPS_DEFAULT_PROFILES_FILE": str(profile or ""),
+                    "FASTDDS_DEFAULT_PROFILES_FILE": str(profile or ""),
                     "PYTHONPATH": str(ROOT) + (os.pathsep + env["PYTHONPATH"]
                                                if env.get("PYTHONPATH") else "")})
+        # a realtime loop has deadlines: above the launcher's default (10), which lockstep
+        # graphs (no deadlines, they run flat out) use; QUAD_RT_PRIORITY in ``extra`` wins
+        env["QUAD_RT_PRIORITY"] = REALTIME_PRIORITY
         env.update(extra or {})
+        if not profile:  # Fast DDS's defaults (shared memory between the two sides, if it can)
+            for k in ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE"):
+                env.pop(k, None)
         return env
 
     def prefix(self, side: str) -> list:
@@ -172,10 +191,11 @@ class SplitResult:
 
 
 def fly_split(hosts: TwoHosts, domain_id: int, scenario="paper", duration_s=15.0,
-              workdir=None, env=None, timeout_s=None) -> SplitResult:
+              workdir=None, env=None, timeout_s=None, profile=FASTDDS_PROFILE) -> SplitResult:
     """Vehicle in one namespace, controllers in the other, ``duration_s`` of realtime flight
     (the controller side's run; the vehicle side is stopped by SIGINT when it has finished).
-    ``env``: extra environment for both sides (``QUAD_REALTIME_QOS=reliable``, say)."""
+    ``env``: extra environment for both sides (``QUAD_REALTIME_QOS=reliable``, say);
+    ``profile``: the Fast DDS XML profile both sides load."""
     work = Path(workdir or tempfile.mkdtemp(prefix="quad-twohost-"))
     work.mkdir(parents=True, exist_ok=True)
     timeout_s = timeout_s or duration_s + 90.0
@@ -190,7 +210,7 @@ def fly_split(hosts: TwoHosts, domain_id: int, scenario="paper", duration_s=15.0
                 "--workdir", str(work / side)]
             log = open(work / f"{side}.out", "wb")  # noqa: SIM115 - closed below
             procs[side] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
-                                            env=hosts.env(side, domain_id, env),
+                                            env=hosts.env(side, domain_id, env, profile),
                                             stdin=subprocess.DEVNULL), log)
         deadline = time.monotonic() + timeout_s
         ctl = procs["controllers"][0]
@@ -215,6 +235,41 @@ def fly_split(hosts: TwoHosts, domain_id: int, scenario="paper", duration_s=15.0
         results[side] = json.loads(path.read_text())
     return SplitResult(results["vehicle"], results["controllers"], before, after, codes,
                        str(work))
+
+def figures(r: SplitResult) -> dict:
+    """The figures of one flight (bench/two_hosts.py prints them, test/test_netns.py asserts
+    on them); ``None`` where a side did not report."""
+    diag_v = r.vehicle["diagnostics"]
+    diag_c = r.controllers["diagnostics"]
+    sim = next((d for n, d in {**diag_c, **diag_v}.items() if n.endswith("quad_sim_node")), {})
+    adrc = next((d for n, d in {**diag_v, **diag_c}.items()
+                 if n.endswith("adrc_attitude_node")), {})
+    tr = r.controllers.get("tracking") or {}
+    odom_total = adrc.get("odom_received", 0) + adrc.get("odom_missed", 0)
+    skipped = sim.get("skipped_ticks", 0)
+    # the same machine's scheduling stalls on streams that never cross the link: odometry at the
+    # vehicle host's listener, the ASMC's setpoints (100 Hz) at the controller host's
+    local = [r.vehicle["streams"]["odom"].get("max_gap_ms"),
+             r.controllers["streams"]["attitude_setpoint"].get("max_gap_ms")]
+    local_stall = max((local[0] or 0.0) - 2.0, (local[1] or 0.0) - 10.0, 0.0)
+    return {
+        "local_stall_ms": local_stall,
+        "odom_gap_ms": r.controllers["streams"]["odom"].get("max_gap_ms"),
+        "wrench_gap_ms": r.vehicle["streams"]["wrench_cmd"].get("max_gap_ms"),
+        "adrc_odom_gap_ms": adrc.get("odom_max_gap_ms"),
+        "sim_wrench_gap_ms": sim.get("wrench_cmd_max_gap_ms"),
+        "odom_loss_rate": adrc.get("odom_loss_rate"),
+        # what the ADRC missed minus the ticks the vehicle itself skipped (a late timer on a
+        # busy machine): the part the link lost
+        "odom_link_loss_rate": ((adrc.get("odom_missed", 0) - skipped) / odom_total
+                                if odom_total else None),
+        "wrench_loss_rate": sim.get("wrench_cmd_loss_rate"),
+        "skipped_ticks": skipped,
+        "dropped": {s: r.packets(s, "dropped_by_rule") for s in ("vehicle", "controllers")},
+        "rx_packets": {s: r.packets(s, "rx_packets") for s in ("vehicle", "controllers")},
+        "max_error_m": tr.get("max_error_m"), "rms_error_m": tr.get("rms_error_m"),
+        "flight_s": tr.get("window_s"), "exit_codes": r.exit_codes,
+    }
 
 
 def _stop(p: subprocess.Popen) -> int | None:

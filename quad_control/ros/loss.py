@@ -10,6 +10,7 @@ across hosts"). No ROS here: plain counting, tested in test/test_netns.py.
 from __future__ import annotations
 
 import time
+from collections import deque
 
 
 class StreamLoss:
@@ -24,6 +25,12 @@ class StreamLoss:
         self.last_stamp_ns = None
         self.last_wall = None
         self.max_gap_s = 0.0  #: largest wall-clock gap between two arrivals
+        self._excused = deque(maxlen=10000)  # stamps never sent (:meth:`excuse`), ascending
+
+    def excuse(self, stamp_ns: int):
+        """The message stamped ``stamp_ns`` was never going to come (the vehicle skipped that
+        tick, so there is no odometry to answer): a gap over it is not a loss."""
+        self._excused.append(int(stamp_ns))
 
     def update(self, stamp_ns: int, wall_s: float | None = None):
         """One message stamped ``stamp_ns`` arrived (at monotonic ``wall_s``, default now).
@@ -34,7 +41,14 @@ class StreamLoss:
             return
         if last is not None:
             # half a period of slack: stamps on a grid, a little jitter is not a loss
-            self.missed += max(0, (stamp_ns - last + self.period_ns // 2) // self.period_ns - 1)
+            gap = max(0, (stamp_ns - last + self.period_ns // 2) // self.period_ns - 1)
+            ex = self._excused
+            while ex and ex[0] <= last:
+                ex.popleft()
+            while ex and ex[0] < stamp_ns:
+                ex.popleft()
+                gap -= 1
+            self.missed += max(0, gap)
             if self.received >= self.warmup:
                 self.max_gap_s = max(self.max_gap_s, now - self.last_wall)
         self.received += 1
