@@ -51,9 +51,10 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                        durability=DurabilityPolicy.VOLATILE)
 #: The same streams in realtime mode: best effort, keep last 1. A realtime loop wants the latest
 #: sample, not every one: a reliable reader holds back everything after a lost packet until the
-#: writer's next heartbeat brings the repair (measured across a lossy link: stalls of ~1-3 s,
-#: README "Realtime across two hosts"); a best-effort reader just takes the next sample, 2 ms
-#: later at 500 Hz. A lost odom or wrench costs one inner tick, counted on /diagnostics.
+#: writer's next heartbeat brings the repair (measured across a 2 %-loss link: wrench_cmd stalls
+#: of 1.5-1.7 s with Fast DDS's default 3 s heartbeat, 0.12-0.16 s with 50 ms; README "Realtime
+#: across two hosts"); a best-effort reader just takes the next sample, 2 ms later at 500 Hz. A
+#: lost odom or wrench costs one inner tick, counted on /diagnostics (quad_control.ros.loss).
 REALTIME_CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                                   reliability=ReliabilityPolicy.BEST_EFFORT,
                                   durability=DurabilityPolicy.VOLATILE)
