@@ -97,6 +97,9 @@ class QuadSimNode(Node):
         self.rt_t0_ns = None
         self.rt_tick = None
         self.skipped_ticks = 0
+        self.rt_prev_now = None
+        self.rt_ticks = 0
+        self.max_tick_gap_s = 0.0  # the largest gap between two ticks: the vehicle's own stall
         self.wrench_loss = StreamLoss("wrench_cmd", self.inner_ns)
         # --- publishers
         q = interface
@@ -276,6 +279,10 @@ class QuadSimNode(Node):
                 for k in range(last + 1, n):  # no odometry for these: no answer is missing
                     self.wrench_loss.excuse(self.rt_t0_ns + k * self.inner_ns)
         self.rt_tick = n
+        if self.rt_prev_now is not None and self.rt_ticks >= 500:  # after the first second
+            self.max_tick_gap_s = max(self.max_tick_gap_s, (now_ns - self.rt_prev_now) * 1e-9)
+        self.rt_prev_now = now_ns
+        self.rt_ticks += 1
         return self.rt_t0_ns + n * self.inner_ns
 
     def on_realtime_tick(self):
@@ -288,6 +295,7 @@ class QuadSimNode(Node):
             self.diag.set(diagnostics.OK, "running" if self.started else "waiting for wrench_cmd",
                           sim_time_s=self.k * self.h_s, rejected_wrench=self.rejected,
                           saturated_ticks=self.saturated_steps, skipped_ticks=self.skipped_ticks,
+                          max_tick_gap_ms=self.max_tick_gap_s * 1e3,
                           mass_kg=self.ps.mass_kg(self.veh), **self.wrench_loss.values())
         if self.k * self.h_ns >= self.duration_ns:
             self.done = True

@@ -13,12 +13,13 @@ transports would bypass the link). Each flight asserts:
   alone is 500/s; through shared memory it would be a few discovery packets), and the rule drops
   1-3.5 % of them with loss on, none with loss off;
 * no stall above 50 ms: the largest gap between consecutive odometry arrivals in the ADRC and
-  wrench_cmd arrivals in the vehicle (their own ``/diagnostics``, after their first second), and
-  the same at each host's listener. On a machine busy with other real-time work, the kernel's
-  real-time throttling stops every real-time task for ~50 ms now and then; such a stall shows on
-  the streams that never cross the link too (odometry at the vehicle host, setpoints at the
-  controller host: ``local_stall_ms``), and the limit is then that stall + 10 ms — the link must
-  add nothing. Reliable QoS over the same link stalls 120-1700 ms (bench/two_hosts.py);
+  wrench_cmd arrivals in the vehicle (measured in those nodes, on /diagnostics, after their first
+  second; the listeners' figures are printed too, but they include the listener's own pauses).
+  On a machine busy with other real-time work the kernel's real-time throttling stops every
+  real-time task for ~50 ms now and then; the vehicle's loop then stalls too (its largest gap
+  between ticks, ``local_stall_ms``), no odometry is sent meanwhile, and the limit is that stall
+  + 10 ms: the link must add nothing. Reliable QoS over the same link stalls 120-1800 ms
+  (bench/two_hosts.py);
 * stable: max |p − p_ref| < 0.5 m and RMS < 0.1 m from 2 s after take-off. The in-process run of
   the same 15 s stays within 3.4 mm; realtime on a shared 2-CPU machine adds its scheduling
   (measured: RMS 0.5-6 cm, max 3-27 cm, worst under load 10+); a loop that lost control leaves
@@ -70,9 +71,9 @@ def test_two_hosts_realtime(loss, tmp_path):
             assert 0.01 < dropped / (rx + dropped) < 0.035, shown
         else:
             assert dropped == 0, shown
-    # a stall the machine's scheduling also shows on a same-host stream is not the link's
-    limit = max(STALL_MS, f["local_stall_ms"] + 10.0)
-    for key in ("adrc_odom_gap_ms", "sim_wrench_gap_ms", "odom_gap_ms", "wrench_gap_ms"):
+    # a stall of the vehicle's own loop (the machine's scheduling) is not the link's
+    limit = max(STALL_MS, (f["local_stall_ms"] or 0.0) + 10.0)
+    for key in ("adrc_odom_gap_ms", "sim_wrench_gap_ms"):
         assert f[key] is not None and f[key] < limit, f"{key} {f[key]} ms\n{shown}"
     assert f["flight_s"] > DURATION_S - 5, shown
     assert f["max_error_m"] < 0.5 and f["rms_error_m"] < 0.1, shown

@@ -33,6 +33,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 FASTDDS_PROFILE = ROOT / "config" / "fastdds_udp.xml"
+#: how much longer the vehicle side's run lasts than the controllers' (fly_split)
+VEHICLE_EXTRA_S = 3.0
 #: SCHED_FIFO priority of the realtime nodes and listeners (graph.rt_priority)
 REALTIME_PRIORITY = "20"
 
@@ -192,8 +194,11 @@ class SplitResult:
 
 def fly_split(hosts: TwoHosts, domain_id: int, scenario="paper", duration_s=15.0,
               workdir=None, env=None, timeout_s=None, profile=FASTDDS_PROFILE) -> SplitResult:
-    """Vehicle in one namespace, controllers in the other, ``duration_s`` of realtime flight
-    (the controller side's run; the vehicle side is stopped by SIGINT when it has finished).
+    """Vehicle in one namespace, controllers in the other, ``duration_s`` of realtime flight.
+    Each side's run counts its duration from when it hears the other's topics (about the same
+    moment); the vehicle side's lasts ``VEHICLE_EXTRA_S`` longer, so that it still listens when
+    the controllers stop, and both end on their own (SIGINT, SIGTERM, SIGKILL after
+    ``timeout_s``).
     ``env``: extra environment for both sides (``QUAD_REALTIME_QOS=reliable``, say);
     ``profile``: the Fast DDS XML profile both sides load."""
     work = Path(workdir or tempfile.mkdtemp(prefix="quad-twohost-"))
@@ -202,7 +207,8 @@ def fly_split(hosts: TwoHosts, domain_id: int, scenario="paper", duration_s=15.0
     procs = {}
     before = hosts.counters()
     try:
-        for side, dur in (("vehicle", duration_s + timeout_s), ("controllers", duration_s)):
+        for side, dur in (("vehicle", duration_s + VEHICLE_EXTRA_S),
+                          ("controllers", duration_s)):
             cmd = hosts.prefix(side) + [
                 sys.executable, "-m", "quad_control.cli", "run", scenario, "--mode", "realtime",
                 "--nodes", side, "--duration", f"{dur:g}", "--domain-id", str(domain_id),
@@ -213,12 +219,12 @@ def fly_split(hosts: TwoHosts, domain_id: int, scenario="paper", duration_s=15.0
                                             env=hosts.env(side, domain_id, env, profile),
                                             stdin=subprocess.DEVNULL), log)
         deadline = time.monotonic() + timeout_s
-        ctl = procs["controllers"][0]
-        while ctl.poll() is None and time.monotonic() < deadline:
-            if procs["vehicle"][0].poll() is not None:
-                break
+        ctl, veh = procs["controllers"][0], procs["vehicle"][0]
+        while ctl.poll() is None and veh.poll() is None and time.monotonic() < deadline:
             time.sleep(0.1)
-        after = hosts.counters()
+        after = hosts.counters()  # the flight: until the controllers (or anything) stopped
+        while veh.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.1)
     finally:
         codes = {}
         for side in ("controllers", "vehicle"):
@@ -245,24 +251,16 @@ def figures(r: SplitResult) -> dict:
     adrc = next((d for n, d in {**diag_v, **diag_c}.items()
                  if n.endswith("adrc_attitude_node")), {})
     tr = r.controllers.get("tracking") or {}
-    odom_total = adrc.get("odom_received", 0) + adrc.get("odom_missed", 0)
     skipped = sim.get("skipped_ticks", 0)
-    # the same machine's scheduling stalls on streams that never cross the link: odometry at the
-    # vehicle host's listener, the ASMC's setpoints (100 Hz) at the controller host's
-    local = [r.vehicle["streams"]["odom"].get("max_gap_ms"),
-             r.controllers["streams"]["attitude_setpoint"].get("max_gap_ms")]
-    local_stall = max((local[0] or 0.0) - 2.0, (local[1] or 0.0) - 10.0, 0.0)
     return {
-        "local_stall_ms": local_stall,
+        # the vehicle's own stall (largest gap between its timer ticks): no odometry is sent
+        # meanwhile, whatever the link does — the machine's scheduling, not the network
+        "local_stall_ms": sim.get("max_tick_gap_ms"),
         "odom_gap_ms": r.controllers["streams"]["odom"].get("max_gap_ms"),
         "wrench_gap_ms": r.vehicle["streams"]["wrench_cmd"].get("max_gap_ms"),
         "adrc_odom_gap_ms": adrc.get("odom_max_gap_ms"),
         "sim_wrench_gap_ms": sim.get("wrench_cmd_max_gap_ms"),
         "odom_loss_rate": adrc.get("odom_loss_rate"),
-        # what the ADRC missed minus the ticks the vehicle itself skipped (a late timer on a
-        # busy machine): the part the link lost
-        "odom_link_loss_rate": ((adrc.get("odom_missed", 0) - skipped) / odom_total
-                                if odom_total else None),
         "wrench_loss_rate": sim.get("wrench_cmd_loss_rate"),
         "skipped_ticks": skipped,
         "dropped": {s: r.packets(s, "dropped_by_rule") for s in ("vehicle", "controllers")},
