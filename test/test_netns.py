@@ -16,9 +16,11 @@ transports would bypass the link). Each flight asserts:
   wrench_cmd arrivals in the vehicle (measured in those nodes, on /diagnostics, after their first
   second; the listeners' figures are printed too, but they include the listener's own pauses).
   On a machine busy with other real-time work the kernel's real-time throttling stops every
-  real-time task for ~50 ms now and then; the vehicle's loop then stalls too (its largest gap
-  between ticks, ``local_stall_ms``), no odometry is sent meanwhile, and the limit is that stall
-  + 10 ms: the link must add nothing. Reliable QoS over the same link stalls 120-1800 ms
+  real-time task for ~50 ms now and then, and an oversubscribed one delays them longer; the
+  nodes' own loops then stall too — the vehicle's (its largest gap between ticks: no odometry is
+  sent meanwhile) or the ADRC's (its largest gap between setpoints from the ASMC on its own host,
+  less their 10 ms period) — and the limit is that ``local_stall_ms`` + 10 ms: the link must add
+  nothing. Reliable QoS over the same link stalls 120-1800 ms
   (bench/two_hosts.py);
 * stable: max |p − p_ref| < 0.5 m and RMS < 0.1 m from 2 s after take-off. The in-process run of
   the same 15 s stays within 3.4 mm; realtime on a shared 2-CPU machine adds its scheduling
@@ -71,7 +73,7 @@ def test_two_hosts_realtime(loss, tmp_path):
             assert 0.01 < dropped / (rx + dropped) < 0.035, shown
         else:
             assert dropped == 0, shown
-    # a stall of the vehicle's own loop (the machine's scheduling) is not the link's
+    # a stall of the nodes' own loops (the machine's scheduling) is not the link's
     limit = max(STALL_MS, (f["local_stall_ms"] or 0.0) + 10.0)
     for key in ("adrc_odom_gap_ms", "sim_wrench_gap_ms"):
         assert f[key] is not None and f[key] < limit, f"{key} {f[key]} ms\n{shown}"

@@ -253,9 +253,11 @@ def figures(r: SplitResult) -> dict:
     tr = r.controllers.get("tracking") or {}
     skipped = sim.get("skipped_ticks", 0)
     return {
-        # the vehicle's own stall (largest gap between its timer ticks): no odometry is sent
-        # meanwhile, whatever the link does — the machine's scheduling, not the network
-        "local_stall_ms": sim.get("max_tick_gap_ms"),
+        # stalls of the machine's scheduling, not of the network: the vehicle's own (largest gap
+        # between its timer ticks: no odometry is sent meanwhile) and the controller host's (the
+        # ADRC's largest gap between setpoints from the ASMC beside it, minus their 10 ms period)
+        "local_stall_ms": max(sim.get("max_tick_gap_ms") or 0.0,
+                              (adrc.get("setpoint_max_gap_ms") or 0.0) - 10.0),
         "odom_gap_ms": r.controllers["streams"]["odom"].get("max_gap_ms"),
         "wrench_gap_ms": r.vehicle["streams"]["wrench_cmd"].get("max_gap_ms"),
         "adrc_odom_gap_ms": adrc.get("odom_max_gap_ms"),

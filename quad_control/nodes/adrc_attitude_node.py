@@ -78,10 +78,14 @@ class AdrcAttitudeNode(Node):
         self.diag.set(diagnostics.OK, "waiting for odom and setpoints")
         # odometry messages missed (stamp gaps) and the age of the last, on /diagnostics
         self.odom_loss = StreamLoss("odom", int(round(1e9 / rate)))
+        # the setpoints come from the same host: their largest arrival gap is this node's (or
+        # the ASMC's) own stall, which tells a scheduling stall from a network one
+        self.sp_arrivals = StreamLoss("setpoint", self.sp_period_ns, warmup=100)
         self.create_timer(0.5, self._diag_loss)
 
     def _diag_loss(self):
-        self.diag.set(self.diag.level, self.diag.message, **self.odom_loss.values())
+        self.diag.set(self.diag.level, self.diag.message, **self.odom_loss.values(),
+                      setpoint_max_gap_ms=self.sp_arrivals.max_gap_s * 1e3)
 
     def _set_params(self, p):
         self.params = p
@@ -99,6 +103,7 @@ class AdrcAttitudeNode(Node):
         except (struct.error, ValueError) as exc:
             return self._reject("attitude_setpoint", str(exc))
         self.att[t_ns] = eta_d
+        self.sp_arrivals.update(t_ns)
         self._setpoint_in(t_ns)
 
     def on_thrust(self, data: bytes):

@@ -52,7 +52,7 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
 #: The same streams in realtime mode: best effort, keep last 1. A realtime loop wants the latest
 #: sample, not every one: a reliable reader holds back everything after a lost packet until the
 #: writer's next heartbeat brings the repair (measured across a 2 %-loss link: wrench_cmd stalls
-#: of 1.5-1.7 s with Fast DDS's default 3 s heartbeat, 0.12-0.16 s with 50 ms; README "Realtime
+#: of 1.5-1.8 s with Fast DDS's default 3 s heartbeat, 0.09-0.16 s with 50 ms; README "Realtime
 #: across two hosts"); a best-effort reader just takes the next sample, 2 ms later at 500 Hz. A
 #: lost odom or wrench costs one inner tick, counted on /diagnostics (quad_control.ros.loss).
 REALTIME_CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
