@@ -163,3 +163,12 @@ def test_fastdds_profile_is_udp_only(tmp_path):
     plain = ET.parse(twohost.default_heartbeat_profile(tmp_path / "p.xml")).getroot()
     assert plain.find(".//d:data_writer//d:heartbeatPeriod", ns) is None
     assert plain.find(".//d:useBuiltinTransports", ns).text == "false"
+
+
+def test_run_nodes_bad_value_exits_2(capsys):
+    from quad_control import cli
+
+    assert cli.main(["run", "paper", "--mode", "realtime", "--nodes", "adrc_attitude_node,nope",
+                     "--duration", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "--nodes 'adrc_attitude_node,nope': unknown node nope" in err  # nothing was started
