@@ -291,7 +291,7 @@ class QuadSimNode(Node):
         if self.started:  # armed by the first wrench; until then the vehicle rests, reported
             self._advance()
         self._publish_tick(self._realtime_stamp(self.get_clock().now().nanoseconds))
-        if self.rt_tick % 500 == 0:
+        if self.rt_ticks % 500 == 0:
             self.diag.set(diagnostics.OK, "running" if self.started else "waiting for wrench_cmd",
                           sim_time_s=self.k * self.h_s, rejected_wrench=self.rejected,
                           saturated_ticks=self.saturated_steps, skipped_ticks=self.skipped_ticks,
