@@ -80,17 +80,25 @@ RT_PRIORITY = 10
 RT_NODES_REALTIME = RT_NODES + ("trajectory_node",)
 
 
+#: The default priority in realtime mode: a realtime loop has deadlines, a lockstep graph has
+#: none and runs flat out, so on a shared machine the realtime one goes first (measured with
+#: other lockstep graphs running: stalls of 200-400 ms at 10, ~55 ms at 20).
+RT_PRIORITY_REALTIME = 20
+
+
 def rt_priority(name: str, mode: str | None = None) -> int:
-    """The SCHED_FIFO priority the launcher gives node ``name`` (0: normal scheduling)."""
+    """The SCHED_FIFO priority the launcher gives node ``name`` in ``mode`` (0: normal
+    scheduling)."""
     if name not in (RT_NODES_REALTIME if mode == "realtime" else RT_NODES):
         return 0
+    default = RT_PRIORITY_REALTIME if mode == "realtime" else RT_PRIORITY
     text = os.environ.get("QUAD_RT_PRIORITY", "").strip().lower()
     if text in ("0", "off", "no", "false"):
         return 0
     try:
-        return max(0, min(99, int(text))) if text else RT_PRIORITY
+        return max(0, min(99, int(text))) if text else default
     except ValueError:
-        return RT_PRIORITY
+        return default
 
 
 def set_realtime(priority: int) -> bool:
@@ -256,8 +264,8 @@ class Graph:
         # This process listens to the nodes (the launcher's monitor records every message): at
         # their priority, its threads (its DDS receive threads too) are not starved by them.
         # Threads already real-time keep their priority (run.py sets its spinning thread's).
-        self._promoted = promote_threads(max((rt_priority(s.name) for s in self.specs),
-                                             default=0))
+        self._promoted = promote_threads(max((rt_priority(s.name, s.params.get("mode"))
+                                              for s in self.specs), default=0))
         pfile = self.workdir / "params.yaml"
         pfile.write_text(params_yaml(self.specs, self.namespace))
         for spec in self.specs:

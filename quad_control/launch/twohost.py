@@ -35,8 +35,6 @@ ROOT = Path(__file__).resolve().parents[2]
 FASTDDS_PROFILE = ROOT / "config" / "fastdds_udp.xml"
 #: how much longer the vehicle side's run lasts than the controllers' (fly_split)
 VEHICLE_EXTRA_S = 3.0
-#: SCHED_FIFO priority of the realtime nodes and listeners (graph.rt_priority)
-REALTIME_PRIORITY = "20"
 
 
 def default_heartbeat_profile(path) -> Path:
@@ -166,9 +164,6 @@ class TwoHosts:
                     "FASTDDS_DEFAULT_PROFILES_FILE": str(profile or ""),
                     "PYTHONPATH": str(ROOT) + (os.pathsep + env["PYTHONPATH"]
                                                if env.get("PYTHONPATH") else "")})
-        # a realtime loop has deadlines: above the launcher's default (10), which lockstep
-        # graphs (no deadlines, they run flat out) use; QUAD_RT_PRIORITY in ``extra`` wins
-        env["QUAD_RT_PRIORITY"] = REALTIME_PRIORITY
         env.update(extra or {})
         if not profile:  # Fast DDS's defaults (shared memory between the two sides, if it can)
             for k in ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE"):
