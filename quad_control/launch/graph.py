@@ -74,17 +74,31 @@ RT_NODES = ("quad_sim_node", "adrc_attitude_node", "asmc_position_node")
 RT_PRIORITY = 10
 
 
-def rt_priority(name: str) -> int:
-    """The SCHED_FIFO priority the launcher gives node ``name`` (0: normal scheduling)."""
-    if name not in RT_NODES:
+#: In realtime mode the trajectory node is on the critical path too: the ASMC flies the latest
+#: reference it has, and at normal priority, on a machine whose CPUs real-time tasks keep busy,
+#: it got the CPU only when the kernel throttled them (measured: reference gaps of 0.3-0.85 s).
+RT_NODES_REALTIME = RT_NODES + ("trajectory_node",)
+
+
+#: The default priority in realtime mode: a realtime loop has deadlines, a lockstep graph has
+#: none and runs flat out, so on a shared machine the realtime one goes first (measured with
+#: other lockstep graphs running: stalls of 200-400 ms at 10, ~55 ms at 20).
+RT_PRIORITY_REALTIME = 20
+
+
+def rt_priority(name: str, mode: str | None = None) -> int:
+    """The SCHED_FIFO priority the launcher gives node ``name`` in ``mode`` (0: normal
+    scheduling)."""
+    if name not in (RT_NODES_REALTIME if mode == "realtime" else RT_NODES):
         return 0
+    default = RT_PRIORITY_REALTIME if mode == "realtime" else RT_PRIORITY
     text = os.environ.get("QUAD_RT_PRIORITY", "").strip().lower()
     if text in ("0", "off", "no", "false"):
         return 0
     try:
-        return max(0, min(99, int(text))) if text else RT_PRIORITY
+        return max(0, min(99, int(text))) if text else default
     except ValueError:
-        return RT_PRIORITY
+        return default
 
 
 def set_realtime(priority: int) -> bool:
@@ -130,11 +144,11 @@ def restore_threads(saved: dict):
             pass
 
 
-def _child_setup(name):
+def _child_setup(name, mode=None):
     """preexec_fn of a node: PR_SET_PDEATHSIG, and real-time priority for the critical path;
     a node not in :data:`RT_NODES` gets normal scheduling even though the launching thread may
     be real-time by then (:meth:`Graph.start`)."""
-    prio = rt_priority(name)
+    prio = rt_priority(name, mode)
 
     def setup():
         _pdeathsig()
@@ -197,6 +211,31 @@ def node_specs(sc: scenario_mod.Scenario, scenario_path: str, mode: str, duratio
     return [sim, traj, asmc, adrc]
 
 
+#: ``quad-sitl run --nodes``: the vehicle side of the graph (the first spec of
+#: :func:`node_specs`, whichever vehicle it is) and the controller side, which may run on two
+#: hosts in realtime mode (README, "Realtime across two hosts"); or node names, comma-separated.
+NODE_GROUPS = ("all", "vehicle", "controllers")
+
+
+def select_nodes(specs, which: str = "all") -> list:
+    """The specs ``which`` names: ``all``, ``vehicle``, ``controllers`` or ``name1,name2``;
+    ValueError naming what is unknown."""
+    which = (which or "all").strip()
+    if which == "all":
+        return list(specs)
+    if which == "vehicle":
+        return list(specs[:1])
+    if which == "controllers":
+        return list(specs[1:])
+    names = [n.strip() for n in which.split(",") if n.strip()]
+    known = [s.name for s in specs]
+    bad = [n for n in names if n not in known]
+    if bad or not names:
+        raise ValueError(f"--nodes {which!r}: unknown node {', '.join(bad) or '(none)'}; "
+                         f"use {', '.join(NODE_GROUPS)} or names from {', '.join(known)}")
+    return [s for s in specs if s.name in names]
+
+
 def params_yaml(specs, namespace: str) -> str:
     ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
     doc = {f"{ns}/{s.name}": {"ros__parameters": s.params} for s in specs}
@@ -225,8 +264,8 @@ class Graph:
         # This process listens to the nodes (the launcher's monitor records every message): at
         # their priority, its threads (its DDS receive threads too) are not starved by them.
         # Threads already real-time keep their priority (run.py sets its spinning thread's).
-        self._promoted = promote_threads(max((rt_priority(s.name) for s in self.specs),
-                                             default=0))
+        self._promoted = promote_threads(max((rt_priority(s.name, s.params.get("mode"))
+                                              for s in self.specs), default=0))
         pfile = self.workdir / "params.yaml"
         pfile.write_text(params_yaml(self.specs, self.namespace))
         for spec in self.specs:
@@ -237,7 +276,8 @@ class Graph:
             fh = open(log, "wb")  # noqa: SIM115 - lives as long as the process
             p = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=self.env,
                                  stdin=subprocess.DEVNULL, start_new_session=True,
-                                 preexec_fn=_child_setup(spec.name))
+                                 preexec_fn=_child_setup(spec.name,
+                                                         spec.params.get("mode")))
             fh.close()
             self.procs.append(NodeProcess(spec, p, log))
         return self

@@ -6,6 +6,8 @@ Names are relative (resolved in the vehicle's namespace, default /quad) except /
 
 from __future__ import annotations
 
+import os
+
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 WORLD_FRAME = "world"  #: ENU (REP 103)
@@ -48,6 +50,37 @@ EVENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
+#: The same streams in realtime mode: best effort, keep last 1. A realtime loop wants the latest
+#: sample, not every one: a reliable reader holds back everything after a lost packet until the
+#: writer's next heartbeat brings the repair (measured across a 2 %-loss link: wrench_cmd stalls
+#: of 1.5-1.8 s with Fast DDS's default 3 s heartbeat, 0.09-0.16 s with 50 ms; README "Realtime
+#: across two hosts"); a best-effort reader just takes the next sample, 2 ms later at 500 Hz. A
+#: lost odom or wrench costs one inner tick, counted on /diagnostics (quad_control.ros.loss).
+REALTIME_CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                                  reliability=ReliabilityPolicy.BEST_EFFORT,
+                                  durability=DurabilityPolicy.VOLATILE)
+#: What a recorder (the launcher's listener) subscribes the realtime control streams with: best
+#: effort (a reliable reader does not match a best-effort writer), a deep queue so that a busy
+#: listener does not overwrite what it has not read.
+REALTIME_LISTENER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
+                                   reliability=ReliabilityPolicy.BEST_EFFORT,
+                                   durability=DurabilityPolicy.VOLATILE)
+#: Topics whose QoS depends on the mode (:func:`control_qos`).
+CONTROL_STREAMS = (ODOM, REFERENCE, ATTITUDE_SETPOINT, THRUST_SETPOINT, WRENCH_CMD)
+
+
+def realtime_reliable() -> bool:
+    """``QUAD_REALTIME_QOS=reliable``: realtime streams keep the lockstep profile (reliable, keep
+    last 5000). A measurement switch, to show what the default costs; not for flying."""
+    return os.environ.get("QUAD_REALTIME_QOS", "").strip().lower() == "reliable"
+
+
+def control_qos(mode: str) -> QoSProfile:
+    """QoS of the control streams (:data:`CONTROL_STREAMS`) for a node in ``mode``: lockstep
+    reliable and deep (nothing may be lost), realtime best effort, keep last 1."""
+    if mode == "lockstep" or realtime_reliable():
+        return CONTROL_QOS
+    return REALTIME_CONTROL_QOS
 
 #: (relative name, type string, QoS) of every topic of the contract, for tools and tests.
 TOPICS = (
@@ -81,6 +114,14 @@ HIGH_RATE = (ODOM, WRENCH_CMD)
 RESULTS = (CLOCK, DIAGNOSTICS, GROUND_TRUTH, REFERENCE, ATTITUDE_SETPOINT, THRUST_SETPOINT,
            WRENCH_APPLIED, INERTIA_ESTIMATE, PAYLOAD_INERTIA, PAYLOAD_EVENT, SLIDING_SURFACE,
            FORCE_DISTURBANCE_ESTIMATE, ESO_DISTURBANCE)
+
+
+def topics(mode: str = "lockstep"):
+    """:data:`TOPICS` with the QoS a listener (recorder) uses in ``mode``."""
+    if mode == "lockstep" or realtime_reliable():
+        return TOPICS
+    return tuple((n, t, REALTIME_LISTENER_QOS if n in CONTROL_STREAMS else q)
+                 for n, t, q in TOPICS)
 
 
 def resolve(namespace: str, name: str) -> str:
