@@ -3,7 +3,8 @@
 Joins a running vehicle's ROS domain and namespace (docs/interfaces.md, "Vehicle bridge"), acts as
 its controller for a short wrench programme and prints a PASS/FAIL line per item of the contract:
 
-* graph: ``odom`` is published as nav_msgs/Odometry with a reliable writer; ``wrench_cmd`` is
+* graph: ``odom`` is published as nav_msgs/Odometry, with a reliable writer in lockstep (any in
+  realtime, where the controllers read best effort); ``wrench_cmd`` is
   subscribed as geometry_msgs/WrenchStamped; the optional ``/clock`` and ``payload/mass`` have
   their contract types;
 * odometry: ``header.frame_id`` ``world`` and ``child_frame_id`` ``base_link``, every number
@@ -288,7 +289,10 @@ class _Checker:
         self.done = threading.Event()
         self._Wrench = WrenchStamped
         self.pub = node.create_publisher(WrenchStamped, self.topic[q.WRENCH_CMD], q.CONTROL_QOS)
-        node.create_subscription(Odometry, self.topic[q.ODOM], self.on_odom, q.CONTROL_QOS)
+        # best effort matches a reliable (lockstep) and a best-effort (realtime) odom writer;
+        # lockstep re-sends a tick whose answer does not come, so nothing hangs on a loss
+        node.create_subscription(Odometry, self.topic[q.ODOM], self.on_odom,
+                                 q.REALTIME_LISTENER_QOS)
         node.create_subscription(Clock, q.CLOCK, self.on_clock, q.CLOCK_QOS)
         node.create_subscription(Float64, self.topic[q.PAYLOAD_MASS], self.on_mass,
                                  q.TELEMETRY_QOS)
@@ -343,7 +347,7 @@ class _Checker:
         self.pub.publish(w)
 
 
-def _graph_items(rep: Report, node, ns):
+def _graph_items(rep: Report, node, ns, lockstep=True):
     from rclpy.qos import ReliabilityPolicy
 
     from quad_control.ros import interface as q
@@ -359,9 +363,13 @@ def _graph_items(rep: Report, node, ns):
     rep.add("odom type", types == ["nav_msgs/msg/Odometry"],
             f"{odom}: {', '.join(types) or 'no publisher'} (want nav_msgs/msg/Odometry)")
     rel = [i.qos_profile.reliability for i in infos]
-    rep.add("odom QoS", bool(rel) and all(r == ReliabilityPolicy.RELIABLE for r in rel),
-            "reliable writer" if rel and all(r == ReliabilityPolicy.RELIABLE for r in rel)
-            else "odom must be published reliable (the controllers subscribe reliable)")
+    reliable = bool(rel) and all(r == ReliabilityPolicy.RELIABLE for r in rel)
+    if lockstep:
+        rep.add("odom QoS", reliable, "reliable writer" if reliable else
+                "lockstep: odom must be published reliable (the controllers subscribe reliable)")
+    else:  # realtime: the controllers' readers are best effort, keep last 1: either matches
+        rep.add("odom QoS", bool(rel), "reliable writer" if reliable else
+                "best-effort writer (realtime: what the controllers subscribe with)")
     wr = q.resolve(ns, q.WRENCH_CMD)
     infos, _ = types_of(wr, False)
     types = sorted({i.topic_type for i in infos})
@@ -412,10 +420,10 @@ def check(namespace="/quad", *, domain_id=None, scenario=None, rate_hz=None,
         while time.monotonic() < deadline and not chk.done.is_set():
             ex.spin_once(timeout_sec=0.05)
             if not graph_checked and chk.samples:
-                _graph_items(rep, node, ns)
+                _graph_items(rep, node, ns, lockstep=bool(chk.clock))
                 graph_checked = True
         if not graph_checked:
-            _graph_items(rep, node, ns)
+            _graph_items(rep, node, ns, lockstep=bool(chk.clock))
         lockstep = bool(chk.clock)
         inertia = chk.inertia or tuple(float(v) for v in st0.inertia[0:3])
         m, src = chk.mass_at_start or (chk.fallback_mass, "the scenario")

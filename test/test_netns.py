@@ -83,7 +83,9 @@ def test_two_hosts_realtime(loss, tmp_path):
         assert f["wrench_loss_rate"] > 0.015, shown
         assert f["odom_loss_rate"] > 0.01, shown
     else:
-        assert f["wrench_loss_rate"] < 0.01, shown
+        # ~0 on a quiet machine; ticks a loaded one skips or answers late count too (up to
+        # 2.2 % seen at load 10, against 4-5 % with the 2 % loss each way)
+        assert f["wrench_loss_rate"] < 0.03, shown
 
 
 # ------------------------------------------------------------------ pieces (no root, no graph)
