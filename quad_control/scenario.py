@@ -9,7 +9,8 @@ Layout (every section optional except ``trajectory``; see config/scenarios/paper
     rates: {physics_hz: 1000, inner_hz: 500, outer_hz: 100}
     vehicle: {...VehicleParams fields...}      # on top of config/vehicle.yaml's values
     payload: {initial_kg: 3.0, offset_b_m: [0, 0, 0], events: [{t_s: 30, delta_kg: -1.5}, ...]}
-    disturbances: {force: [term, ...], torque: [term, ...]}   # term: see disturbances.Term
+    disturbances: {force: [term, ...], torque: [term, ...], wind: {...WindParams fields...}}
+    sensors: {...SensorParams fields...}       # odometry noise, bias, delay (default: ideal)
     trajectory: {type: helix, ...fields of the trajectory class...}
     asmc: {...AsmcParams fields...}
     adrc: {...AdrcParams fields...}
@@ -31,7 +32,8 @@ from quad_control.core.params import ParamError, from_mapping, spec
 from quad_control.core.trajectory import TRAJECTORIES, Helix, Trajectory, Waypoints
 
 # The vehicle model lives in quad_sim_node; the scenario only carries its parameters through.
-from quad_sim_node.core.disturbances import Disturbances, Term
+from quad_sim_node.core.disturbances import Disturbances, Term, Wind, WindParams
+from quad_sim_node.core.sensors import SensorParams
 from quad_sim_node.core.vehicle import VehicleParams
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "config"
@@ -100,6 +102,8 @@ class Scenario:
     metrics: MetricsParams
     source: str = ""
     feedforward_payload: bool = False
+    sensors: SensorParams = field(default_factory=SensorParams)
+    wind: WindParams = field(default_factory=WindParams)
     raw: dict = field(default_factory=dict, compare=False, repr=False)
 
     def total_mass_at(self, t_s: float) -> float:
@@ -111,7 +115,7 @@ class Scenario:
 
 
 _TOP_KEYS = ("name", "description", "duration_s", "rates", "vehicle", "payload", "disturbances",
-             "trajectory", "asmc", "adrc", "metrics", "feedforward_payload", "base")
+             "trajectory", "asmc", "adrc", "metrics", "feedforward_payload", "sensors", "base")
 
 
 def _terms(items, where):
@@ -182,14 +186,23 @@ def resolve(name_or_path: str | os.PathLike | None) -> Path:
     return config_dir() / "scenarios" / f"{name_or_path}.yaml"
 
 
+def _load_with_base(path: Path, depth: int = 0) -> dict:
+    """The file's mapping merged over its ``base:`` (which may have a base of its own)."""
+    data = _load_yaml(path)
+    if "base" not in data:
+        return data
+    if depth > 8:
+        raise ParamError(f"{path}: base: chain deeper than 8 files (a cycle?)")
+    parent = resolve(path.parent / data["base"]) if not Path(data["base"]).is_absolute() \
+        else Path(data["base"])
+    return _merge(_load_with_base(parent, depth + 1),
+                  {k: v for k, v in data.items() if k != "base"})
+
+
 def load(name_or_path=None, overrides: dict | None = None) -> Scenario:
     """Read and validate a scenario file (see the module docstring); ``base:`` merges a parent."""
     path = resolve(name_or_path)
-    data = _load_yaml(path)
-    if "base" in data:
-        parent = resolve(path.parent / data["base"]) if not Path(data["base"]).is_absolute() \
-            else Path(data["base"])
-        data = _merge(_load_yaml(parent), {k: v for k, v in data.items() if k != "base"})
+    data = _load_with_base(path)
     if overrides:
         data = _merge(data, overrides)
     return from_dict(data, source=str(path))
@@ -222,10 +235,13 @@ def from_dict(data: dict, source: str = "<dict>") -> Scenario:
             0.0 < duration <= 1e5):
         raise ParamError(f"duration_s: {duration!r} is out of range (0, 100000] s")
     dist = data.get("disturbances") or {}
-    if not isinstance(dist, dict) or set(dist) - {"force", "torque"}:
-        raise ParamError("disturbances: expected {force: [terms], torque: [terms]}")
+    if not isinstance(dist, dict) or set(dist) - {"force", "torque", "wind"}:
+        raise ParamError("disturbances: expected {force: [terms], torque: [terms], wind: {...}}")
+    wind = from_mapping(WindParams, dist.get("wind"), "disturbances.wind")
     disturbances = Disturbances(_terms(dist.get("force"), "disturbances.force"),
-                                _terms(dist.get("torque"), "disturbances.torque"))
+                                _terms(dist.get("torque"), "disturbances.torque"),
+                                Wind(wind) if wind.active else None)
+    sensors = from_mapping(SensorParams, data.get("sensors"), "sensors")
     traj_spec = data.get("trajectory") or {"type": "helix"}
     trajectory = _trajectory(dict(traj_spec))
     asmc_p = from_mapping(AsmcParams, data.get("asmc"), "asmc")
@@ -240,7 +256,7 @@ def from_dict(data: dict, source: str = "<dict>") -> Scenario:
         duration_s=float(duration), rates=rates, vehicle=vehicle, payload=payload,
         events=tuple(events), disturbances=disturbances, trajectory=trajectory,
         trajectory_spec=dict(traj_spec), asmc=asmc_p, adrc=adrc_p, metrics=metrics,
-        source=source, feedforward_payload=ff, raw=data)
+        source=source, feedforward_payload=ff, sensors=sensors, wind=wind, raw=data)
     _check_masses(sc)
     return sc
 

@@ -9,6 +9,12 @@ reproduces exactly the same order (docs/interfaces.md):
 3. on an inner tick, the ADRC computes tau from the attitude at t and the latest setpoint;
 4. the plant integrates one RK4 step from t to t + 1/physics_hz with (T_d, tau) held.
 
+The controllers see the odometry through the scenario's sensor model (noise, bias, delay;
+:mod:`quad_sim_node.core.sensors`), drawn once per inner tick as the simulator node publishes it;
+the trace records the true state. With ``adrc.use_applied_torque`` the ESO is fed the mean
+torque the actuators applied over the last inner period (what the node publishes as
+``wrench_applied``), else the torque it commanded.
+
 One row is traced per outer tick. With ``batch`` > 0 every signal is an (N,) numpy array (gains or
 payload schedules given as arrays); with the default it runs on Python floats, which is fastest
 for one vehicle.
@@ -25,6 +31,7 @@ from quad_control.core import adrc as adrc_core
 from quad_control.core import asmc as asmc_core
 from quad_control.scenario import Scenario
 from quad_sim_node.core import plant as plant_core
+from quad_sim_node.core.sensors import SensorModel
 
 TRACE_COLUMNS = (
     "t_s", "x_m", "y_m", "z_m", "x_ref_m", "y_ref_m", "z_ref_m", "roll_rad", "pitch_rad",
@@ -104,6 +111,11 @@ def run(scenario: Scenario, *, asmc_params=None, adrc_params=None, batch: int = 
     sp = None
     tau = (0.0, 0.0, 0.0)
     eso_d = (0.0, 0.0, 0.0)
+    sensor = SensorModel(sc.sensors, rates.physics_hz)
+    sensor.push(ps.x)
+    use_applied = bool(dp.use_applied_torque)
+    applied_tau = None  # mean applied torque over the last inner period (None before the first)
+    acc = [0.0, 0.0, 0.0]
     t_wall = time.perf_counter()
     report_every = max(1, n_steps // 100)
     for k in range(n_steps):
@@ -116,13 +128,16 @@ def run(scenario: Scenario, *, asmc_params=None, adrc_params=None, batch: int = 
             events.append((t, ev.delta_kg))
             ev_i += 1
         x = ps.x
+        if k % div_in == 0:
+            xm = sensor.measure()  # the odometry of this tick
         if k % div_out == 0:
             ref = traj.sample(t)
-            sp, a_next = asmc_core.step(a_state, ref, x[0:3], x[3:6], 1.0 / rates.outer_hz, ap)
+            sp, a_next = asmc_core.step(a_state, ref, xm[0:3], xm[3:6], 1.0 / rates.outer_hz, ap)
             a_state_now = a_state
             a_state = a_next
         if k % div_in == 0:
-            out, d_state = inner.step(d_state, (sp.roll_rad, sp.pitch_rad, sp.yaw_rad), x[6:9])
+            out, d_state = inner.step(d_state, (sp.roll_rad, sp.pitch_rad, sp.yaw_rad), xm[6:9],
+                                      applied_tau if use_applied else None)
             tau = out.tau_nm
             eso_d = out.disturbance_rad_s2
         if k % div_out == 0:
@@ -133,7 +148,13 @@ def run(scenario: Scenario, *, asmc_params=None, adrc_params=None, batch: int = 
             ))
             if progress is not None and k % report_every == 0:
                 progress(t, time.perf_counter() - t_wall)
-        ps, _ = plant_core.step(ps, sp.thrust_n, tau, h, veh, dist)
+        ps, app = plant_core.step(ps, sp.thrust_n, tau, h, veh, dist)
+        sensor.push(ps.x)
+        if use_applied:
+            acc = [a + q for a, q in zip(acc, app.tau_nm)]
+            if (k + 1) % div_in == 0:
+                applied_tau = tuple(a / div_in for a in acc)
+                acc = [0.0, 0.0, 0.0]
     wall = time.perf_counter() - t_wall
     if progress is not None:
         progress(n_steps * h, wall)

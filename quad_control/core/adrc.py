@@ -65,6 +65,8 @@ class AdrcParams:
     td_r_rad_s2: Vec3 = spec((400.0, 400.0, 200.0), 1e-3, 1e6, "rad/s^2", "TD speed factor r")
     td_h0_s: float = spec(0.01, 1e-5, 1.0, "s", "TD filter horizon h0")
     torque_max_nm: Vec3 = spec((5.0, 5.0, 5.0), 0.0, 1e3, "N m", "|tau_i| limit")
+    use_applied_torque: bool = spec(False, doc="feed the ESO the torque the vehicle reports "
+                                    "as applied (wrench_applied), not the one commanded")
 
     @property
     def b0(self) -> Vec3:

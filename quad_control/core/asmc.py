@@ -26,7 +26,9 @@ projection of that step onto the interval, so m_hat never leaves its bounds.
 
 U_1z <= 0 (the paper does not treat it: the extraction divides by U_1z and the vehicle cannot pull
 down): the vertical component is floored at ``min_thrust_n`` (a small positive thrust) and the
-horizontal component is then limited so that the tilt stays within ``max_tilt_rad``. Whenever
+horizontal component is then limited so that the tilt stays within ``max_tilt_rad``. The thrust
+is limited to ``max_thrust_n`` (|U_1| = T_d): the vertical component first, then what is left
+of the thrust bounds the horizontal one (altitude has priority over the horizontal). Whenever
 U_1 is modified this way the step is marked saturated and the adaptive integrators (Delta_1_hat,
 m_hat) are frozen for that step (conditional integration), so they do not wind up on a force the
 vehicle is not producing.
@@ -60,6 +62,8 @@ class AsmcParams:
     gravity_m_s2: float = spec(9.81, 0.0, 30.0, "m/s^2", "g")
     max_tilt_rad: float = spec(0.6, 0.01, 1.5, "rad", "largest tilt of U_1 from vertical")
     min_thrust_n: float = spec(0.5, 1e-3, 1e3, "N", "floor of U_1z (keeps the extraction defined)")
+    max_thrust_n: float = spec(1000.0, 1e-3, 1e5, "N",
+                               "largest collective thrust |U_1| (the rotors' limit)")
     delta_max_n: float = spec(20.0, 0.0, 1e4, "N", "bound on each component of Delta_1_hat")
     initial_mass_kg: float = spec(3.875, 0.01, 1000.0, "kg", "m_hat at start (clipped to bounds)")
 
@@ -116,9 +120,11 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
     u = [m_hat * ubar[i] - dh[i] for i in range(3)]
 
     # U_1z <= 0 and tilt limiting (see module docstring)
-    uz = xp.maximum(u[2], params.min_thrust_n)
+    t_max = params.max_thrust_n
+    uz = xp.minimum(xp.maximum(u[2], params.min_thrust_n), t_max)
     h = xp.hypot(u[0], u[1])
-    h_max = uz * xp.tan(params.max_tilt_rad)
+    h_max = xp.minimum(uz * xp.tan(params.max_tilt_rad),
+                       xp.sqrt(xp.maximum(t_max * t_max - uz * uz, 0.0)))
     scale = xp.where(h > h_max, h_max / xp.maximum(h, 1e-12), 1.0)
     saturated = (uz != u[2]) | (scale < 1.0)
     ux, uy = u[0] * scale, u[1] * scale

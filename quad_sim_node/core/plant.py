@@ -8,6 +8,7 @@ Frames and state layout are those of :mod:`quad_sim_node.core.dynamics`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 from quad_control.core.ops import ops_for
@@ -28,6 +29,10 @@ class PlantState:
     payload_offset_b_m: Vec3  #: r_p, where the payload sits in the body frame
     inertia: tuple  #: total inertia about the vehicle centre (Ixx, Iyy, Izz, Ixy, Ixz, Iyz)
     inertia_inv: tuple
+    #: actuator state with rotor lag (vehicle.motor_time_constant_s > 0), else None:
+    #: the four rotor speeds Omega_i (rad/s) for 'rotors', the wrench (T, tau_x, tau_y, tau_z)
+    #: for 'ideal'
+    actuator: tuple | None = None
 
     def mass_kg(self, vehicle: VehicleParams):
         return vehicle.mass_kg + self.payload_kg
@@ -76,7 +81,22 @@ def initial_state(vehicle: VehicleParams, payload_kg=0.0, payload_offset_b_m=(0.
     x = tuple(x0) if x0 is not None else (0.0,) * 12
     i6 = _inertia(vehicle, payload_kg, payload_offset_b_m)
     return PlantState(t_s, x, payload_kg, tuple(payload_offset_b_m), i6,
-                      dynamics.inertia_inverse(i6))
+                      dynamics.inertia_inverse(i6), hover_actuator(vehicle, payload_kg))
+
+
+def hover_actuator(vehicle: VehicleParams, payload_kg):
+    """Lagged actuator state at hover (the rotors spun up before t = 0), or None without lag."""
+    if vehicle.motor_time_constant_s <= 0.0:
+        return None
+    thrust = (vehicle.mass_kg + payload_kg) * vehicle.gravity_m_s2
+    z = 0.0 * thrust
+    if vehicle.actuator_model == "ideal":
+        return (thrust, z, z, z)
+    xp = ops_for(thrust)
+    w = xp.clip(thrust / (4.0 * vehicle.thrust_coeff_n_s2), vehicle.rotor_speed_min_rad_s**2,
+                vehicle.rotor_speed_max_rad_s**2)
+    o = xp.sqrt(w)
+    return (o, o, o, o)
 
 
 def change_payload(state: PlantState, vehicle: VehicleParams, delta_kg,
@@ -101,9 +121,75 @@ def apply_actuators(thrust_n, tau_nm, vehicle: VehicleParams):
     return AppliedWrench(t_app, tau_app, err > 1e-9 * (1.0 + xp.abs(thrust_n))), w
 
 
+def _lagged_step(state: PlantState, thrust_n, tau_nm, dt_s, vehicle, disturbances):
+    """RK4 step with first-order actuator lag, integrated exactly under the held command.
+
+    Each actuator state a (Omega_i, or the wrench for the 'ideal' model) follows
+    tau_m a' = c - a toward its target c (the commanded rotor speeds after the mixer's clipping,
+    or the commanded wrench), so a(s) = c + (a0 - c) exp(-s / tau_m). The wrench (and the
+    gyroscopic momentum) are evaluated at the three RK4 stages t, t + h/2, t + h; the applied
+    wrench returned is their Simpson average, the mean wrench that acted over the step.
+    """
+    tm = vehicle.motor_time_constant_s
+    a0 = state.actuator
+    xp = ops_for(thrust_n, *tau_nm, *a0)
+    if vehicle.actuator_model == "ideal":
+        target = (thrust_n, *tau_nm)
+        saturated = False
+    else:
+        cmd_app, w_cmd = apply_actuators(thrust_n, tau_nm, vehicle)
+        target = tuple(xp.sqrt(xp.maximum(wi, 0.0)) for wi in w_cmd)
+        saturated = cmd_app.saturated
+
+    def at(s):
+        k = math.exp(-s / tm)
+        return tuple(c + (a - c) * k for a, c in zip(a0, target))
+
+    stages = (a0, at(0.5 * dt_s), at(dt_s))
+    wrenches, moms = [], []
+    for a in stages:
+        if vehicle.actuator_model == "ideal":
+            wrenches.append((a[0], (a[1], a[2], a[3])))
+            moms.append(vehicle.rotor_inertia_kg_m2 * rotor_speed_net(unmix(a[0], a[1:], vehicle)))
+        else:
+            w = tuple(o * o for o in a)
+            wrenches.append(mix(w, vehicle))
+            moms.append(vehicle.rotor_inertia_kg_m2 * (a[0] - a[1] + a[2] - a[3]))
+    t0 = state.t_s
+    m = state.mass_kg(vehicle)
+    arm = _payload_arm(state, vehicle)
+    tail = (m, state.inertia, state.inertia_inv)
+
+    def args(i, t):
+        return (wrenches[i][0], wrenches[i][1], disturbances.force_w_n(t),
+                disturbances.torque_b_nm(t)) + tail + (moms[i], arm, vehicle.gravity_m_s2)
+
+    x = dynamics.rk4_step(dynamics.rhs, state.x, dt_s, args(0, t0), args(1, t0 + 0.5 * dt_s),
+                          args(2, t0 + dt_s))
+    (t_a, q_a), (t_m, q_m), (t_b, q_b) = wrenches
+    mean_t = (t_a + 4.0 * t_m + t_b) / 6.0
+    mean_q = tuple((a + 4.0 * b + c) / 6.0 for a, b, c in zip(q_a, q_m, q_b))
+    new = replace(state, t_s=t0 + dt_s, x=x, actuator=stages[2])
+    return new, AppliedWrench(mean_t, mean_q, saturated)
+
+
+def _payload_arm(state: PlantState, vehicle: VehicleParams):
+    off = state.payload_offset_b_m
+    if off[0] != 0.0 or off[1] != 0.0 or off[2] != 0.0:
+        k = state.payload_kg * vehicle.gravity_m_s2
+        return (k * off[0], k * off[1], k * off[2])
+    return None
+
+
 def step(state: PlantState, thrust_n, tau_nm, dt_s: float, vehicle: VehicleParams,
          disturbances: Disturbances) -> tuple[PlantState, AppliedWrench]:
-    """Advance the plant by ``dt_s`` (RK4) with the wrench (T [N], tau [N m]) held constant."""
+    """Advance the plant by ``dt_s`` (RK4) with the wrench (T [N], tau [N m]) held constant.
+
+    With rotor lag (``vehicle.motor_time_constant_s > 0``) the command is the held input and
+    the actuators follow it (:func:`_lagged_step`).
+    """
+    if state.actuator is not None:
+        return _lagged_step(state, thrust_n, tau_nm, dt_s, vehicle, disturbances)
     applied, w = apply_actuators(thrust_n, tau_nm, vehicle)
     t0 = state.t_s
     m = state.mass_kg(vehicle)

@@ -45,6 +45,9 @@ class VehicleParams:
     rotor_speed_min_rad_s: float = spec(0.0, 0.0, 1e4, "rad/s", "Omega_min (rotors model)")
     rotor_speed_max_rad_s: float = spec(1100.0, 1.0, 1e4, "rad/s", "Omega_max (rotors model)")
     max_takeoff_mass_kg: float = spec(5.0, 0.05, 1000.0, "kg", "heaviest rated total mass")
+    motor_time_constant_s: float = spec(0.0, 0.0, 1.0, "s",
+                                        "first-order rotor lag (0: none, the paper's model); "
+                                        "'rotors': on each Omega_i, 'ideal': on (T, tau)")
 
     def __post_init__(self):
         if self.actuator_model not in ACTUATOR_MODELS:

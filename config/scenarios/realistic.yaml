@@ -1,0 +1,52 @@
+# The paper's scenario on a vehicle closer to a real one (every option of the paper's ideal model
+# turned on), flown through the same controllers. Where each value comes from: the comments, and
+# docs/tuning.md "Realistic vehicle".
+base: paper.yaml
+name: realistic
+description: >-
+  The paper's helix and payload schedule on rotors with 25 ms lag and 0 <= Omega <= Omega_max
+  (max thrust twice the heaviest take-off weight), an off-centre payload, mean wind with Dryden
+  gusts besides the paper's sinusoids, and odometry with noise, bias and a 5 ms delay.
+vehicle:
+  actuator_model: rotors
+  rotor_speed_min_rad_s: 0.0
+  # 4 b Omega_max^2 = 76 N = 2.0 x the heaviest take-off weight (3.875 kg x 9.81 = 38 N):
+  # the thrust-to-weight ratio of a loaded cargo multirotor
+  rotor_speed_max_rad_s: 1327.0
+  # 25 ms: the mechanical time constant of a 10-13 in propeller on its motor (20-30 ms typical)
+  motor_time_constant_s: 0.025
+payload:
+  # the payload hangs 8 cm below the centre and 1 cm off to the front-right: moves the centre of
+  # gravity (a weight moment of up to 0.4 N m at 3 kg) and adds m_p (|r|^2 E - r r^T) of inertia
+  offset_b_m: [0.01, -0.01, -0.08]
+disturbances:
+  force:                         # world frame, N: the paper's sinusoids, kept
+    - {amplitude: [1.0, 1.0, 1.0], omega_rad_s: 0.1}
+  torque:                        # body frame, N m: the paper's roll/pitch; yaw 0.1 N m, within
+    # the yaw authority d T / b = 0.0176 T (0.15 N m at the lightest 0.875 kg; the paper's
+    # 0.5 N m needs T >= 28 N, i.e. m >= 2.9 kg)
+    - {amplitude: [0.3, 0.3, 0.1], omega_rad_s: 0.1}
+  wind:
+    mean_m_s: [2.0, 1.0, 0.0]    # a light breeze (Beaufort 2: 1.6-3.3 m/s)
+    # Dryden low altitude (MIL-F-8785C, h = 6 m): sigma_w = 0.1 W_20 with W_20 ~ 2.5 m/s;
+    # sigma_u = sigma_v = sigma_w / (0.177 + 0.000823 h[ft])^0.4 = 1.9 sigma_w
+    sigma_m_s: [0.5, 0.5, 0.25]
+    length_scale_m: [44.0, 44.0, 6.0]   # L_u = L_v = h / (0.177 + 0.000823 h)^1.2, L_w = h
+    airspeed_m_s: 2.2
+    drag_area_m2: [0.1, 0.1, 0.15]      # C_d A of a 0.45 m frame with a boxed payload
+    seed: 1
+sensors:
+  # a motion-capture / RTK-GNSS + IMU state estimate
+  pos_noise_m: 0.01              # 1 cm
+  vel_noise_m_s: 0.02            # 2 cm/s
+  att_noise_rad: 0.0035          # 0.2 deg
+  rate_noise_rad_s: 0.005        # gyro white noise at 500 Hz
+  att_bias_rad: [0.0017, -0.0017, 0.0]   # 0.1 deg of residual misalignment
+  rate_bias_rad_s: [0.002, -0.002, 0.001]
+  delay_s: 0.005                 # 5 ms transport delay
+  seed: 1
+asmc:
+  max_thrust_n: 70.0             # 76 N of the rotors less a margin for the torques
+adrc:
+  torque_max_nm: [2.0, 2.0, 0.3]
+  use_applied_torque: true
