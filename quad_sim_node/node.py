@@ -36,6 +36,7 @@ from quad_control.ros.convert import (
 from quad_control.ros.params import declare_simple
 from quad_control.ros.runtime import NodeExit, main_for
 from quad_sim_node.core import plant
+from quad_sim_node.core.sensors import SensorModel
 
 
 class QuadSimNode(Node):
@@ -66,6 +67,10 @@ class QuadSimNode(Node):
         self.ready_wall = None
         self.resend_after_s = declare_simple(self, "resend_after_s", 0.5, 0.001, 60.0, "s",
                                              "lockstep: re-send the tick after this")
+        self.applied_every_tick = declare_simple(
+            self, "applied_every_tick", False,
+            doc="publish wrench_applied at every odometry tick (for an ESO fed the applied "
+                "torque), not only on outer ticks")
         sc = scenario_mod.load(path)
         self.sc = sc
         self.veh = sc.vehicle
@@ -84,6 +89,10 @@ class QuadSimNode(Node):
         self.k = 0
         self.cmd = (0.0, (0.0, 0.0, 0.0))
         self.applied = None
+        self.applied_mean = None  # (T, tau) averaged over the last inner period
+        self.sensor = SensorModel(sc.sensors, r.physics_hz)
+        self.sensor.push(self.ps.x)
+        self.meas = None  # (t_ns, measured 12-state) of the tick being published
         self.done = False
         self.started = False
         self.waiting_ns = None
@@ -98,6 +107,8 @@ class QuadSimNode(Node):
         self.pub_clock = self.create_publisher(Clock, q.CLOCK, q.CLOCK_QOS) \
             if self.mode == "lockstep" else None
         self.pub_applied = self.create_publisher(WrenchStamped, q.WRENCH_APPLIED, q.TELEMETRY_QOS)
+        self.pub_truth = self.create_publisher(Odometry, q.ODOM_GROUND_TRUTH, q.TELEMETRY_QOS)
+        self.w_truth = OdometryWriter(q.WORLD_FRAME, q.BODY_FRAME)
         self.pub_mass = self.create_publisher(Float64, q.PAYLOAD_MASS, q.TELEMETRY_QOS)
         self.pub_inertia = self.create_publisher(InertiaStamped, q.PAYLOAD_INERTIA,
                                                  q.TELEMETRY_QOS)
@@ -133,18 +144,34 @@ class QuadSimNode(Node):
 
     def _advance(self):
         thrust, tau = self.cmd
+        acc = [0.0, 0.0, 0.0, 0.0]
         for _ in range(self.div_in):
             self.ps, self.applied = plant.step(self.ps, thrust, tau, self.h_s, self.veh,
                                                self.sc.disturbances)
+            self.sensor.push(self.ps.x)
+            a = self.applied
+            acc = [acc[0] + a.thrust_n, acc[1] + a.tau_nm[0], acc[2] + a.tau_nm[1],
+                   acc[3] + a.tau_nm[2]]
             self.k += 1
             self._apply_events()  # events due at the new step, before anything sees it
+        self.applied_mean = tuple(v / self.div_in for v in acc)
         if self.applied.saturated:
             self.saturated_steps += 1
 
     # ---------------------------------------------------------------- output
+    def _measure(self, t_ns: int):
+        """The odometry content of tick t_ns through the sensor model, drawn once per tick (a
+        re-sent tick repeats it)."""
+        if self.meas is None or self.meas[0] != t_ns:
+            self.meas = (t_ns, self.sensor.measure())
+        return self.meas[1]
+
     def _publish_tick(self, t_ns: int):
-        """odom first (the ADRC and the ASMC wait for it), then /clock and telemetry."""
-        x = self.ps.x
+        """wrench_applied (every tick if asked), odom (the ADRC and the ASMC wait for it), then
+        /clock and telemetry."""
+        if self.applied_every_tick:
+            self._publish_applied(t_ns)
+        x = self._measure(t_ns)
         eta = x[6:9]
         self.pub_odom.publish(self.w_odom.pack(
             t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12]))
@@ -161,11 +188,23 @@ class QuadSimNode(Node):
         k = self.ps.payload_kg / mass if mass > 0 else 0.0
         self.pub_inertia.publish(self.w_inertia.pack(
             t_ns, mass, k * off[0], k * off[1], k * off[2], ixx, ixy, ixz, iyy, iyz, izz))
-        if self.applied is not None:
-            tq = self.applied.tau_nm
-            self.pub_applied.publish(self.w_applied.pack(
-                t_ns, 0.0, 0.0, float(self.applied.thrust_n), float(tq[0]), float(tq[1]),
-                float(tq[2])))
+        if not self.applied_every_tick:
+            self._publish_applied(t_ns)
+        if not self.sensor.ideal:  # the controllers see the sensor model: truth for the metrics
+            x = self.ps.x
+            eta = x[6:9]
+            self.pub_truth.publish(self.w_truth.pack(
+                t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12]))
+
+    def _publish_applied(self, t_ns):
+        """The mean wrench the actuators applied over the inner period that ends at t_ns (at
+        t = 0: zero torque, as the ESO assumes before the first step)."""
+        if self.applied_mean is None:
+            a = plant.apply_actuators(self.cmd[0], (0.0, 0.0, 0.0), self.veh)[0]
+            mean = (float(a.thrust_n), 0.0, 0.0, 0.0)
+        else:
+            mean = tuple(float(v) for v in self.applied_mean)
+        self.pub_applied.publish(self.w_applied.pack(t_ns, 0.0, 0.0, *mean))
 
     def _send_tick(self):
         self.waiting_ns = self.k * self.h_ns

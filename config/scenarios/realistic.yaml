@@ -22,10 +22,12 @@ payload:
 disturbances:
   force:                         # world frame, N: the paper's sinusoids, kept
     - {amplitude: [1.0, 1.0, 1.0], omega_rad_s: 0.1}
-  torque:                        # body frame, N m: the paper's roll/pitch; yaw 0.1 N m, within
-    # the yaw authority d T / b = 0.0176 T (0.15 N m at the lightest 0.875 kg; the paper's
-    # 0.5 N m needs T >= 28 N, i.e. m >= 2.9 kg)
-    - {amplitude: [0.3, 0.3, 0.1], omega_rad_s: 0.1}
+  torque:                        # body frame, N m: the paper's roll/pitch; yaw 0.05 N m, a third
+    # of the yaw authority d T / b = 0.0176 T at the lightest mass (0.15 N m at 0.875 kg; the
+    # paper's 0.5 N m needs T >= 28 N, i.e. m >= 2.9 kg). Yaw is the rotors' last priority: with
+    # the roll/pitch torques that the gusts and the payload moment ask for, 0.1 N m is already
+    # more than is left at 0.875 kg, and yaw runs away (measured).
+    - {amplitude: [0.3, 0.3, 0.05], omega_rad_s: 0.1}
   wind:
     mean_m_s: [2.0, 1.0, 0.0]    # a light breeze (Beaufort 2: 1.6-3.3 m/s)
     # Dryden low altitude (MIL-F-8785C, h = 6 m): sigma_w = 0.1 W_20 with W_20 ~ 2.5 m/s;
@@ -35,6 +37,10 @@ disturbances:
     airspeed_m_s: 2.2
     drag_area_m2: [0.1, 0.1, 0.15]      # C_d A of a 0.45 m frame with a boxed payload
     seed: 1
+# a cargo drone commands its own gripper: m_hat is stepped by the known mass change at each
+# event (in the graph: from payload/inertia, docs/interfaces.md). Without it the figures still
+# hold, with a larger 80 s transient (docs/tuning.md "Realistic vehicle").
+feedforward_payload: true
 sensors:
   # a motion-capture / RTK-GNSS + IMU state estimate
   pos_noise_m: 0.01              # 1 cm
@@ -47,6 +53,16 @@ sensors:
   seed: 1
 asmc:
   max_thrust_n: 70.0             # 76 N of the rotors less a margin for the torques
+  # z softer than paper.yaml's (7, 16, 300): with 1 cm / 2 cm/s of odometry noise those put
+  # +-5 N of noise on the thrust of the 0.875 kg vehicle, whose rotors then have no roll/pitch/yaw
+  # authority left when the thrust dips (measured: divergence after the 80 s release)
+  lambda_: [2.0, 2.0, 3.0]
+  k: [4.0, 4.0, 6.0]
+  gamma1: [20.0, 20.0, 100.0]
+  delta_max_n: 2.0               # the known bound of F_ext: 1 N of sinusoid + up to ~0.6 N of wind
 adrc:
+  # the 25 ms rotor lag: omega_c 20 rad/s (paper.yaml) is unstable, 13 is marginal, 6-10 work
+  omega_o_rad_s: [40.0, 40.0, 40.0]
+  omega_c_rad_s: [8.0, 8.0, 8.0]
   torque_max_nm: [2.0, 2.0, 0.3]
-  use_applied_torque: true
+  use_applied_torque: true       # the ESO integrates the torque the lagged rotors applied

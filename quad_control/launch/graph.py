@@ -184,12 +184,14 @@ def node_specs(sc: scenario_mod.Scenario, scenario_path: str, mode: str, duratio
                   "duration_s": float(duration_s or 0.0),
                   "expected_odom_subscribers": int(expected_odom_subscribers),
                   "expected_clock_subscribers": int(expected_clock_subscribers),
-                  "step_timeout_s": float(step_timeout_s), **sim.params}
+                  "step_timeout_s": float(step_timeout_s),
+                  "applied_every_tick": bool(sc.adrc.use_applied_torque), **sim.params}
     traj = NodeSpec("trajectory_node", "quad_control.nodes.trajectory_node",
                     {"scenario": scenario_path, "mode": mode, "rate_hz": float(r.outer_hz),
                      "use_sim_time": sim_time})
     asmc = NodeSpec("asmc_position_node", "quad_control.nodes.asmc_position_node",
                     {**to_mapping(sc.asmc), "mode": mode, "rate_hz": float(r.outer_hz),
+                     "feedforward_payload": bool(sc.feedforward_payload),
                      "use_sim_time": sim_time})
     adrc = NodeSpec("adrc_attitude_node", "quad_control.nodes.adrc_attitude_node",
                     {**to_mapping(sc.adrc), "mode": mode, "rate_hz": float(r.inner_hz),

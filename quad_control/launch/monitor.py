@@ -124,7 +124,9 @@ def build_trace(mon, namespace: str, outer_period_ns: int, end_ns: int):
     def eta(o):
         return euler_from_quaternion(o.w, o.x, o.y, o.z)
 
-    odom = _by_stamp(decoded(ns(q.ODOM)), lambda m: (
+    # with a sensor model, odom is what the controllers measured; the errors are of the truth
+    truth = decoded(ns(q.ODOM_GROUND_TRUTH))
+    odom = _by_stamp(truth or decoded(ns(q.ODOM)), lambda m: (
         (m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z),
         eta(m.pose.pose.orientation)))
     ref = _by_stamp(decoded(ns(q.REFERENCE)), lambda m: (

@@ -9,6 +9,11 @@ equal to the odometry rate), ``setpoint_rate_hz`` and ``mode``.
 lockstep: the answer to odometry stamped t uses the setpoint stamped at the latest outer tick
 <= t (t minus t mod 1/setpoint_rate_hz); if it is not in yet, the step waits for it.
 realtime: every odometry message is answered at once with the latest setpoint.
+
+With ``use_applied_torque`` (an AdrcParams field) the ESO is fed the torque of
+``wrench_applied`` (the mean torque the vehicle applied over the inner period that ends at the
+odometry stamp) instead of the torque it commanded. lockstep: the answer to odometry stamped t
+waits for ``wrench_applied`` stamped t; realtime: the latest one received is used.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from quad_control.ros.convert import (
     read_odometry,
     read_quaternion,
     read_vector3,
+    read_wrench,
 )
 from quad_control.ros.params import declare_dataclass, declare_simple, validating_callback
 from quad_control.ros.runtime import main_for
@@ -61,6 +67,11 @@ class AdrcAttitudeNode(Node):
                                  q.CONTROL_QOS, raw=True)
         self.create_subscription(Vector3Stamped, q.THRUST_SETPOINT, self.on_thrust,
                                  q.CONTROL_QOS, raw=True)
+        if self.params.use_applied_torque:
+            self.create_subscription(WrenchStamped, q.WRENCH_APPLIED, self.on_applied,
+                                     q.TELEMETRY_QOS, raw=True)
+        self.applied = {}  # stamp_ns -> applied torque (N m), with use_applied_torque
+        self.latest_applied = None
         self.att = {}  # stamp_ns -> (roll, pitch, yaw)
         self.thr = {}  # stamp_ns -> thrust N
         self.latest_sp = None  # (t_ns, eta_d, thrust)
@@ -114,6 +125,18 @@ class AdrcAttitudeNode(Node):
             if self.pending is not None:
                 self._try_step()
 
+    def on_applied(self, data: bytes):
+        try:
+            t_ns, _, tq = read_wrench(data)
+        except (struct.error, ValueError) as exc:
+            return self._reject("wrench_applied", str(exc))
+        if not all_finite(*tq):
+            return self._reject("wrench_applied", "non-finite torque")
+        self.applied[t_ns] = tuple(tq)
+        self.latest_applied = tuple(tq)
+        if self.pending is not None and self.pending[0] == t_ns:
+            self._try_step()
+
     def on_odom(self, data: bytes):
         try:
             t_ns, _, quat, _, _ = read_odometry(data)
@@ -141,10 +164,21 @@ class AdrcAttitudeNode(Node):
             sp = self.latest_sp
             if sp is None:
                 return
+        applied = None
+        if self.params.use_applied_torque:
+            if self.mode == "lockstep":
+                applied = self.applied.get(t_ns)
+                if applied is None:
+                    return  # wait for the torque applied over the period that ends at t
+                for k in [k for k in self.applied if k < t_ns]:
+                    del self.applied[k]
+            else:
+                applied = self.latest_applied
         self.pending = None
         if self.state is None:
             self.state = adrc.initial_state(eta)
-        out, self.state = self.ctl.step(self.state, sp[1], eta)
+            applied = None  # before the first step: the torque assumed (zero), as in-process
+        out, self.state = self.ctl.step(self.state, sp[1], eta, applied)
         self.steps += 1
         self.saturated += bool(out.saturated)
         self.last_t_ns = t_ns

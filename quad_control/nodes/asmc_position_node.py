@@ -8,6 +8,12 @@ tracking error). Parameters: the fields of :class:`quad_control.core.asmc.AsmcPa
 lockstep: computes when the odometry stamped at an outer tick (a multiple of 1/rate_hz) and the
 reference stamped at that same time are both in; a re-sent odometry gets the same answer again.
 realtime: a timer at ``rate_hz`` computes from the latest odometry and reference.
+
+``feedforward_payload``: a cargo drone knows what its gripper holds. The node then takes the
+vehicle's report of its total mass (``payload/inertia``, ``inertia.m``) and, on each outer tick,
+steps m_hat by the change since the previous tick before it computes
+(:func:`quad_control.core.asmc.feedforward_mass_change`), as the in-process loop does at a payload
+event. lockstep: the tick waits for ``payload/inertia`` stamped t; realtime: the latest is used.
 """
 
 from __future__ import annotations
@@ -46,6 +52,9 @@ class AsmcPositionNode(Node):
         self.mode = declare_simple(self, "mode", "lockstep", doc="time mode",
                                    choices=("lockstep", "realtime"))
         rate = declare_simple(self, "rate_hz", 100.0, 0.1, 10000.0, "Hz", "outer-loop rate")
+        self.feedforward = declare_simple(self, "feedforward_payload", False,
+                                          doc="step m_hat by the mass change reported on "
+                                              "payload/inertia (a known payload event)")
         self.period_ns = int(round(1e9 / rate))
         self.dt_s = self.period_ns * 1e-9
         self.state = asmc.initial_state(self.params)
@@ -66,6 +75,12 @@ class AsmcPositionNode(Node):
         self.create_subscription(Odometry, q.ODOM, self.on_odom_raw, q.CONTROL_QOS, raw=True)
         self.create_subscription(MultiDOFJointTrajectory, q.REFERENCE, self.on_reference,
                                  q.CONTROL_QOS, raw=True)
+        if self.feedforward:
+            self.create_subscription(InertiaStamped, q.PAYLOAD_INERTIA, self.on_payload,
+                                     q.TELEMETRY_QOS)
+        self.masses = {}  # stamp_ns -> reported total mass (kg), with feedforward_payload
+        self.latest_mass = None
+        self.ff_mass = None  # the mass m_hat was last fed forward to
         self.refs = {}  # stamp_ns -> Reference (lockstep)
         self.latest_ref = None
         self.latest_odom = None
@@ -120,6 +135,22 @@ class AsmcPositionNode(Node):
             self.refs[t_ns] = ref
             self._try_step()
 
+    def on_payload(self, msg):
+        m = msg.inertia.m
+        if not all_finite(m) or m <= 0.0:
+            return self._reject("payload/inertia", f"mass {m!r} kg is not finite and > 0")
+        t_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self.latest_mass = m
+        if self.mode == "lockstep":
+            self.masses[t_ns] = m
+            self._try_step()
+
+    def _feed_forward(self, mass):
+        if self.ff_mass is not None and mass != self.ff_mass:
+            self.state = asmc.feedforward_mass_change(self.state, mass - self.ff_mass,
+                                                      self.params)
+        self.ff_mass = mass
+
     def _try_step(self):
         if self.pending is None:
             return
@@ -127,6 +158,13 @@ class AsmcPositionNode(Node):
         ref = self.refs.get(t_ns)
         if ref is None:
             return
+        if self.feedforward:
+            mass = self.masses.get(t_ns)
+            if mass is None:
+                return  # wait for the vehicle's payload report of this tick
+            for k in [k for k in self.masses if k <= t_ns]:
+                del self.masses[k]
+            self._feed_forward(mass)
         self.pending = None
         for k in [k for k in self.refs if k < t_ns]:
             del self.refs[k]
@@ -135,6 +173,8 @@ class AsmcPositionNode(Node):
     def on_timer(self):
         if self.latest_odom is None or self.latest_ref is None:
             return
+        if self.feedforward and self.latest_mass is not None:
+            self._feed_forward(self.latest_mass)
         self._step(self.get_clock().now().nanoseconds, self.latest_ref, self.latest_odom[1])
 
     def _step(self, t_ns, ref, meas):

@@ -19,6 +19,7 @@ ATTITUDE_SETPOINT = "attitude_setpoint"
 THRUST_SETPOINT = "thrust_setpoint"
 WRENCH_CMD = "wrench_cmd"
 WRENCH_APPLIED = "wrench_applied"
+ODOM_GROUND_TRUTH = "odom/ground_truth"
 MASS_ESTIMATE = "mass_estimate"
 INERTIA_ESTIMATE = "inertia_estimate"
 PAYLOAD_MASS = "payload/mass"
@@ -57,6 +58,7 @@ TOPICS = (
     (THRUST_SETPOINT, "geometry_msgs/msg/Vector3Stamped", CONTROL_QOS),
     (WRENCH_CMD, "geometry_msgs/msg/WrenchStamped", CONTROL_QOS),
     (WRENCH_APPLIED, "geometry_msgs/msg/WrenchStamped", TELEMETRY_QOS),
+    (ODOM_GROUND_TRUTH, "nav_msgs/msg/Odometry", TELEMETRY_QOS),
     (MASS_ESTIMATE, "std_msgs/msg/Float64", TELEMETRY_QOS),
     (INERTIA_ESTIMATE, "geometry_msgs/msg/InertiaStamped", TELEMETRY_QOS),
     (PAYLOAD_MASS, "std_msgs/msg/Float64", TELEMETRY_QOS),
