@@ -22,9 +22,9 @@ from multiprocessing import Pool
 import numpy as np
 
 PAPER = {"x": 0.08, "y": 0.08, "z": 0.05, "att": 0.5}
-NOISE_SCALES = (0.0, 1.0, 2.0, 4.0, 8.0)
-DELAYS_S = (0.0, 0.005, 0.010, 0.020, 0.040)
-MOTOR_TAUS_S = (0.010, 0.025, 0.040, 0.060, 0.080)
+NOISE_SCALES = (0.0, 1.0, 2.0, 4.0)
+DELAYS_S = (0.0, 0.005, 0.010, 0.020)
+MOTOR_TAUS_S = (0.010, 0.025, 0.040, 0.060)
 
 
 def _overrides(factor, value):

@@ -101,7 +101,7 @@ def run(scenario: Scenario, *, asmc_params=None, adrc_params=None, batch: int = 
         a_state = asmc_core.AsmcState(_batched(a_state.mass_hat_kg, batch),
                                       _batched(a_state.delta_hat_n, batch))
     inner = adrc_core.Adrc(dp, 1.0 / rates.inner_hz)
-    d_state = adrc_core.initial_state(ps.eta_rad)
+    d_state = None  # from the first odometry, as the node does
     event_steps = [(int(round(ev.t_s * rates.physics_hz)), ev) for ev in sc.events]
     ev_i = 0
     traj = sc.trajectory
@@ -136,6 +136,8 @@ def run(scenario: Scenario, *, asmc_params=None, adrc_params=None, batch: int = 
             a_state_now = a_state
             a_state = a_next
         if k % div_in == 0:
+            if d_state is None:
+                d_state = adrc_core.initial_state(xm[6:9])
             out, d_state = inner.step(d_state, (sp.roll_rad, sp.pitch_rad, sp.yaw_rad), xm[6:9],
                                       applied_tau if use_applied else None)
             tau = out.tau_nm

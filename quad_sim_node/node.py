@@ -190,11 +190,11 @@ class QuadSimNode(Node):
             t_ns, mass, k * off[0], k * off[1], k * off[2], ixx, ixy, ixz, iyy, iyz, izz))
         if not self.applied_every_tick:
             self._publish_applied(t_ns)
-        if not self.sensor.ideal:  # the controllers see the sensor model: truth for the metrics
-            x = self.ps.x
-            eta = x[6:9]
-            self.pub_truth.publish(self.w_truth.pack(
-                t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12]))
+        # the controllers may see a sensor model (odom): the truth, for the metrics
+        x = self.ps.x
+        eta = x[6:9]
+        self.pub_truth.publish(self.w_truth.pack(
+            t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12]))
 
     def _publish_applied(self, t_ns):
         """The mean wrench the actuators applied over the inner period that ends at t_ns (at

@@ -67,3 +67,20 @@ def test_applied_torque_feed_changes_nothing_on_ideal_actuators():
     b = sim.run(scenario.load("paper", {**over, "adrc": {"use_applied_torque": True}}))
     for c in ("x_m", "roll_rad", "tau_x_nm"):
         assert (a[c] == b[c]).all()
+
+
+def test_event_boost_speeds_mass_adaptation_only_after_a_large_s_z():
+    base = asmc.AsmcParams(gamma2=0.5)
+    fast = asmc.AsmcParams(gamma2=0.5, event_gamma2_boost=10.0, event_threshold_m_s=0.2,
+                           event_window_s=1.0)
+    st = asmc.AsmcState(2.0, (0.0, 0.0, 0.0))
+    below = (0.0, 0.0, -0.3)  # s_z = 0.9 m/s: an event
+    _, a = asmc.step(st, REF, below, (0.0, 0.0, 0.0), 0.01, base)
+    _, b = asmc.step(st, REF, below, (0.0, 0.0, 0.0), 0.01, fast)
+    assert b.boost_s == 1.0 and a.boost_s == 0.0
+    assert (b.mass_hat_kg - 2.0) == pytest.approx(10.0 * (a.mass_hat_kg - 2.0))
+    # a small error: no trigger, the window runs down and the paper's law is back
+    _, c = asmc.step(asmc.AsmcState(2.0, (0.0, 0.0, 0.0), 0.005), REF, (0.0, 0.0, -0.001),
+                     (0.0, 0.0, 0.0), 0.01, fast)
+    _, d = asmc.step(st, REF, (0.0, 0.0, -0.001), (0.0, 0.0, 0.0), 0.01, base)
+    assert c.boost_s == 0.0 and c.mass_hat_kg == d.mass_hat_kg

@@ -33,6 +33,10 @@ U_1 is modified this way the step is marked saturated and the adaptive integrato
 m_hat) are frozen for that step (conditional integration), so they do not wind up on a force the
 vehicle is not producing.
 
+Faster adaptation after an event (off by default): when |s_z| exceeds ``event_threshold_m_s``
+the mass adaptation gain is multiplied by ``event_gamma2_boost`` for ``event_window_s`` after the
+last such step (a payload step shows first as a vertical sliding-variable excursion).
+
 An optional feed-forward of a known payload change (a cargo drone commands its own gripper):
 ``feedforward_mass_change(state, delta_kg, params)`` steps m_hat by delta at the event.
 """
@@ -66,6 +70,12 @@ class AsmcParams:
                                "largest collective thrust |U_1| (the rotors' limit)")
     delta_max_n: float = spec(20.0, 0.0, 1e4, "N", "bound on each component of Delta_1_hat")
     initial_mass_kg: float = spec(3.875, 0.01, 1000.0, "kg", "m_hat at start (clipped to bounds)")
+    event_gamma2_boost: float = spec(1.0, 1.0, 1e3, "",
+                                     "gamma_2 multiplier after a detected payload event (1: off)")
+    event_threshold_m_s: float = spec(0.1, 1e-3, 100.0, "m/s",
+                                      "|s_z| above this marks a payload event")
+    event_window_s: float = spec(2.0, 0.0, 60.0, "s", "how long the boost lasts after |s_z| "
+                                 "last exceeded the threshold")
 
     def __post_init__(self):
         if not np.all((0.0 < np.asarray(self.mass_min_kg))
@@ -79,6 +89,7 @@ class AsmcState:
 
     mass_hat_kg: float
     delta_hat_n: Vec3 = (0.0, 0.0, 0.0)
+    boost_s: float = 0.0  #: time left of the faster mass adaptation after a detected event (s)
 
 
 @dataclass(frozen=True)
@@ -140,10 +151,15 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
     dmax = params.delta_max_n
     dh_next = tuple(xp.clip(dh[i] + run * dt_s * g1[i] * s[i], -dmax, dmax) for i in range(3))
     sub = s[0] * ubar[0] + s[1] * ubar[1] + s[2] * ubar[2]
-    m_next = xp.clip(m_hat - run * dt_s * params.gamma2 * sub, params.mass_min_kg,
-                     params.mass_max_kg)
+    # faster adaptation after a detected event: |s_z| above the threshold (re)starts a window in
+    # which gamma_2 is multiplied by event_gamma2_boost (1 = off, the paper's law)
+    boost = params.event_gamma2_boost
+    trig = (xp.abs(s[2]) > params.event_threshold_m_s) & (boost > 1.0)
+    left = xp.where(trig, params.event_window_s, xp.maximum(state.boost_s - dt_s, 0.0))
+    g2 = params.gamma2 * xp.where(left > 0.0, boost, 1.0)
+    m_next = xp.clip(m_hat - run * dt_s * g2 * sub, params.mass_min_kg, params.mass_max_kg)
     out = AsmcOutput(thrust, phi, theta, psi, (ux, uy, uz), s, e, saturated)
-    return out, AsmcState(m_next, dh_next)
+    return out, AsmcState(m_next, dh_next, left)
 
 
 def feedforward_mass_change(state: AsmcState, delta_kg, params: AsmcParams) -> AsmcState:
