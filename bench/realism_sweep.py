@@ -72,10 +72,10 @@ def _cell(v, bound=None):
 
 def table(rows) -> str:
     unit = {"noise": "x realistic", "delay": "s", "motor_tau": "s"}
-    lines = [f"{'factor':<10s} {'value':>12s}   {'X max m':>8s} {'Y max m':>8s} {'Z max m':>8s} "
+    lines = [f"{'factor':<10s} {'value':>20s}  {'X max m':>8s} {'Y max m':>8s} {'Z max m':>8s} "
              f"{'att deg':>8s} {'Z@80s m':>8s}"]
     for factor, value, o in rows:
-        lines.append(f"{factor:<10s} {value:>8g} {unit[factor]:<4s}  " + " ".join(
+        lines.append(f"{factor:<10s} {value:>8g} {unit[factor]:<11s}  " + " ".join(
             [_cell(o["x"], PAPER["x"]), _cell(o["y"], PAPER["y"]), _cell(o["z"], PAPER["z"]),
              _cell(o["att"], PAPER["att"]), _cell(o["z80"], 0.5)]))
     lines.append("! = beyond the paper's table (X, Y 0.08 m, Z 0.05 m, attitude 0.5 deg; "
