@@ -56,8 +56,10 @@ asmc:
   # z softer than paper.yaml's (7, 16, 300): with 1 cm / 2 cm/s of odometry noise those put
   # +-5 N of noise on the thrust of the 0.875 kg vehicle, whose rotors then have no roll/pitch/yaw
   # authority left when the thrust dips (measured: divergence after the 80 s release)
-  lambda_: [2.0, 2.0, 3.0]
-  k: [4.0, 4.0, 6.0]
+  # x, y softer too (paper.yaml: 2, 4): 0.5 cm more error at the stated noise, but the design
+  # then holds 10 ms of delay or twice the noise, which (2, 4) does not (docs/tuning.md)
+  lambda_: [1.5, 1.5, 3.0]
+  k: [2.5, 2.5, 6.0]
   gamma1: [20.0, 20.0, 100.0]
   delta_max_n: 2.0               # the known bound of F_ext: 1 N of sinusoid + up to ~0.6 N of wind
 adrc:
