@@ -5,7 +5,8 @@ The run stops at 86 s: just past the 5 s transient window of the 80 s release, t
 (the mass falls 3.9x). Noise, gusts and delay come from seeded generators drawn in the same order
 in the graph and in-process, so the two runs are the same computation; what differs is float
 rounding (odometry passes through a quaternion and the body frame, the fed-forward mass step
-is a difference of reported masses), so positions agree to far below a micrometre, not bit for bit.
+is a difference of reported masses), so positions agree to within a micrometre (asserted), not
+bit for bit.
 """
 
 import numpy as np

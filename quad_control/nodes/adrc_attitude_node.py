@@ -132,8 +132,10 @@ class AdrcAttitudeNode(Node):
             return self._reject("wrench_applied", str(exc))
         if not all_finite(*tq):
             return self._reject("wrench_applied", "non-finite torque")
-        self.applied[t_ns] = tuple(tq)
         self.latest_applied = tuple(tq)
+        if self.mode != "lockstep":
+            return
+        self.applied[t_ns] = tuple(tq)
         if self.pending is not None and self.pending[0] == t_ns:
             self._try_step()
 
