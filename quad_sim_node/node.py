@@ -197,13 +197,11 @@ class QuadSimNode(Node):
             t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12]))
 
     def _publish_applied(self, t_ns):
-        """The mean wrench the actuators applied over the inner period that ends at t_ns (at
-        t = 0: zero torque, as the ESO assumes before the first step)."""
+        """The mean wrench the actuators applied over the inner period that ends at t_ns (none
+        at t = 0: nothing has acted yet)."""
         if self.applied_mean is None:
-            a = plant.apply_actuators(self.cmd[0], (0.0, 0.0, 0.0), self.veh)[0]
-            mean = (float(a.thrust_n), 0.0, 0.0, 0.0)
-        else:
-            mean = tuple(float(v) for v in self.applied_mean)
+            return
+        mean = tuple(float(v) for v in self.applied_mean)
         self.pub_applied.publish(self.w_applied.pack(t_ns, 0.0, 0.0, *mean))
 
     def _send_tick(self):

@@ -13,7 +13,7 @@ realtime: every odometry message is answered at once with the latest setpoint.
 With ``use_applied_torque`` (an AdrcParams field) the ESO is fed the torque of
 ``wrench_applied`` (the mean torque the vehicle applied over the inner period that ends at the
 odometry stamp) instead of the torque it commanded. lockstep: the answer to odometry stamped t
-waits for ``wrench_applied`` stamped t; realtime: the latest one received is used.
+(t > 0) waits for ``wrench_applied`` stamped t; realtime: the latest one received is used.
 """
 
 from __future__ import annotations
@@ -167,7 +167,7 @@ class AdrcAttitudeNode(Node):
             if sp is None:
                 return
         applied = None
-        if self.params.use_applied_torque:
+        if self.params.use_applied_torque and self.state is not None:
             if self.mode == "lockstep":
                 applied = self.applied.get(t_ns)
                 if applied is None:
@@ -177,9 +177,8 @@ class AdrcAttitudeNode(Node):
             else:
                 applied = self.latest_applied
         self.pending = None
-        if self.state is None:
+        if self.state is None:  # the first step: no torque has acted yet (zero assumed)
             self.state = adrc.initial_state(eta)
-            applied = None  # before the first step: the torque assumed (zero), as in-process
         out, self.state = self.ctl.step(self.state, sp[1], eta, applied)
         self.steps += 1
         self.saturated += bool(out.saturated)
