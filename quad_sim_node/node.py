@@ -37,6 +37,7 @@ from quad_control.ros.loss import StreamLoss
 from quad_control.ros.params import declare_simple
 from quad_control.ros.runtime import NodeExit, main_for
 from quad_sim_node.core import plant
+from quad_sim_node.core.sensors import SensorModel
 
 
 class QuadSimNode(Node):
@@ -67,6 +68,10 @@ class QuadSimNode(Node):
         self.ready_wall = None
         self.resend_after_s = declare_simple(self, "resend_after_s", 0.5, 0.001, 60.0, "s",
                                              "lockstep: re-send the tick after this")
+        self.applied_every_tick = declare_simple(
+            self, "applied_every_tick", False,
+            doc="publish wrench_applied at every odometry tick (for an ESO fed the applied "
+                "torque), not only on outer ticks")
         sc = scenario_mod.load(path)
         self.sc = sc
         self.veh = sc.vehicle
@@ -86,6 +91,10 @@ class QuadSimNode(Node):
         self.k = 0
         self.cmd = (0.0, (0.0, 0.0, 0.0))
         self.applied = None
+        self.applied_mean = None  # (T, tau) averaged over the last inner period
+        self.sensor = SensorModel(sc.sensors, r.physics_hz)
+        self.sensor.push(self.ps.x)
+        self.meas = None  # (t_ns, measured 12-state) of the tick being published
         self.done = False
         self.started = False
         self.waiting_ns = None
@@ -155,32 +164,40 @@ class QuadSimNode(Node):
 
     def _advance(self):
         thrust, tau = self.cmd
+        acc = [0.0, 0.0, 0.0, 0.0]
         for _ in range(self.div_in):
             self.ps, self.applied = self.physics.step(self.ps, thrust, tau, self.h_s, self.veh,
                                                       self.sc.disturbances)
+            self.sensor.push(self.ps.x)
+            a = self.applied
+            acc = [acc[0] + a.thrust_n, acc[1] + a.tau_nm[0], acc[2] + a.tau_nm[1],
+                   acc[3] + a.tau_nm[2]]
             self.k += 1
             self._apply_events()  # events due at the new step, before anything sees it
+        self.applied_mean = tuple(v / self.div_in for v in acc)
         if self.applied.saturated:
             self.saturated_steps += 1
 
     # ---------------------------------------------------------------- output
-    def _publish_tick(self, t_ns: int, telemetry=None):
-        """odom first (the ADRC and the ASMC wait for it), then /clock and telemetry (on outer
-        ticks: ``t_ns`` on the outer grid, unless ``telemetry`` says)."""
-        x = self.ps.x
+    def _measure(self, t_ns: int):
+        """The odometry content of tick t_ns through the sensor model, drawn once per tick (a
+        re-sent tick repeats it)."""
+        if self.meas is None or self.meas[0] != t_ns:
+            self.meas = (t_ns, self.sensor.measure())
+        return self.meas[1]
+
+    def _publish_tick(self, t_ns: int):
+        """odom (the ADRC and the ASMC wait for it), then /clock and telemetry."""
+        x = self._measure(t_ns)
         eta = x[6:9]
         self.pub_odom.publish(self.w_odom.pack(
             t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12]))
         if self.pub_clock is not None and (t_ns % self.clock_ns == 0 or self.done):
             self.pub_clock.publish(clock_cdr(t_ns))
-        if (t_ns % self.outer_ns == 0) if telemetry is None else telemetry:
+        if t_ns % self.outer_ns == 0:
             self._publish_telemetry(t_ns)
 
     def _publish_telemetry(self, t_ns):
-        x = self.ps.x  # the plant's exact state: what results are computed from
-        eta = x[6:9]
-        self.pub_truth.publish(self.w_odom.pack(
-            t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12]))
         mass = self.ps.mass_kg(self.veh)
         self.pub_mass.publish(float64_cdr(mass))
         ixx, iyy, izz, ixy, ixz, iyz = (float(v) for v in self.ps.inertia)
@@ -188,16 +205,23 @@ class QuadSimNode(Node):
         k = self.ps.payload_kg / mass if mass > 0 else 0.0
         self.pub_inertia.publish(self.w_inertia.pack(
             t_ns, mass, k * off[0], k * off[1], k * off[2], ixx, ixy, ixz, iyy, iyz, izz))
-        if self.mode != "lockstep" and self.applied is not None:
-            self._publish_applied(t_ns)
+        if self.mode != "lockstep":  # lockstep: on_wrench publishes it, once the command is in
+            self._publish_applied(t_ns - self.inner_ns)
+        # the controllers may see a sensor model (odom): the truth, for the metrics
+        x = self.ps.x
+        eta = x[6:9]
+        self.pub_truth.publish(self.w_odom.pack(
+            t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12]))
 
     def _publish_applied(self, t_ns):
-        """wrench_applied stamped t: what acts on the plant from t on, the answer to the
-        wrench_cmd stamped t (lockstep: published as soon as that command is in)."""
-        tq = self.applied.tau_nm
-        self.pub_applied.publish(self.w_applied.pack(
-            t_ns, 0.0, 0.0, float(self.applied.thrust_n), float(tq[0]), float(tq[1]),
-            float(tq[2])))
+        """wrench_applied stamped t: the mean wrench the actuators applied over the inner period
+        from t on, i.e. the answer to the wrench_cmd stamped t (for ideal actuators the command
+        itself); lockstep publishes it as soon as the period is integrated, before the next odom.
+        """
+        if self.applied_mean is None or t_ns < 0:
+            return
+        mean = tuple(float(v) for v in self.applied_mean)
+        self.pub_applied.publish(self.w_applied.pack(t_ns, 0.0, 0.0, *mean))
 
     def _send_tick(self):
         self.waiting_ns = self.k * self.h_ns
@@ -264,7 +288,7 @@ class QuadSimNode(Node):
         self.cmd = (vals[0], vals[1:])
         self._advance()
         self.tick_wall = time.monotonic()
-        if t_ns % self.outer_ns == 0:
+        if self.applied_every_tick or t_ns % self.outer_ns == 0:
             self._publish_applied(t_ns)  # the answer to the command stamped t_ns
         t_next = self.k * self.h_ns
         if t_next >= self.duration_ns:

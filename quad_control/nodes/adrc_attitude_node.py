@@ -9,6 +9,12 @@ equal to the odometry rate), ``setpoint_rate_hz`` and ``mode``.
 lockstep: the answer to odometry stamped t uses the setpoint stamped at the latest outer tick
 <= t (t minus t mod 1/setpoint_rate_hz); if it is not in yet, the step waits for it.
 realtime: every odometry message is answered at once with the latest setpoint.
+
+With ``use_applied_torque`` (an AdrcParams field) the ESO is fed the torque of
+``wrench_applied`` (the mean torque the vehicle applied over an inner period, stamped with its
+start) instead of the torque it commanded. lockstep: the answer to odometry stamped t (t > 0)
+waits for ``wrench_applied`` stamped t - h (the period that ends at t); realtime: the latest one
+received is used.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from quad_control.ros.convert import (
     read_odometry,
     read_quaternion,
     read_vector3,
+    read_wrench,
 )
 from quad_control.ros.loss import StreamLoss
 from quad_control.ros.params import declare_dataclass, declare_simple, validating_callback
@@ -48,6 +55,7 @@ class AdrcAttitudeNode(Node):
         sp_rate = declare_simple(self, "setpoint_rate_hz", 100.0, 0.1, 100000.0, "Hz",
                                  "rate of the ASMC setpoints")
         self.dt_s = 1.0 / rate
+        self.period_ns = int(round(1e9 / rate))
         self.sp_period_ns = int(round(1e9 / sp_rate))
         self.ctl = adrc.Adrc(self.params, self.dt_s)
         validating_callback(self, adrc.AdrcParams, "", lambda: self.params, self._set_params)
@@ -63,6 +71,11 @@ class AdrcAttitudeNode(Node):
                                  cq, raw=True)
         self.create_subscription(Vector3Stamped, q.THRUST_SETPOINT, self.on_thrust,
                                  cq, raw=True)
+        if self.params.use_applied_torque:
+            self.create_subscription(WrenchStamped, q.WRENCH_APPLIED, self.on_applied,
+                                     q.TELEMETRY_QOS, raw=True)
+        self.applied = {}  # stamp_ns -> applied torque (N m), with use_applied_torque
+        self.latest_applied = None
         self.att = {}  # stamp_ns -> (roll, pitch, yaw)
         self.thr = {}  # stamp_ns -> thrust N
         self.latest_sp = None  # (t_ns, eta_d, thrust)
@@ -127,6 +140,20 @@ class AdrcAttitudeNode(Node):
             if self.pending is not None:
                 self._try_step()
 
+    def on_applied(self, data: bytes):
+        try:
+            t_ns, _, tq = read_wrench(data)
+        except (struct.error, ValueError) as exc:
+            return self._reject("wrench_applied", str(exc))
+        if not all_finite(*tq):
+            return self._reject("wrench_applied", "non-finite torque")
+        self.latest_applied = tuple(tq)
+        if self.mode != "lockstep":
+            return
+        self.applied[t_ns] = tuple(tq)
+        if self.pending is not None and self.pending[0] == t_ns:
+            self._try_step()
+
     def on_odom(self, data: bytes):
         try:
             t_ns, _, quat, _, _ = read_odometry(data)
@@ -155,10 +182,21 @@ class AdrcAttitudeNode(Node):
             sp = self.latest_sp
             if sp is None:
                 return
+        applied = None
+        if self.params.use_applied_torque and self.state is not None:
+            if self.mode == "lockstep":
+                prev = t_ns - self.period_ns  # wrench_applied stamped t - h: over [t - h, t]
+                applied = self.applied.get(prev)
+                if applied is None:
+                    return  # wait for the torque applied over the period that ends at t
+                for k in [k for k in self.applied if k < prev]:
+                    del self.applied[k]
+            else:
+                applied = self.latest_applied
         self.pending = None
-        if self.state is None:
+        if self.state is None:  # the first step: no torque has acted yet (zero assumed)
             self.state = adrc.initial_state(eta)
-        out, self.state = self.ctl.step(self.state, sp[1], eta)
+        out, self.state = self.ctl.step(self.state, sp[1], eta, applied)
         self.steps += 1
         self.saturated += bool(out.saturated)
         self.last_t_ns = t_ns
