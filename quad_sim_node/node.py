@@ -9,11 +9,17 @@ takes ``wrench_cmd``. Two modes (docs/interfaces.md, "Time"):
   after ``step_timeout_s`` the node exits with code 3 naming the missing topic.
 * ``realtime``: a wall-clock timer at the inner rate integrates with the latest wrench and stamps
   with the wall clock, as a real vehicle would; it starts on the first wrench received.
+
+``wrench_cmd`` is validated (quad_control.core.validate: finite, thrust in range, torques bounded,
+frame ``base_link``, stamps not going backwards); a bad one is rejected, counted and reported and
+the last good command kept. ``payload/command`` (std_msgs/Float64, kg: + pick up, - release)
+changes the payload at the next physics step unless the total mass would be <= 0, below the empty
+vehicle's, or above the maximum take-off mass: then it is refused and reported (log, /diagnostics)
+and the flight goes on. Accepted changes are announced on ``payload/event`` like the scenario's.
 """
 
 from __future__ import annotations
 
-import math
 import struct
 import time
 
@@ -25,14 +31,18 @@ from std_msgs.msg import Float64, String
 
 from quad_control import scenario as scenario_mod
 from quad_control.core.frames import quaternion_from_euler, world_to_body
+from quad_control.core.validate import check_wrench, payload_change_error
 from quad_control.ros import diagnostics, interface
 from quad_control.ros.convert import (
     OdometryWriter,
     StampedWriter,
     clock_cdr,
     float64_cdr,
+    read_float64,
+    read_frame_ids,
     read_wrench,
 )
+from quad_control.ros.guard import InputGuard
 from quad_control.ros.params import declare_simple
 from quad_control.ros.runtime import NodeExit, main_for
 from quad_sim_node.core import plant
@@ -92,6 +102,13 @@ class QuadSimNode(Node):
         self.rejected = 0
         self.saturated_steps = 0
         self.t0_wall = time.monotonic()
+        self.guard = InputGuard(self)
+        self.payload_commands = []  # accepted, applied at the next physics step
+        self.payload_accepted = 0
+        self.payload_refused = 0
+        self.last_refusal = ""
+        self.steps = 0
+        self.rate = diagnostics.RateMeter()
         # --- publishers
         q = interface
         self.pub_odom = self.create_publisher(Odometry, q.ODOM, q.CONTROL_QOS)
@@ -102,11 +119,13 @@ class QuadSimNode(Node):
         self.pub_inertia = self.create_publisher(InertiaStamped, q.PAYLOAD_INERTIA,
                                                  q.TELEMETRY_QOS)
         self.pub_event = self.create_publisher(String, q.PAYLOAD_EVENT, q.EVENT_QOS)
-        self.diag = diagnostics.Diagnostics(self)
+        self.diag = diagnostics.Diagnostics(self, collect=self._diagnostics)
         # --- subscriptions
         # raw: messages in and out are CDR bytes (quad_control.ros.convert, "CDR fast path")
         self.create_subscription(WrenchStamped, q.WRENCH_CMD, self.on_wrench, q.CONTROL_QOS,
                                  raw=True)
+        self.create_subscription(Float64, q.PAYLOAD_COMMAND, self.on_payload_command,
+                                 q.EVENT_QOS, raw=True)
         self.w_odom = OdometryWriter(q.WORLD_FRAME, q.BODY_FRAME)
         self.w_applied = StampedWriter(q.BODY_FRAME, 6)
         self.w_inertia = StampedWriter(q.BODY_FRAME, 10)
@@ -131,7 +150,59 @@ class QuadSimNode(Node):
                 f"t={self.k * self.h_s:.3f} s {what} {abs(ev.delta_kg):g} kg: total {m:g} kg")))
             self.get_logger().info(f"payload {what} {abs(ev.delta_kg):g} kg -> {m:g} kg")
 
+    def on_payload_command(self, data: bytes):
+        """A runtime pick-up (+kg) or release (-kg): refused if the mass would leave
+        (0, max take-off mass] or drop below the empty vehicle's; else applied at the next
+        physics step."""
+        try:
+            delta = read_float64(data)
+        except (struct.error, ValueError) as exc:
+            return self.guard.reject(interface.PAYLOAD_COMMAND, str(exc))
+        carried = self.ps.payload_kg + sum(self.payload_commands)
+        why = payload_change_error(carried, delta, self.veh.mass_kg, self.veh.max_takeoff_mass_kg)
+        if why:
+            self.payload_refused += 1
+            self.last_refusal = f"{delta:+g} kg refused: {why}"
+            self.get_logger().error(f"payload/command {self.last_refusal}; the flight goes on")
+            return
+        self.payload_commands.append(delta)
+
+    def _apply_commands(self):
+        for delta in self.payload_commands:
+            self.ps = plant.change_payload(self.ps, self.veh, delta,
+                                           self.sc.payload.offset_b_m)
+            self.payload_accepted += 1
+            m = self.ps.mass_kg(self.veh)
+            what = "pick-up" if delta > 0 else "release"
+            self.pub_event.publish(String(data=(
+                f"t={self.k * self.h_s:.3f} s {what} {abs(delta):g} kg: total {m:g} kg "
+                "(payload/command)")))
+            self.get_logger().info(f"payload/command {what} {abs(delta):g} kg -> {m:g} kg")
+        self.payload_commands = []
+
+    def _diagnostics(self):
+        """/diagnostics, 1 Hz (wall): rates, counters, the true mass, payload commands."""
+        t_ns = self.k * self.h_ns
+        age = (time.monotonic() - self.tick_wall) if self.started and not self.done else 0.0
+        v = {"sim_time_s": t_ns * 1e-9, "inner_steps": self.steps,
+             "saturated_ticks": self.saturated_steps, "mass_kg": self.ps.mass_kg(self.veh),
+             "wrench_wait_s": age, "payload_commands_accepted": self.payload_accepted,
+             "payload_commands_refused": self.payload_refused,
+             "last_payload_refusal": self.last_refusal or "-",
+             **self.rate.values(self.steps, t_ns), **self.guard.rejections.values()}
+        v["rejected_wrench"] = self.guard.rejections.by_topic.get(interface.WRENCH_CMD, 0)
+        if self.done:
+            return diagnostics.OK, "finished", v
+        if not self.started:
+            return diagnostics.OK, "waiting for the graph", v
+        if self.last_refusal:
+            return diagnostics.WARN, f"running; payload/command {self.last_refusal}", v
+        return diagnostics.OK, "running", v
+
     def _advance(self):
+        if self.payload_commands:
+            self._apply_commands()
+        self.steps += 1
         thrust, tau = self.cmd
         for _ in range(self.div_in):
             self.ps, self.applied = plant.step(self.ps, thrust, tau, self.h_s, self.veh,
@@ -210,18 +281,20 @@ class QuadSimNode(Node):
             self._publish_tick(self.waiting_ns)
 
     def on_wrench(self, data: bytes):
+        q = interface
         try:
             t_ns, f, tq = read_wrench(data)
-        except (struct.error, ValueError):
+            frame = read_frame_ids(data, WrenchStamped)
+        except (struct.error, ValueError, UnicodeDecodeError) as exc:
             self.rejected += 1
-            self.get_logger().warn("malformed wrench_cmd rejected", throttle_duration_sec=1.0)
-            return
+            return self.guard.reject(q.WRENCH_CMD, f"malformed: {exc}")
+        bad = (self.guard.header(q.WRENCH_CMD, t_ns, frame, q.BODY_FRAME)
+               or check_wrench(f, tq, self.guard.limits))
+        if bad:
+            self.rejected += 1
+            return self.guard.reject(q.WRENCH_CMD, bad)
+        self.guard.accepted(q.WRENCH_CMD, t_ns)
         vals = (f[2], tq[0], tq[1], tq[2])
-        if not all(math.isfinite(v) for v in vals):
-            self.rejected += 1
-            self.get_logger().warn("wrench_cmd with a non-finite value rejected",
-                                   throttle_duration_sec=1.0)
-            return
         if self.mode == "realtime":
             self.cmd = (vals[0], vals[1:])
             self.started = True
@@ -240,10 +313,6 @@ class QuadSimNode(Node):
             self.get_logger().info(f"scenario finished at t={t_next * 1e-9:.3f} s")
             return
         self._send_tick()
-        if self.k % 500 == 0:
-            self.diag.set(diagnostics.OK, "running", sim_time_s=self.k * self.h_s,
-                          rejected_wrench=self.rejected, saturated_ticks=self.saturated_steps,
-                          mass_kg=self.ps.mass_kg(self.veh))
 
     # ---------------------------------------------------------------- realtime
     def on_realtime_tick(self):

@@ -9,6 +9,16 @@ equal to the odometry rate), ``setpoint_rate_hz`` and ``mode``.
 lockstep: the answer to odometry stamped t uses the setpoint stamped at the latest outer tick
 <= t (t minus t mod 1/setpoint_rate_hz); if it is not in yet, the step waits for it.
 realtime: every odometry message is answered at once with the latest setpoint.
+
+Every message is validated first (quad_control.core.validate; ``validation.*`` parameters): a bad
+one is rejected, counted and reported, and the last good state kept. Failsafe
+(quad_control.core.failsafe; ``failsafe.*`` parameters), once armed by a first nominal step:
+in lockstep, a step whose setpoint has not come within ``failsafe.lockstep_wait_s`` of wall time
+goes on without it; in realtime, a setpoint older than ``failsafe.setpoint_timeout_s`` does the
+same, and odometry older than ``failsafe.odom_timeout_s`` makes a steady timer send a wrench with
+zero torque and the failsafe thrust (no attitude feedback is left). The attitude setpoint is then
+level with the last setpoint's yaw and the thrust the hover thrust from ``mass_estimate`` (m_hat),
+then a descent, until ``failsafe.recover_samples`` consecutive steps have a fresh setpoint again.
 """
 
 from __future__ import annotations
@@ -18,17 +28,29 @@ import struct
 from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from std_msgs.msg import Float64
 
-from quad_control.core import adrc
+from quad_control.core import adrc, failsafe
+from quad_control.core.frames import body_to_world
+from quad_control.core.validate import (
+    check_frame,
+    check_mass,
+    check_odometry,
+    check_quaternion,
+    check_thrust,
+)
 from quad_control.ros import diagnostics, interface
 from quad_control.ros.convert import (
     StampedWriter,
     all_finite,
     quaternion_euler_wxyz,
+    read_float64,
+    read_frame_ids,
     read_odometry,
     read_quaternion,
     read_vector3,
 )
+from quad_control.ros.guard import InputGuard, steady_timer, wall_s
 from quad_control.ros.params import declare_dataclass, declare_simple, validating_callback
 from quad_control.ros.runtime import main_for
 
@@ -49,14 +71,24 @@ class AdrcAttitudeNode(Node):
         self.dt_s = 1.0 / rate
         self.sp_period_ns = int(round(1e9 / sp_rate))
         self.ctl = adrc.Adrc(self.params, self.dt_s)
+        self.guard = InputGuard(self, failsafe=True)
+        self.fs = failsafe.FailsafeState()
+        self.fs_steps = 0
+        self.wait_since = None  # wall time the pending step began to wait for its setpoint
+        self.m_hat_kg = None  # the latest mass_estimate (failsafe hover thrust)
+        self.latest_odom_ns = None
+        self.odom_fields = None  # (quat, linear) of the pending odometry (failsafe v_z)
+        self.rate = diagnostics.RateMeter()
         validating_callback(self, adrc.AdrcParams, "", lambda: self.params, self._set_params)
         q = interface
         self.pub_wrench = self.create_publisher(WrenchStamped, q.WRENCH_CMD, q.CONTROL_QOS)
         self.pub_eso = self.create_publisher(Vector3Stamped, q.ESO_DISTURBANCE, q.TELEMETRY_QOS)
         self.pub_rate = self.create_publisher(Vector3Stamped, q.RATE_SETPOINT, q.TELEMETRY_QOS)
-        self.diag = diagnostics.Diagnostics(self)
+        self.diag = diagnostics.Diagnostics(self, collect=self._diagnostics)
         # raw: messages in and out are CDR bytes (quad_control.ros.convert, "CDR fast path")
         self.create_subscription(Odometry, q.ODOM, self.on_odom, q.CONTROL_QOS, raw=True)
+        self.create_subscription(Float64, q.MASS_ESTIMATE, self.on_mass, q.TELEMETRY_QOS,
+                                 raw=True)
         self.create_subscription(QuaternionStamped, q.ATTITUDE_SETPOINT, self.on_attitude,
                                  q.CONTROL_QOS, raw=True)
         self.create_subscription(Vector3Stamped, q.THRUST_SETPOINT, self.on_thrust,
@@ -73,6 +105,10 @@ class AdrcAttitudeNode(Node):
         self.w_wrench = StampedWriter(q.BODY_FRAME, 6)
         self.w_vec = StampedWriter(q.BODY_FRAME, 3)
         self.last_wrench = None  # the bytes of the last answer, for a re-sent tick
+        if self.mode == "lockstep":
+            steady_timer(self, 0.02, self.on_wait_check)
+        else:
+            self.create_timer(self.sp_period_ns * 1e-9, self.on_odom_watchdog)
         self.diag.set(diagnostics.OK, "waiting for odom and setpoints")
 
     def _set_params(self, p):
@@ -81,28 +117,49 @@ class AdrcAttitudeNode(Node):
 
     def _reject(self, what, why):
         self.rejected += 1
-        self.get_logger().warn(f"{what} rejected: {why}", throttle_duration_sec=1.0)
+        self.guard.reject(what, why)
 
     # ---------------------------------------------------------------- inputs
     def on_attitude(self, data: bytes):
+        q = interface
         try:
             t_ns, quat = read_quaternion(data)
+            bad = (self.guard.header(q.ATTITUDE_SETPOINT, t_ns,
+                                     read_frame_ids(data, QuaternionStamped), q.WORLD_FRAME)
+                   or check_quaternion("quaternion", quat, self.guard.limits))
+            if bad:
+                return self._reject(q.ATTITUDE_SETPOINT, bad)
             eta_d = quaternion_euler_wxyz(*quat)
-        except (struct.error, ValueError) as exc:
-            return self._reject("attitude_setpoint", str(exc))
+        except (struct.error, ValueError, UnicodeDecodeError) as exc:
+            return self._reject(q.ATTITUDE_SETPOINT, str(exc))
+        self.guard.accepted(q.ATTITUDE_SETPOINT, t_ns)
         self.att[t_ns] = eta_d
         self._setpoint_in(t_ns)
 
     def on_thrust(self, data: bytes):
+        q = interface
         try:
             t_ns, vec = read_vector3(data)
-        except (struct.error, ValueError) as exc:
-            return self._reject("thrust_setpoint", str(exc))
-        thrust = vec[2]
-        if not all_finite(thrust) or thrust < 0.0:
-            return self._reject("thrust_setpoint", f"thrust {thrust!r} N is not finite and >= 0")
-        self.thr[t_ns] = thrust
+            bad = (self.guard.header(q.THRUST_SETPOINT, t_ns,
+                                     read_frame_ids(data, Vector3Stamped), q.BODY_FRAME)
+                   or check_thrust(vec[2], self.guard.limits))
+        except (struct.error, ValueError, UnicodeDecodeError) as exc:
+            return self._reject(q.THRUST_SETPOINT, str(exc))
+        if bad:
+            return self._reject(q.THRUST_SETPOINT, bad)
+        self.guard.accepted(q.THRUST_SETPOINT, t_ns)
+        self.thr[t_ns] = vec[2]
         self._setpoint_in(t_ns)
+
+    def on_mass(self, data: bytes):
+        try:
+            m = read_float64(data)
+        except (struct.error, ValueError) as exc:
+            return self._reject(interface.MASS_ESTIMATE, str(exc))
+        bad = check_mass("mass estimate", m)
+        if bad:
+            return self._reject(interface.MASS_ESTIMATE, bad)
+        self.m_hat_kg = m
 
     def _setpoint_in(self, t_ns):
         if t_ns in self.att and t_ns in self.thr:
@@ -115,53 +172,163 @@ class AdrcAttitudeNode(Node):
                 self._try_step()
 
     def on_odom(self, data: bytes):
+        q = interface
         try:
-            t_ns, _, quat, _, _ = read_odometry(data)
+            t_ns, pos, quat, lin, ang = read_odometry(data)
+            if not (self.mode == "lockstep" and t_ns == self.last_t_ns):
+                frame, child = read_frame_ids(data, Odometry, child=True)
+                bad = (self.guard.header(q.ODOM, t_ns, frame, q.WORLD_FRAME)
+                       or check_frame("child_frame_id", child, q.BODY_FRAME)
+                       or check_odometry(pos, quat, lin, ang, self.guard.limits))
+                if bad:
+                    return self._reject(q.ODOM, bad)
             eta = quaternion_euler_wxyz(*quat)
-        except (struct.error, ValueError) as exc:
-            return self._reject("odom", str(exc))
+        except (struct.error, ValueError, UnicodeDecodeError) as exc:
+            return self._reject(q.ODOM, str(exc))
         if self.mode == "lockstep" and t_ns == self.last_t_ns:
             self.pub_wrench.publish(self.last_wrench)  # a re-sent tick: same answer, no 2nd step
             return
+        self.guard.accepted(q.ODOM, t_ns)
+        self.latest_odom_ns = t_ns
+        self.odom_fields = (eta, lin)
         self.pending = (t_ns, eta)
         self._try_step()
 
     # ---------------------------------------------------------------- step
     def _try_step(self):
         t_ns, eta = self.pending
+        healthy, cause = True, ""
         if self.mode == "lockstep":
             need = t_ns - t_ns % self.sp_period_ns
             sp = self.latest_sp
             if sp is None or sp[0] != need:
                 if need in self.att and need in self.thr:
                     sp = (need, self.att[need], self.thr[need])
+                elif self.fs.active:
+                    healthy, cause = False, f"no setpoint stamped t={need * 1e-9:.3f} s"
                 else:
-                    return  # wait for the setpoint of this outer tick
+                    if self.wait_since is None:
+                        self.wait_since = wall_s()
+                    return  # wait for the setpoint of this outer tick (on_wait_check bounds it)
         else:
             sp = self.latest_sp
             if sp is None:
                 return
+            age_s = (self.get_clock().now().nanoseconds - sp[0]) * 1e-9
+            if age_s > self.guard.failsafe.setpoint_timeout_s:
+                healthy, cause = False, f"setpoints {age_s:.3f} s old"
         self.pending = None
+        self.wait_since = None
+        self._control(t_ns, eta, sp, healthy, cause)
+
+    def on_wait_check(self):
+        """lockstep, steady clock: a step that has waited too long for its setpoint goes on in
+        the failsafe (sim time stands still while it waits, so this is wall time)."""
+        if self.pending is None or self.wait_since is None or not self.fs.armed:
+            return
+        waited = wall_s() - self.wait_since
+        if waited < self.guard.failsafe.lockstep_wait_s:
+            return
+        t_ns, eta = self.pending
+        need = t_ns - t_ns % self.sp_period_ns
+        self.pending = None
+        self.wait_since = None
+        self._control(t_ns, eta, self.latest_sp, False,
+                      f"setpoints silent: none stamped t={need * 1e-9:.3f} s after "
+                      f"{waited:.2f} s (wall)")
+
+    def on_odom_watchdog(self):
+        """realtime: odometry stale -> the failsafe's thrust, zero torque (no attitude left)."""
+        if not self.fs.armed:
+            return
+        now = self.get_clock().now().nanoseconds
+        fp = self.guard.failsafe
+        if not failsafe.stale(now, self.latest_odom_ns, fp.odom_timeout_s):
+            return
+        prev = self.fs
+        self.fs = failsafe.update(prev, now * 1e-9, False, "odometry stale", fp)
+        if self.fs.mode != prev.mode:
+            self._log_transition(prev, now)
+        _, _, _, thrust = failsafe.command(self.fs, self._failsafe_mass(), 0.0, None, fp)
+        self.fs_steps += 1
+        self.last_wrench = self.w_wrench.pack(now, 0.0, 0.0, float(thrust), 0.0, 0.0, 0.0)
+        self.pub_wrench.publish(self.last_wrench)
+
+    def _failsafe_mass(self):
+        if self.m_hat_kg is not None:
+            return self.m_hat_kg
+        thrust = self.latest_sp[2] if self.latest_sp is not None else 0.0
+        return max(thrust / 9.81, 1e-3)
+
+    def _log_transition(self, prev, t_ns):
+        log = self.get_logger()
+        if self.fs.active and not prev.active:
+            log.error(f"failsafe engaged at t={t_ns * 1e-9:.3f} s: {self.fs.cause}")
+        else:
+            log.warn(f"failsafe {prev.mode} -> {self.fs.mode} at t={t_ns * 1e-9:.3f} s")
+
+    def _control(self, t_ns, eta, sp, healthy, cause):
+        prev = self.fs
+        self.fs = failsafe.update(prev, t_ns * 1e-9, healthy, cause, self.guard.failsafe)
+        if self.fs.mode != prev.mode:
+            self._log_transition(prev, t_ns)
+        if self.fs.active:
+            eta_last, lin = self.odom_fields
+            vz = float(body_to_world(eta_last, lin)[2])
+            yaw = sp[1][2] if sp is not None else 0.0
+            roll, pitch, yaw, thrust = failsafe.command(self.fs, self._failsafe_mass(), yaw, vz,
+                                                        self.guard.failsafe)
+            self.fs_steps += 1
+            sp = (t_ns, (roll, pitch, yaw), thrust)
+        self._step(t_ns, eta, sp)
+
+    def _step(self, t_ns, eta, sp):
         if self.state is None:
             self.state = adrc.initial_state(eta)
-        out, self.state = self.ctl.step(self.state, sp[1], eta)
+        out, new = self.ctl.step(self.state, sp[1], eta)
+        tau = out.tau_nm
+        if not all_finite(float(sp[2]), *(float(v) for v in tau)):
+            # never publish a non-finite command: keep the last good state and answer again
+            self._reject("wrench_cmd (own output)", "not finite: the last good wrench is sent")
+            vals = getattr(self, "last_wrench_vals", None)
+            if vals is not None:
+                self.last_t_ns = t_ns
+                self.last_wrench = self.w_wrench.pack(t_ns, 0.0, 0.0, *vals)
+                self.pub_wrench.publish(self.last_wrench)
+            return
+        self.state = new
         self.steps += 1
         self.saturated += bool(out.saturated)
         self.last_t_ns = t_ns
         tau = out.tau_nm
-        self.last_wrench = self.w_wrench.pack(t_ns, 0.0, 0.0, float(sp[2]), float(tau[0]),
-                                              float(tau[1]), float(tau[2]))
+        self.last_wrench_vals = (float(sp[2]), float(tau[0]), float(tau[1]), float(tau[2]))
+        self.last_wrench = self.w_wrench.pack(t_ns, 0.0, 0.0, *self.last_wrench_vals)
         self.pub_wrench.publish(self.last_wrench)  # first: the simulator waits for it
         if t_ns % self.sp_period_ns == 0:
             d, r = out.disturbance_rad_s2, out.eta_d_dot_rad_s
             self.pub_eso.publish(self.w_vec.pack(t_ns, float(d[0]), float(d[1]), float(d[2])))
             self.pub_rate.publish(self.w_vec.pack(t_ns, float(r[0]), float(r[1]), float(r[2])))
-        if self.steps % 500 == 0:
-            self.diag.set(diagnostics.WARN if out.saturated else diagnostics.OK,
-                          "torque saturated" if out.saturated else "tracking",
-                          steps=self.steps, saturated_steps=self.saturated,
-                          rejected_messages=self.rejected,
-                          eso_disturbance=str(tuple(round(v, 4) for v in out.disturbance_rad_s2)))
+        self.last_eso = out.disturbance_rad_s2
+
+    def _diagnostics(self):
+        """/diagnostics, 1 Hz (wall): rates, data ages, counters, ESO state, failsafe state."""
+        lockstep = self.mode == "lockstep"
+        now = (self.latest_odom_ns or 0) if lockstep else self.get_clock().now().nanoseconds
+        age = lambda t: (now - t) * 1e-9 if t is not None else -1.0  # noqa: E731
+        eso = getattr(self, "last_eso", (0.0, 0.0, 0.0))
+        v = {"steps": self.steps, "failsafe_steps": self.fs_steps,
+             "saturated_steps": self.saturated,
+             "odom_age_s": age(self.latest_odom_ns),
+             "setpoint_age_s": age(self.latest_sp[0] if self.latest_sp else None),
+             "mass_estimate_kg": self.m_hat_kg if self.m_hat_kg is not None else -1.0,
+             "eso_disturbance": str(tuple(round(float(d), 4) for d in eso)),
+             **self.rate.values(self.steps, now),
+             **self.guard.rejections.values(), **failsafe.values(self.fs, now * 1e-9)}
+        if self.fs.active:
+            return diagnostics.ERROR, f"failsafe {self.fs.mode}: {self.fs.cause}", v
+        if not self.fs.armed:
+            return diagnostics.OK, "waiting for odom and setpoints", v
+        return diagnostics.OK, "tracking", v
 
 
 main = main_for(AdrcAttitudeNode)

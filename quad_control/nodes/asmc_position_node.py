@@ -8,6 +8,15 @@ tracking error). Parameters: the fields of :class:`quad_control.core.asmc.AsmcPa
 lockstep: computes when the odometry stamped at an outer tick (a multiple of 1/rate_hz) and the
 reference stamped at that same time are both in; a re-sent odometry gets the same answer again.
 realtime: a timer at ``rate_hz`` computes from the latest odometry and reference.
+
+Every message is validated first (quad_control.core.validate; ``validation.*`` parameters): a bad
+one is rejected, counted and reported, and the last good state kept. Failsafe
+(quad_control.core.failsafe; ``failsafe.*`` parameters): in lockstep, once armed, a step whose
+reference has not come within ``failsafe.lockstep_wait_s`` of wall time goes on without it; in
+realtime, odometry older than ``failsafe.odom_timeout_s`` or a reference older than
+``failsafe.setpoint_timeout_s`` does the same. The setpoints are then the failsafe's (level, hover
+thrust from m_hat, then descend) until ``failsafe.recover_samples`` consecutive steps have fresh,
+valid inputs again; m_hat and Delta_1_hat are frozen meanwhile.
 """
 
 from __future__ import annotations
@@ -20,8 +29,9 @@ from rclpy.node import Node
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from quad_control.core import asmc
+from quad_control.core import asmc, failsafe
 from quad_control.core.frames import quaternion_from_euler
+from quad_control.core.validate import check_frame, check_odometry, check_reference
 from quad_control.ros import diagnostics, interface
 from quad_control.ros.convert import (
     StampedWriter,
@@ -29,9 +39,11 @@ from quad_control.ros.convert import (
     float64_cdr,
     odometry_state,
     peek_stamp_ns,
+    read_frame_ids,
     read_odometry,
     read_reference,
 )
+from quad_control.ros.guard import InputGuard, steady_timer, wall_s
 from quad_control.ros.params import declare_dataclass, declare_simple, validating_callback
 from quad_control.ros.runtime import main_for
 
@@ -49,6 +61,13 @@ class AsmcPositionNode(Node):
         self.period_ns = int(round(1e9 / rate))
         self.dt_s = self.period_ns * 1e-9
         self.state = asmc.initial_state(self.params)
+        self.guard = InputGuard(self, failsafe=True)
+        self.fs = failsafe.FailsafeState()
+        self.fs_steps = 0
+        self.wait_since = None  # wall time the pending step began to wait for its reference
+        self.last_yaw = 0.0  # the last commanded yaw: the failsafe holds it
+        self.latest_ref_ns = None
+        self.rate = diagnostics.RateMeter()
         validating_callback(self, asmc.AsmcParams, "", lambda: self.params, self._set_params)
         q = interface
         self.pub_att = self.create_publisher(QuaternionStamped, q.ATTITUDE_SETPOINT, q.CONTROL_QOS)
@@ -60,7 +79,7 @@ class AsmcPositionNode(Node):
         self.pub_delta = self.create_publisher(Vector3Stamped, q.FORCE_DISTURBANCE_ESTIMATE,
                                                q.TELEMETRY_QOS)
         self.pub_err = self.create_publisher(Vector3Stamped, q.TRACKING_ERROR, q.TELEMETRY_QOS)
-        self.diag = diagnostics.Diagnostics(self)
+        self.diag = diagnostics.Diagnostics(self, collect=self._diagnostics)
         # raw: messages in and out are CDR bytes (quad_control.ros.convert, "CDR fast path");
         # the odometry stamp is peeked first, and only outer-tick odometry is decoded
         self.create_subscription(Odometry, q.ODOM, self.on_odom_raw, q.CONTROL_QOS, raw=True)
@@ -81,6 +100,8 @@ class AsmcPositionNode(Node):
         self.w_inertia = StampedWriter(q.BODY_FRAME, 10)
         if self.mode == "realtime":
             self.create_timer(self.dt_s, self.on_timer)
+        else:
+            steady_timer(self, 0.02, self.on_wait_check)
         self.diag.set(diagnostics.OK, "waiting for odom and reference")
 
     def _set_params(self, p):
@@ -88,35 +109,55 @@ class AsmcPositionNode(Node):
 
     def _reject(self, what, why):
         self.rejected += 1
-        self.get_logger().warn(f"{what} rejected: {why}", throttle_duration_sec=1.0)
+        self.guard.reject(what, why)
 
     def on_odom_raw(self, data: bytes):
+        q = interface
         try:
             if self.mode == "lockstep" and peek_stamp_ns(data) % self.period_ns:
                 return  # between outer ticks: the ASMC does not need this one
-            t_ns, *fields = read_odometry(data)
-            meas = odometry_state(*fields)
-        except (struct.error, ValueError) as exc:
-            return self._reject("odom", str(exc))
+            t_ns, pos, quat, lin, ang = read_odometry(data)
+            frame, child = read_frame_ids(data, Odometry, child=True)
+            bad = (self.guard.header(q.ODOM, t_ns, frame, q.WORLD_FRAME)
+                   or check_frame("child_frame_id", child, q.BODY_FRAME)
+                   or check_odometry(pos, quat, lin, ang, self.guard.limits))
+            if bad:
+                return self._reject(q.ODOM, bad)
+            meas = odometry_state(pos, quat, lin, ang)
+        except (struct.error, ValueError, UnicodeDecodeError) as exc:
+            return self._reject(q.ODOM, str(exc))
         if not all_finite(*meas[0], *meas[1]):
-            return self._reject("odom", "non-finite position or velocity")
+            return self._reject(q.ODOM, "non-finite position or velocity")
+        self.guard.accepted(q.ODOM, t_ns)
         self.latest_odom = (t_ns, meas)
         if self.mode != "lockstep" or t_ns % self.period_ns:
             return
         if t_ns == self.last_t_ns:  # a re-sent tick: answer again, do not step twice
-            return self._publish(*self.last_out)
+            return self.resend()
         self.pending = (t_ns, meas)
         self._try_step()
 
     def on_reference(self, data: bytes):
+        q = interface
         try:
             t_ns, ref = read_reference(data)
-        except (struct.error, ValueError) as exc:
-            return self._reject("reference", str(exc))
-        if not all_finite(*ref.pos_m, *ref.vel_m_s, *ref.acc_m_s2, ref.yaw_rad):
-            return self._reject("reference", "non-finite value")
+            frame = read_frame_ids(data, MultiDOFJointTrajectory)
+        except (struct.error, ValueError, UnicodeDecodeError) as exc:
+            return self._reject(q.REFERENCE, str(exc))
+        # lockstep: references come ahead and are re-sent with a re-sent /clock tick, so only
+        # one older than the last step computed counts as going backwards
+        lockstep = self.mode == "lockstep"
+        bad = (self.guard.header(q.REFERENCE, t_ns, frame, q.WORLD_FRAME,
+                                 floor_ns=self.last_t_ns if lockstep else None,
+                                 monotonic=not lockstep)
+               or check_reference(ref.pos_m, ref.vel_m_s, ref.acc_m_s2, ref.yaw_rad,
+                                  ref.yaw_rate_rad_s, self.guard.limits))
+        if bad:
+            return self._reject(q.REFERENCE, bad)
+        self.guard.accepted(q.REFERENCE, t_ns)
         self.latest_ref = ref
-        if self.mode == "lockstep":
+        self.latest_ref_ns = t_ns
+        if lockstep:
             self.refs[t_ns] = ref
             self._try_step()
 
@@ -125,38 +166,128 @@ class AsmcPositionNode(Node):
             return
         t_ns, meas = self.pending
         ref = self.refs.get(t_ns)
-        if ref is None:
-            return
+        if ref is None and not self.fs.active:
+            if self.wait_since is None:
+                self.wait_since = wall_s()
+            return  # wait for it (on_wait_check bounds the wait once the failsafe is armed)
         self.pending = None
+        self.wait_since = None
         for k in [k for k in self.refs if k < t_ns]:
             del self.refs[k]
-        self._step(t_ns, ref, meas)
+        self._control(t_ns, ref, meas, ref is not None,
+                      f"no reference stamped t={t_ns * 1e-9:.3f} s")
+
+    def on_wait_check(self):
+        """lockstep, steady clock: a step that has waited too long for its reference goes on
+        in the failsafe (sim time stands still while it waits, so this is wall time)."""
+        if self.pending is None or self.wait_since is None or not self.fs.armed:
+            return
+        waited = wall_s() - self.wait_since
+        if waited < self.guard.failsafe.lockstep_wait_s:
+            return
+        t_ns, meas = self.pending
+        self.pending = None
+        self.wait_since = None
+        self._control(t_ns, None, meas, False,
+                      f"reference silent: none stamped t={t_ns * 1e-9:.3f} s after "
+                      f"{waited:.2f} s (wall)")
 
     def on_timer(self):
         if self.latest_odom is None or self.latest_ref is None:
             return
-        self._step(self.get_clock().now().nanoseconds, self.latest_ref, self.latest_odom[1])
+        now = self.get_clock().now().nanoseconds
+        fp = self.guard.failsafe
+        odom_stale = failsafe.stale(now, self.latest_odom[0], fp.odom_timeout_s)
+        ref_stale = failsafe.stale(now, self.latest_ref_ns, fp.setpoint_timeout_s)
+        cause = ", ".join(
+            f"{what} {(now - t) * 1e-9:.3f} s old" for what, t, st in (
+                ("odometry", self.latest_odom[0], odom_stale),
+                ("reference", self.latest_ref_ns, ref_stale)) if st)
+        self._control(now, None if ref_stale else self.latest_ref,
+                      None if odom_stale else self.latest_odom[1], not cause, cause)
+
+    def _control(self, t_ns, ref, meas, healthy, cause):
+        """The failsafe state machine, then the nominal step or the failsafe's setpoints."""
+        prev = self.fs
+        self.fs = failsafe.update(prev, t_ns * 1e-9, healthy, cause, self.guard.failsafe)
+        if self.fs.mode != prev.mode:
+            self._log_transition(prev, t_ns)
+        if self.fs.active:
+            self._failsafe_step(t_ns, meas)
+        else:
+            self._step(t_ns, ref, meas)
+
+    def _log_transition(self, prev, t_ns):
+        log = self.get_logger()
+        if self.fs.active and not prev.active:
+            log.error(f"failsafe engaged at t={t_ns * 1e-9:.3f} s: {self.fs.cause}")
+        else:
+            log.warn(f"failsafe {prev.mode} -> {self.fs.mode} at t={t_ns * 1e-9:.3f} s")
+
+    def _failsafe_step(self, t_ns, meas):
+        """Level attitude, the last commanded yaw, hover thrust from m_hat, then descend."""
+        vz = float(meas[1][2]) if meas is not None else None
+        roll, pitch, yaw, thrust = failsafe.command(
+            self.fs, float(self.state.mass_hat_kg), self.last_yaw, vz, self.guard.failsafe,
+            self.params.gravity_m_s2)
+        self.fs_steps += 1
+        self.last_t_ns = t_ns
+        self.last_sp = (t_ns, roll, pitch, yaw, thrust)
+        self.resend = lambda: self._publish_setpoints(*self.last_sp)
+        self.resend()
+        m_hat = float(self.state.mass_hat_kg)
+        self.pub_mass.publish(float64_cdr(m_hat))
+        self.pub_inertia.publish(self.w_inertia.pack(t_ns, m_hat, *(0.0,) * 9))
 
     def _step(self, t_ns, ref, meas):
         used = self.state
-        out, self.state = asmc.step(self.state, ref, meas[0], meas[1], self.dt_s, self.params)
+        out, new = asmc.step(self.state, ref, meas[0], meas[1], self.dt_s, self.params)
+        if not all_finite(out.roll_rad, out.pitch_rad, out.yaw_rad, out.thrust_n,
+                          new.mass_hat_kg, *new.delta_hat_n):
+            # never publish a non-finite command: keep the last good state, fail safe
+            self.fs = failsafe.update(self.fs, t_ns * 1e-9, False,
+                                      "controller output not finite", self.guard.failsafe)
+            return self._failsafe_step(t_ns, meas)
+        self.state = new
         self.steps += 1
         self.saturated += bool(out.saturated)
+        self.last_yaw = float(out.yaw_rad)
         self.last_t_ns = t_ns
         self.last_out = (t_ns, out, used)
+        self.resend = lambda: self._publish(*self.last_out)
         self._publish(t_ns, out, used)
-        if self.steps % 100 == 0:
-            self.diag.set(diagnostics.WARN if out.saturated else diagnostics.OK,
-                          "saturated" if out.saturated else "tracking",
-                          mass_estimate_kg=float(used.mass_hat_kg), steps=self.steps,
-                          saturated_steps=self.saturated, rejected_messages=self.rejected,
-                          error_norm_m=sum(e * e for e in out.error_m) ** 0.5)
+        self.last_error_m = sum(e * e for e in out.error_m) ** 0.5
+
+    def _diagnostics(self):
+        """/diagnostics, 1 Hz (wall): rates, data ages, counters, m_hat, failsafe state."""
+        lockstep = self.mode == "lockstep"
+        now = (self.latest_odom[0] if self.latest_odom else 0) if lockstep else \
+            self.get_clock().now().nanoseconds
+        age = lambda t: (now - t) * 1e-9 if t is not None else -1.0  # noqa: E731
+        v = {"steps": self.steps, "failsafe_steps": self.fs_steps,
+             "saturated_steps": self.saturated,
+             "odom_age_s": age(self.latest_odom[0] if self.latest_odom else None),
+             "reference_age_s": age(self.latest_ref_ns),
+             "mass_estimate_kg": float(self.state.mass_hat_kg),
+             "disturbance_estimate_n": str(tuple(round(float(d), 4)
+                                                 for d in self.state.delta_hat_n)),
+             "error_norm_m": getattr(self, "last_error_m", 0.0),
+             **self.rate.values(self.steps + self.fs_steps, now),
+             **self.guard.rejections.values(), **failsafe.values(self.fs, now * 1e-9)}
+        if self.fs.active:
+            return diagnostics.ERROR, f"failsafe {self.fs.mode}: {self.fs.cause}", v
+        if not self.fs.armed:
+            return diagnostics.OK, "waiting for odom and reference", v
+        return diagnostics.OK, "tracking", v
+
+    def _publish_setpoints(self, t_ns, roll, pitch, yaw, thrust):
+        w, x, y, z = quaternion_from_euler(roll, pitch, yaw)
+        self.pub_att.publish(self.w_att.pack(t_ns, x, y, z, w))
+        self.pub_thr.publish(self.w_thr.pack(t_ns, 0.0, 0.0, float(thrust)))
 
     def _publish(self, t_ns, out, used):
         """The setpoints first (the ADRC waits for them), then telemetry."""
-        w, x, y, z = quaternion_from_euler(out.roll_rad, out.pitch_rad, out.yaw_rad)
-        self.pub_att.publish(self.w_att.pack(t_ns, x, y, z, w))
-        self.pub_thr.publish(self.w_thr.pack(t_ns, 0.0, 0.0, float(out.thrust_n)))
+        self._publish_setpoints(t_ns, out.roll_rad, out.pitch_rad, out.yaw_rad, out.thrust_n)
         m_hat = float(used.mass_hat_kg)
         self.pub_mass.publish(float64_cdr(m_hat))
         self.pub_inertia.publish(self.w_inertia.pack(t_ns, m_hat, *(0.0,) * 9))

@@ -6,9 +6,14 @@ for its next steps before it needs them (no extra hop on the critical path). ``l
 at least the /clock period.
 realtime: a timer at ``rate_hz`` publishes the reference for the current time, the trajectory's
 t = 0 being the node's first tick; stamps are the node's clock.
+
+A /clock going backwards (older than the latest one; an equal one is a re-sent tick) is rejected,
+counted and reported on /diagnostics (1 Hz, wall clock).
 """
 
 from __future__ import annotations
+
+import struct
 
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -16,8 +21,10 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from quad_control import scenario as scenario_mod
 from quad_control.core.frames import quaternion_from_euler
+from quad_control.core.validate import check_stamp
 from quad_control.ros import diagnostics, interface
 from quad_control.ros.convert import ReferenceWriter, read_clock
+from quad_control.ros.guard import InputGuard
 from quad_control.ros.params import declare_simple
 from quad_control.ros.runtime import main_for
 
@@ -46,7 +53,9 @@ class TrajectoryNode(Node):
                                          interface.CONTROL_QOS)
         # published as CDR bytes (quad_control.ros.convert, "CDR fast path")
         self.writer = ReferenceWriter(interface.WORLD_FRAME, interface.BODY_FRAME)
-        self.diag = diagnostics.Diagnostics(self)
+        self.guard = InputGuard(self)
+        self.rate = diagnostics.RateMeter()
+        self.diag = diagnostics.Diagnostics(self, collect=self._diagnostics)
         self.count = 0
         if self.mode == "lockstep":
             self.create_subscription(Clock, interface.CLOCK, self.on_clock, interface.CLOCK_QOS,
@@ -64,7 +73,13 @@ class TrajectoryNode(Node):
         self.count += 1
 
     def on_clock(self, data: bytes):
-        t_ns = read_clock(data)
+        try:
+            t_ns = read_clock(data)
+        except (ValueError, IndexError, struct.error) as exc:
+            return self.guard.reject(interface.CLOCK, str(exc))
+        bad = check_stamp(t_ns, self.last_clock_ns if self.last_clock_ns >= 0 else None)
+        if bad:
+            return self.guard.reject(interface.CLOCK, bad)
         horizon = t_ns + max(self.lead_ns, self.period_ns)
         if t_ns <= self.last_clock_ns:  # a re-sent tick: a reader may have missed these
             k = t_ns - t_ns % self.period_ns
@@ -75,9 +90,15 @@ class TrajectoryNode(Node):
         while self.next_ns <= horizon:
             self._publish(self.next_ns)
             self.next_ns += self.period_ns
-        if self.count % 100 == 0:
-            self.diag.set(diagnostics.OK, "publishing", published=self.count,
-                          sim_time_s=t_ns * 1e-9)
+
+    def _diagnostics(self):
+        """/diagnostics, 1 Hz (wall): references published, rate, rejected /clock messages."""
+        now = self.get_clock().now().nanoseconds
+        v = {"published": self.count, "sim_time_s": max(self.last_clock_ns, 0) * 1e-9,
+             "lead_s": (self.next_ns - max(self.last_clock_ns, 0)) * 1e-9
+             if self.mode == "lockstep" else 0.0,
+             **self.rate.values(self.count, now), **self.guard.rejections.values()}
+        return diagnostics.OK, "publishing" if self.count else "waiting for /clock", v
 
     def on_timer(self):
         now = self.get_clock().now().nanoseconds

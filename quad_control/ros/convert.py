@@ -370,3 +370,31 @@ def odometry_state(position, quat_wxyz, linear, angular):
     """:func:`odom_to_state` of the fields of :func:`read_odometry`."""
     eta = quaternion_euler_wxyz(*quat_wxyz)
     return tuple(position), body_to_world(eta, linear), eta, tuple(angular)
+
+
+def read_frame_ids(data, cls, child=False):
+    """``header.frame_id`` of a serialized stamped message (and Odometry's ``child_frame_id``
+    with ``child=True``: then a pair) without deserializing the rest; XCDR2 falls back to
+    ``rclpy.serialization``."""
+    h = _header(data)
+    if h is None:
+        m = _fallback(data, cls)
+        return (m.header.frame_id, m.child_frame_id) if child else m.header.frame_id
+    s, _, off = h
+    (n,) = s["I"].unpack_from(data, 12)
+    frame = bytes(data[16:16 + max(n - 1, 0)]).decode("utf-8", "replace")
+    if not child:
+        return frame
+    off = _align(off, 4)
+    (n2,) = s["I"].unpack_from(data, off)
+    return frame, bytes(data[off + 4:off + 4 + max(n2 - 1, 0)]).decode("utf-8", "replace")
+
+
+def read_float64(data) -> float:
+    """Serialized std_msgs/Float64 -> its value."""
+    e = _ENCAPSULATION.get(bytes(data[0:2]))
+    if e is None:
+        from std_msgs.msg import Float64
+
+        return float(_fallback(data, Float64).data)
+    return struct.unpack_from(e + "d", data, 4)[0]

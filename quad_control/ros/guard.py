@@ -1,0 +1,60 @@
+"""Node-side plumbing of input validation (quad_control.core.validate) and the failsafe
+(quad_control.core.failsafe): their ROS parameters, per-stream stamp bookkeeping, counted and
+throttled rejections, and a steady-clock timer for lockstep waits.
+
+Parameters are declared under ``validation.`` and ``failsafe.`` (e.g.
+``validation.max_abs_position_m``, ``failsafe.odom_timeout_s``) with their ranges, validated at
+start-up like every other parameter (a bad value: exit 2 naming it).
+"""
+
+from __future__ import annotations
+
+import time
+
+from rclpy.clock import Clock, ClockType
+
+from quad_control.core.failsafe import FailsafeParams
+from quad_control.core.validate import Rejections, ValidationParams, check_frame, check_stamp
+from quad_control.ros.params import declare_dataclass
+
+
+class InputGuard:
+    """Validation state of one node: limits, last accepted stamp per stream, rejection counts."""
+
+    def __init__(self, node, failsafe: bool = False):
+        self.node = node
+        self.limits = declare_dataclass(node, ValidationParams, "validation.")
+        self.failsafe = declare_dataclass(node, FailsafeParams, "failsafe.") if failsafe else None
+        self.rejections = Rejections()
+        self.last_ns = {}
+
+    def reject(self, topic: str, reason: str):
+        """Count the rejection and log it (throttled to one line per second)."""
+        self.rejections.add(topic, reason)
+        self.node.get_logger().warn(f"{topic} rejected: {reason}", throttle_duration_sec=1.0)
+
+    def header(self, topic: str, t_ns: int, frame: str, expected: str, floor_ns=None,
+               monotonic: bool = True):
+        """The reason a message's header is bad (wrong frame, stamp older than the stream's last
+        accepted one (``monotonic``) or than ``floor_ns``), else None."""
+        bad = check_frame("frame_id", frame, expected)
+        if bad:
+            return bad
+        last = self.last_ns.get(topic) if monotonic else None
+        if floor_ns is not None:
+            last = floor_ns if last is None else max(last, floor_ns)
+        return check_stamp(t_ns, last)
+
+    def accepted(self, topic: str, t_ns: int):
+        """Record ``t_ns`` as the stream's last accepted stamp."""
+        if t_ns > self.last_ns.get(topic, -1):
+            self.last_ns[topic] = t_ns
+
+
+def steady_timer(node, period_s: float, callback):
+    """A timer on the steady clock (lockstep waits: sim time stands still meanwhile)."""
+    return node.create_timer(period_s, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+
+def wall_s() -> float:
+    return time.monotonic()
