@@ -43,6 +43,9 @@ class Monitor(Node):
         self.clock_ns = -1
         self.first_clock_wall = None
         self.clock_wall = None
+        #: node name -> (monotonic time of its latest /diagnostics report, level, message): the
+        #: launcher's heartbeat of each node (quad_control.launch.run, hang detection)
+        self.heartbeats = {}
         self._subs = {}
         self._gate = None
         for name, type_str, qos in topics:
@@ -71,8 +74,23 @@ class Monitor(Node):
         if self._gate is not None and self._gate[0] not in self._subs:
             self._subscribe(*self._gate)
 
+    def _heartbeat(self, data):
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        try:
+            arr = deserialize_message(bytes(data), DiagnosticArray)
+        except Exception:  # noqa: BLE001 - a malformed report is no heartbeat
+            return
+        now = time.monotonic()
+        for st in arr.status:
+            self.heartbeats[st.name.rsplit("/", 1)[-1]] = (now, st.level, st.message)
+
     def _cb(self, topic, type_str):
+        beat = self._heartbeat if topic == interface.DIAGNOSTICS else None
+
         def cb(data):
+            if beat is not None:
+                beat(data)
             now = time.time_ns()
             self.counts[topic] += 1
             if self.store:

@@ -3,7 +3,10 @@
 Starts the graph (quad_control.launch.graph), listens to every topic (quad_control.launch.monitor),
 shows progress (sim time, real-time factor), stops everything when the scenario ends or on
 Ctrl-C / SIGTERM (exit 0), and when a node dies stops the rest and exits 1 naming the node and the
-tail of its output. Ends with the results table and ``--json`` computed from what the topics
+tail of its output. A node that hangs (alive but not responding: no /diagnostics report for
+``hang_timeout_s`` of wall time, or, in lockstep, simulation time stuck that long -- the step
+timeout) is named, killed (SIGKILL: it cannot handle a signal) and handled the same way. Ends with
+the results table and ``--json`` computed from what the topics
 carried, with the same keys as ``quad-sitl sim``.
 
 ``--record [DIR]`` also writes every message the listener receives to a rosbag2 MCAP bag folder
@@ -45,6 +48,7 @@ class RunResult:
     workdir: str = ""
     event_times: list = field(default_factory=list)
     monitor: object = None  #: the listener, with every message received (``decoded(topic)``)
+    fault_wall: float | None = None  #: time.monotonic() when a dead or hung node was noticed
 
     @property
     def real_time_factor(self):
@@ -70,7 +74,8 @@ class Runner:
 
     def __init__(self, scenario_name=None, *, namespace="/quad", domain_id=None,
                  mode="lockstep", duration_s=None, workdir=None, progress=None,
-                 step_timeout_s=10.0, start_timeout_s=60.0, sink=None, vehicle=None):
+                 step_timeout_s=10.0, start_timeout_s=60.0, sink=None, vehicle=None,
+                 hang_timeout_s=5.0, node_params=None):
         self.scenario_path = str(scenario_mod.resolve(scenario_name).resolve())
         self.sc = scenario_mod.load(self.scenario_path)
         self.namespace = "/" + namespace.strip("/")
@@ -84,6 +89,9 @@ class Runner:
                                      expected_odom_subscribers=3,
                                      expected_clock_subscribers=5 if mode == "lockstep" else 0,
                                      step_timeout_s=step_timeout_s, vehicle=vehicle)
+        for spec in specs:  # per-node parameter overrides, e.g. {"adrc_attitude_node": {...}}
+            spec.params.update((node_params or {}).get(spec.name, {}))
+        self.hang_timeout_s = float(hang_timeout_s)
         self.graph = graph_mod.Graph(specs, namespace=self.namespace, domain_id=domain_id,
                                      workdir=workdir)
         self.sink = sink
@@ -163,14 +171,21 @@ class Runner:
         t_start = self._t_start
         last_prog = 0.0
         reason, code = "finished", 0
+        fault_wall = None
         while True:
             time.sleep(0.02)
             dead = g.dead()
             if dead:
+                fault_wall = time.monotonic()
                 p, rc = dead[0]
                 reason = (f"node {p.spec.name} (pid {p.pid}) exited with code {rc}; "
                           f"its last output:\n{p.tail()}")
                 code = 1
+                break
+            hung = self._hung()
+            if hung:
+                fault_wall = time.monotonic()
+                reason, code = hung, 1
                 break
             if self._stop.is_set():
                 reason, code = self._stop_reason or "stopped", 0
@@ -202,7 +217,8 @@ class Runner:
             if bad:
                 code, reason = 1, f"nodes exited with non-zero codes: {bad}"
         res = RunResult(code, reason, wall_s=wall, sim_s=sim_s, exit_codes=codes,
-                        counts=dict(mon.counts), workdir=str(g.workdir), monitor=mon)
+                        counts=dict(mon.counts), workdir=str(g.workdir), monitor=mon,
+                        fault_wall=fault_wall)
         if self.mode == "lockstep" and sim_s > 0:
             outer_ns = 1_000_000_000 // self.sc.rates.outer_hz
             data, _missing = monitor_mod.build_trace(mon, self.namespace, outer_ns,
@@ -218,6 +234,45 @@ class Runner:
                                               real_time_factor=res.real_time_factor)
             res.data, res.event_times = data, evs
         return res
+
+    def _hung(self):
+        """The reason a node counts as hung (and that node SIGKILLed), else None.
+
+        A node is hung when its /diagnostics heartbeat (1 Hz, wall clock) has been silent for
+        ``hang_timeout_s``, or, in lockstep, when simulation time has not advanced for that long
+        (the step timeout) -- then the hung node is the one whose heartbeat is oldest, or the
+        one the kernel reports stopped."""
+        mon, now = self.monitor, time.monotonic()
+        if mon is None or mon.first_clock_wall is None:
+            return None  # not started yet: the start timeouts apply
+        stalled = (self.mode == "lockstep" and mon.clock_wall is not None
+                   and now - mon.clock_wall > self.hang_timeout_s)
+        procs = []
+        for p in self.graph.procs:
+            beat = mon.heartbeats.get(p.spec.name)
+            procs.append((now - (beat[0] if beat else mon.first_clock_wall), p,
+                          _proc_state(p.pid)))
+        suspects = [s for s in procs if s[0] > self.hang_timeout_s]
+        if stalled and not suspects:
+            suspects = [s for s in procs if s[2] == "T"]
+        if not suspects and not stalled:
+            return None
+        if not suspects:
+            return (f"lockstep step timeout: simulation time stuck at "
+                    f"t={mon.clock_ns * 1e-9:.3f} s for {now - mon.clock_wall:.1f} s, and every "
+                    "node still reports on /diagnostics (no node identified as hung)")
+        age, p, state = max(suspects, key=lambda s: (s[2] == "T", s[0]))
+        what = (f"lockstep step timeout: simulation time stuck at t={mon.clock_ns * 1e-9:.3f} s "
+                f"for {now - mon.clock_wall:.1f} s; " if stalled else "")
+        kstate = {"T": "stopped", "t": "stopped (traced)", "D": "in uninterruptible sleep",
+                  "R": "running", "S": "sleeping"}.get(state, state or "unknown")
+        try:
+            os.kill(p.pid, signal.SIGKILL)  # it cannot act on SIGINT/SIGTERM
+        except ProcessLookupError:
+            pass
+        return (f"{what}node {p.spec.name} (pid {p.pid}) is not responding (hung): no "
+                f"/diagnostics report for {age:.1f} s, process {kstate}; killed. "
+                f"Its last output:\n{p.tail()}")
 
     def _settle_listener(self, end_ns, timeout_s=30.0):
         """Wait until the listener holds the last outer tick of every topic the results use
@@ -244,6 +299,15 @@ class Runner:
         if self.mode == "lockstep" and mon.first_clock_wall is not None:
             return (mon.clock_wall or time.monotonic()) - mon.first_clock_wall
         return time.monotonic() - t_start
+
+
+def _proc_state(pid) -> str:
+    """The kernel's one-letter state of a process (R, S, D, T, Z...), '' if unknown."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return ""
 
 
 def _spin(executor, ctx, done, calls, rt_priority=0):
