@@ -124,8 +124,9 @@ class QuadSimNode(Node):
         # raw: messages in and out are CDR bytes (quad_control.ros.convert, "CDR fast path")
         self.create_subscription(WrenchStamped, q.WRENCH_CMD, self.on_wrench, q.CONTROL_QOS,
                                  raw=True)
+        # reliable, volatile: any reliable publisher (``ros2 topic pub`` too) matches
         self.create_subscription(Float64, q.PAYLOAD_COMMAND, self.on_payload_command,
-                                 q.EVENT_QOS, raw=True)
+                                 q.CONTROL_QOS, raw=True)
         self.w_odom = OdometryWriter(q.WORLD_FRAME, q.BODY_FRAME)
         self.w_applied = StampedWriter(q.BODY_FRAME, 6)
         self.w_inertia = StampedWriter(q.BODY_FRAME, 10)

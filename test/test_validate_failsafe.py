@@ -61,7 +61,7 @@ def test_other_rules():
     (1.0, 0.5, None),
     (1.0, -1.0, None),
     (1.0, -1.5, r"releases 1.5 kg but only 1 kg is carried"),
-    (0.0, -5.0, r"total mass would be -4.125 kg \(not > 0\)"),
+    (0.0, -5.0, r"releases 5 kg but only 0 kg is carried \(total would be -4.125 kg"),
     (3.0, 1.2, r"total mass would be 5.075 kg, above the maximum take-off mass 5 kg"),
     (1.0, math.nan, r"not finite"),
 ])

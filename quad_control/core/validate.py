@@ -151,11 +151,11 @@ def payload_change_error(carried_kg: float, delta_kg: float, empty_mass_kg: floa
         return f"payload change {delta_kg!r} kg is not finite"
     payload = carried_kg + delta_kg
     total = empty_mass_kg + payload
-    if total <= 0.0:
-        return f"total mass would be {total:g} kg (not > 0)"
     if payload < -1e-9:
         return (f"releases {-delta_kg:g} kg but only {carried_kg:g} kg is carried "
                 f"(total would be {total:g} kg, below the empty vehicle's {empty_mass_kg:g} kg)")
+    if total <= 0.0:
+        return f"total mass would be {total:g} kg (not > 0)"
     if total > max_takeoff_mass_kg + 1e-9:
         return (f"total mass would be {total:g} kg, above the maximum take-off mass "
                 f"{max_takeoff_mass_kg:g} kg")

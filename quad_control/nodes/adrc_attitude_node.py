@@ -202,9 +202,12 @@ class AdrcAttitudeNode(Node):
             need = t_ns - t_ns % self.sp_period_ns
             sp = self.latest_sp
             if sp is None or sp[0] != need:
+                live = sp is not None and sp[0] >= need - self.sp_period_ns
                 if need in self.att and need in self.thr:
                     sp = (need, self.att[need], self.thr[need])
-                elif self.fs.active:
+                elif self.fs.active and not live:
+                    # in the failsafe, wait only for a stream that is back (it had the last
+                    # outer tick): that is how it recovers; a silent one is not waited for
                     healthy, cause = False, f"no setpoint stamped t={need * 1e-9:.3f} s"
                 else:
                     if self.wait_since is None:

@@ -1,0 +1,409 @@
+"""Fault injection on the running graph: bad messages on every subscribed topic, runtime payload
+commands, a silent setpoint stream (failsafe and recovery), a hung node, a SIGKILLed node, and
+SIGTERM to the launcher.
+
+One module-scope graph carries the message, payload and failsafe checks in order (CI time); the
+last test hangs one of its nodes and lets the launcher end it. Wall-clock latencies are printed
+and bounded only generously; the assertions are on what happened.
+"""
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quad_control.ros import interface
+from quad_control.testing import launched_graph, private_domain_id
+
+pytestmark = pytest.mark.graph
+
+REPO = Path(__file__).resolve().parents[1]
+NS = "/quad"
+#: quicker failsafe for the tests: 1 s (wall) lockstep wait, 0.5 s hold
+FAST_FAILSAFE = {"failsafe.lockstep_wait_s": 1.0, "failsafe.hold_s": 0.5}
+
+
+def diag(g, node):
+    """The latest /diagnostics report of ``node``: (level, message, {key: value})."""
+    for _, arr in reversed(g.monitor.decoded("/diagnostics")):
+        for st in arr.status:
+            if st.name == f"{NS}/{node}":
+                return st.level, st.message, {kv.key: kv.value for kv in st.values}
+    return None
+
+
+def wait_diag(g, node, pred, timeout_s=60.0):
+    """Wait until the latest report of ``node`` satisfies ``pred(values)``; return it."""
+    got = []
+
+    def ok():
+        d = diag(g, node)
+        if d is not None and pred(d[2]):
+            got.append(d)
+            return True
+        return False
+
+    assert g.wait_until(ok, timeout_s), f"{node}: last report {diag(g, node)}"
+    return got[-1]
+
+
+class Injector:
+    """A publisher node in the test process, in the graph's domain."""
+
+    def __init__(self, domain_id):
+        import rclpy
+        from rclpy.node import Node
+
+        self.rclpy = rclpy
+        self.ctx = rclpy.context.Context()
+        rclpy.init(context=self.ctx, domain_id=domain_id)
+        self.node = Node("fault_injector", namespace=NS, context=self.ctx)
+        self.pubs = {}
+
+    #: subscribers of each topic in the graph + listener (a reliable volatile message reaches
+    #: only the readers matched when it is sent)
+    READERS = {"odom": 3, "/clock": 5}
+
+    def pub(self, topic, cls, qos):
+        if topic not in self.pubs:
+            self.pubs[topic] = self.node.create_publisher(cls, topic, qos)
+            n = self.READERS.get(topic, 1 if topic == "payload/command" else 2)
+            deadline = time.monotonic() + 30
+            while self.pubs[topic].get_subscription_count() < n:
+                assert time.monotonic() < deadline, f"{topic}: fewer than {n} subscribers"
+                time.sleep(0.05)
+            time.sleep(0.3)  # let the match settle on both sides
+        return self.pubs[topic]
+
+    def close(self):
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.ctx)
+
+
+@pytest.fixture(scope="module")
+def graph():
+    params = {"adrc_attitude_node": FAST_FAILSAFE, "asmc_position_node": FAST_FAILSAFE}
+    with launched_graph("paper", duration_s=25.0, node_params=params, hang_timeout_s=3.0) as g:
+        assert g.wait_until(lambda: g.monitor.clock_ns >= 10**9, timeout_s=120)
+        inj = Injector(g.graph.domain_id)
+        g.injector = inj
+        try:
+            yield g
+        finally:
+            inj.close()
+            for name in ("asmc_position_node", "adrc_attitude_node"):
+                try:
+                    os.kill(g.graph.by_name(name).pid, signal.SIGCONT)
+                except ProcessLookupError:
+                    pass
+
+
+def _stamp(msg, t_ns):
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(t_ns), 10**9)
+    return msg
+
+
+def _bad_messages(t_ns):
+    """(topic, message, node that rejects it) for each rule, stamps near sim time ``t_ns``."""
+    from geometry_msgs.msg import QuaternionStamped, Transform, Twist, Vector3Stamped, WrenchStamped
+    from nav_msgs.msg import Odometry
+    from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+    def odom(**kw):
+        m = _stamp(Odometry(), kw.get("t", t_ns))
+        m.header.frame_id, m.child_frame_id = kw.get("frame", "world"), "base_link"
+        m.pose.pose.position.x, m.pose.pose.position.z = kw.get("x", 0.0), 1.0
+        m.pose.pose.orientation.w = kw.get("qw", 1.0)
+        m.twist.twist.angular.x = kw.get("p", 0.0)
+        return m
+
+    def ref(**kw):
+        m = _stamp(MultiDOFJointTrajectory(), kw.get("t", t_ns))
+        m.header.frame_id = kw.get("frame", "world")
+        tr = Transform()
+        tr.translation.x, tr.rotation.w = kw.get("x", 0.0), 1.0
+        m.points = [MultiDOFJointTrajectoryPoint(transforms=[tr], velocities=[Twist()],
+                                                 accelerations=[Twist()])]
+        return m
+
+    def att(frame="world", w=1.0, t=t_ns):
+        m = _stamp(QuaternionStamped(), t)
+        m.header.frame_id, m.quaternion.w = frame, w
+        return m
+
+    def thr(z, frame="base_link", t=t_ns):
+        m = _stamp(Vector3Stamped(), t)
+        m.header.frame_id, m.vector.z = frame, z
+        return m
+
+    def wr(fz=10.0, tx=0.0, frame="base_link", t=t_ns):
+        m = _stamp(WrenchStamped(), t)
+        m.header.frame_id, m.wrench.force.z, m.wrench.torque.x = frame, fz, tx
+        return m
+
+    nan, inf = math.nan, math.inf
+    return [
+        ("odom", odom(x=nan)), ("odom", odom(x=inf)), ("odom", odom(x=1500.0)),
+        ("odom", odom(p=60.0)), ("odom", odom(qw=0.5)), ("odom", odom(frame="map")),
+        ("odom", odom(t=0)),  # stamp going backwards, content valid
+        ("reference", ref(x=nan)), ("reference", ref(x=2000.0)), ("reference", ref(frame="map")),
+        ("reference", ref(t=0)),
+        ("attitude_setpoint", att(w=nan)), ("attitude_setpoint", att(w=2.0)),
+        ("attitude_setpoint", att(frame="map")), ("attitude_setpoint", att(t=0)),
+        ("thrust_setpoint", thr(nan)), ("thrust_setpoint", thr(-5.0)),
+        ("thrust_setpoint", thr(1e9)), ("thrust_setpoint", thr(10.0, frame="world")),
+        ("thrust_setpoint", thr(10.0, t=0)),
+        ("wrench_cmd", wr(fz=nan)), ("wrench_cmd", wr(tx=inf)), ("wrench_cmd", wr(tx=1e6)),
+        ("wrench_cmd", wr(frame="world")), ("wrench_cmd", wr(t=0)),
+    ]
+
+
+#: topic -> {node: rejections expected from one round of _bad_messages}
+EXPECTED = {"odom": {"asmc_position_node": 7, "adrc_attitude_node": 7},
+            "reference": {"asmc_position_node": 4},
+            "attitude_setpoint": {"adrc_attitude_node": 4},
+            "thrust_setpoint": {"adrc_attitude_node": 5},
+            "wrench_cmd": {"quad_sim_node": 5}}
+
+
+def _finite_commands(g, since_ns=0):
+    """Every wrench_cmd and setpoint the graph published after ``since_ns`` (receive time) is
+    finite (the injector's own messages, known by their stamps, left out)."""
+    mon = g.monitor
+    skip = getattr(g, "injected_stamps", set())
+    for name, get in (("wrench_cmd", lambda m: (m.wrench.force.z, m.wrench.torque.x,
+                                                 m.wrench.torque.y, m.wrench.torque.z)),
+                      ("thrust_setpoint", lambda m: (m.vector.z,)),
+                      ("attitude_setpoint", lambda m: (m.quaternion.w, m.quaternion.x))):
+        vals = [get(m) for t, m in mon.decoded(g.topic(name)) if t >= since_ns
+                and m.header.stamp.sec * 10**9 + m.header.stamp.nanosec not in skip]
+        assert vals and np.all(np.isfinite(vals)), name
+
+
+def test_bad_messages_on_every_topic_are_rejected_counted_and_reported(graph):
+    g, inj = graph, graph.injector
+    from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+    types = {"odom": Odometry, "reference": MultiDOFJointTrajectory,
+             "attitude_setpoint": QuaternionStamped, "thrust_setpoint": Vector3Stamped,
+             "wrench_cmd": WrenchStamped}
+    # stamps: an outer tick 100 s ahead (the ASMC only reads odometry of outer ticks; the
+    # flight ends before it), or 0 for "going backwards"
+    t0 = time.time_ns()
+    t_bad = (g.monitor.clock_ns // 10**7) * 10**7 + 100 * 10**9
+    g.injected_stamps = {0, t_bad}
+    for topic, msg in _bad_messages(t_bad):
+        inj.pub(topic, types[topic], interface.CONTROL_QOS).publish(msg)
+    nan_mass = inj.pub("mass_estimate", Float64, interface.TELEMETRY_QOS)
+    nan_mass.publish(Float64(data=math.nan))
+    nan_mass.publish(Float64(data=-1.0))
+    clock = inj.pub("/clock", Clock, interface.CLOCK_QOS)
+    clock.publish(Clock())  # t = 0: /clock going backwards
+    expected = {}
+    for topic, by_node in EXPECTED.items():
+        for node, n in by_node.items():
+            expected.setdefault(node, {})[f"rejected/{topic}"] = n
+    expected["adrc_attitude_node"]["rejected/mass_estimate"] = 2
+    expected["trajectory_node"] = {"rejected//clock": 1}
+    for node, keys in expected.items():
+        _, _, v = wait_diag(g, node, lambda v, keys=keys: all(
+            int(v.get(k, 0)) >= n for k, n in keys.items()))
+        for k, n in keys.items():
+            assert int(v[k]) == n, (node, k, v)
+        assert v["failsafe"] == "nominal" if "failsafe" in v else True
+        print(node, {k: v[k] for k in v if k.startswith("rejected") or k == "last_rejection"})
+    assert not g.graph.dead()
+    t_clock = g.monitor.clock_ns
+    assert g.wait_until(lambda: g.monitor.clock_ns >= t_clock + 5 * 10**8, timeout_s=60)
+    _finite_commands(g, t0)
+    for node in expected:  # one throttled line per second, naming the topic and the rule
+        log = (Path(g.graph.workdir) / f"{node}.log").read_text()
+        assert " rejected: " in log, node
+
+
+def test_runtime_payload_commands_refused_or_applied(graph):
+    from std_msgs.msg import Float64
+
+    g = graph
+    pub = g.injector.pub("payload/command", Float64, interface.CONTROL_QOS)
+    for delta in (10.0, -5.0, 0.5):  # above MTOW, more than carried, fine
+        pub.publish(Float64(data=delta))
+    _, msg, v = wait_diag(g, "quad_sim_node", lambda v: int(v["payload_commands_accepted"]) >= 1
+                          and int(v["payload_commands_refused"]) >= 2)
+    assert (v["payload_commands_refused"], v["payload_commands_accepted"]) == ("2", "1")
+    assert float(v["mass_kg"]) == pytest.approx(3.875 + 0.5)
+    assert "releases 5 kg but only 3 kg is carried" in v["last_payload_refusal"]
+    log = (Path(g.graph.workdir) / "quad_sim_node.log").read_text()
+    assert "+10 kg refused: total mass would be 13.875 kg, above the maximum take-off mass 5 kg" \
+        in log
+    evs = [m.data for _, m in g.monitor.decoded(g.topic("payload/event"))]
+    assert len(evs) == 1 and "pick-up 0.5 kg: total 4.375 kg (payload/command)" in evs[0]
+    assert not g.graph.dead()
+
+
+def test_silent_setpoints_engage_the_failsafe_and_fresh_ones_recover(graph):
+    """SIGSTOP the ASMC: after the lockstep wait the ADRC flies the failsafe (level, hover
+    thrust from m_hat, then descend), reports it, commands stay finite; SIGCONT: it recovers
+    once the setpoints are fresh again."""
+    g = graph
+    asmc = g.graph.by_name("asmc_position_node")
+    _, _, before = wait_diag(g, "adrc_attitude_node", lambda v: float(v["mass_estimate_kg"]) > 0)
+    t_stop = time.monotonic()
+    os.kill(asmc.pid, signal.SIGSTOP)
+    _, msg, v = wait_diag(g, "adrc_attitude_node", lambda v: v["failsafe"] == "descend")
+    print(f"failsafe engaged and reported {time.monotonic() - t_stop:.2f} s (wall) after SIGSTOP")
+    assert msg.startswith("failsafe descend: setpoints silent")
+    assert v["failsafe_engaged_count"] == "1"
+    m_hat = float(v["mass_estimate_kg"])
+    t_now = g.monitor.clock_ns
+    assert g.wait_until(lambda: g.monitor.clock_ns >= t_now + 10**9, timeout_s=60)
+    # what the vehicle got: level attitude setpoint, hover thrust from m_hat, then descending
+    skip = g.injected_stamps
+    wr = [(t, m.wrench.force.z) for t, m in (
+        (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m)
+        for _, m in g.monitor.decoded(g.topic("wrench_cmd"))) if t not in skip]
+    fs_engaged = float(v["failsafe_for_s"])
+    assert all(math.isfinite(f) for _, f in wr)
+    odom = g.monitor.decoded(g.topic("odom"))
+    vz = [(t, m.pose.pose.position.z, m.pose.pose.orientation) for t, m in (
+        (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m) for _, m in odom)
+        if t not in skip]
+    last_t, z_end, q_end = vz[-1]
+    z_then = [z for t, z, _ in vz if t <= last_t - 5 * 10**8][-1]
+    assert z_end < z_then, "descending"
+    tilt = math.degrees(2 * math.asin(min(1.0, math.hypot(q_end.x, q_end.y))))
+    assert tilt < 5.0, f"level: tilt {tilt:.2f} deg"
+    hover = [f for t, f in wr if t >= last_t - 10**8]
+    assert hover, (last_t, wr[-5:], [x[0] for x in vz[-5:]])
+    assert min(hover) > 0.4 * m_hat * 9.81 and max(hover) < 1.6 * m_hat * 9.81
+    print(f"failsafe for {fs_engaged:.2f} s sim; m_hat {m_hat:.3f} kg; z {z_then:.3f} -> "
+          f"{z_end:.3f} m; thrust {min(hover):.2f}..{max(hover):.2f} N; tilt {tilt:.2f} deg")
+    _finite_commands(g)
+    os.kill(asmc.pid, signal.SIGCONT)
+    _, msg, v = wait_diag(g, "adrc_attitude_node", lambda v: v["failsafe"] == "nominal")
+    assert msg == "tracking" and v["failsafe_engaged_count"] == "1"
+    assert not g.graph.dead()
+
+
+def test_a_hung_node_is_named_and_the_launcher_exits_non_zero(graph):
+    """Last on the module graph: SIGSTOP the ADRC (the lockstep stalls, it stops reporting);
+    the launcher's watch names it, kills it and stops the rest."""
+    g = graph
+    victim = g.graph.by_name("adrc_attitude_node")
+    t0 = time.monotonic()
+    os.kill(victim.pid, signal.SIGSTOP)
+    res = g._watch()
+    print(f"hang detected {res.fault_wall - t0:.2f} s after SIGSTOP "
+          f"(hang_timeout_s {g.hang_timeout_s:g})")
+    assert res.exit_code == 1
+    assert f"node adrc_attitude_node (pid {victim.pid}) is not responding (hung)" in res.reason
+    assert "process stopped" in res.reason
+    assert res.exit_codes["adrc_attitude_node"] == -9
+    assert all(c is not None for c in res.exit_codes.values())
+    assert res.fault_wall - t0 < 30.0
+
+
+# -- the launcher --------------------------------------------------------------------------------
+def test_sigkilled_node_stops_the_graph_and_the_bag_keeps_everything_before(tmp_path):
+    import argparse
+
+    from quad_control.bagtools import BagSource
+    from quad_control.launch import run as run_mod
+
+    bag = tmp_path / "killed-node"
+    runner = run_mod.Runner("paper", duration_s=60.0, domain_id=private_domain_id())
+    rec = run_mod._make_recorder(runner, argparse.Namespace(record=str(bag), record_topics=None))
+    res = None
+    try:
+        with runner:
+            assert runner.wait_until(lambda: runner.monitor.clock_ns >= 2 * 10**9, 120)
+            victim = runner.graph.by_name("trajectory_node")
+            t_kill = time.monotonic()
+            os.kill(victim.pid, signal.SIGKILL)
+            res = runner._watch()
+    finally:
+        stats = run_mod._close_recorder(rec, runner, res)
+    latency = res.fault_wall - t_kill
+    print(f"SIGKILL noticed after {latency * 1e3:.0f} ms (wall)")
+    assert latency < 5.0  # the issue's figure is 1 s; generous here (a loaded CI machine)
+    assert res.exit_code == 1 and f"node trajectory_node (pid {victim.pid}) exited with code -9" \
+        in res.reason
+    assert res.exit_codes["trajectory_node"] == -9
+    assert all(c is not None for c in res.exit_codes.values())
+    from quad_control.bag.reader import BagReader
+
+    assert not BagReader(bag).truncated
+    src = BagSource(bag)
+    for topic in ("/quad/odom", "/quad/wrench_cmd"):
+        st = src.stamps(topic)
+        uniq = np.unique(st)
+        assert uniq[0] == 0 and np.all(np.diff(uniq) == 2_000_000), topic  # no tick lost
+        assert uniq[-1] >= 2 * 10**9
+    # every message the listener received up to the end is in the bag
+    for topic, n in stats.counts.items():
+        assert n + stats.dropped.get(topic, 0) == res.counts.get(topic, 0), topic
+    assert not stats.dropped
+
+
+def test_sigterm_to_the_launcher_stops_everything_with_exit_0(tmp_path):
+    bag = tmp_path / "terminated"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(private_domain_id()),
+               PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    p = subprocess.Popen([sys.executable, "-m", "quad_control", "run", "paper", "--duration",
+                          "60", "--record", str(bag), "--no-report", "--quiet",
+                          "--domain-id", env["ROS_DOMAIN_ID"]], cwd=REPO, env=env,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not (bag / "metadata.yaml").exists() or b"/quad/odom" not in \
+                (bag / "metadata.yaml").read_bytes():
+            assert p.poll() is None and time.monotonic() < deadline, p.communicate()
+            time.sleep(0.2)
+        time.sleep(1.0)
+        kids = _children(p.pid)
+        t0 = time.monotonic()
+        p.send_signal(signal.SIGTERM)
+        out, err = p.communicate(timeout=60)
+        took = time.monotonic() - t0
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait(30)
+    print(f"SIGTERM: launcher exited {took:.2f} s later; nodes {kids}")
+    assert p.returncode == 0, out + err
+    assert "bag finalised" in out
+    assert took < 15.0  # the issue's figure is 2 s; generous here (a loaded CI machine)
+    assert len(kids) == 4 and not [k for k in kids if Path(f"/proc/{k}").exists()
+                                   and _state(k) != "Z"]
+    from quad_control.bag.reader import BagReader
+
+    reader = BagReader(bag)
+    assert not reader.truncated
+    assert reader.metadata["custom_data"]["quad_sitl.end"] == "stopped by SIGTERM"
+
+
+def _children(pid):
+    out = []
+    for task in os.listdir(f"/proc/{pid}/task"):
+        try:
+            out += [int(c) for c in Path(f"/proc/{pid}/task/{task}/children").read_text().split()]
+        except OSError:
+            pass
+    return out
+
+
+def _state(pid):
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return ""
