@@ -86,10 +86,28 @@ class Injector:
         self.rclpy.try_shutdown(context=self.ctx)
 
 
+def recent(g, name, n=3000):
+    """The last ``n`` messages of a topic (relative name), decoded: [(recv_ns, msg)]."""
+    from rclpy.serialization import deserialize_message
+
+    from quad_control.bag.reader import get_message_class
+
+    full = g.topic(name)
+    cls = get_message_class(g.monitor.types[full])
+    return [(t, deserialize_message(b, cls)) for t, b in list(g.monitor.msgs.get(full, []))[-n:]]
+
+
 @pytest.fixture(scope="module")
-def graph():
+def graph(tmp_path_factory):
+    """The paper scenario without its payload events (the tests make their own), long enough
+    never to end on its own: the last test ends it."""
+    from quad_control import scenario
+
+    sc = tmp_path_factory.mktemp("faults") / "paper_no_events.yaml"
+    sc.write_text(f"base: {scenario.resolve('paper')}\npayload: {{initial_kg: 3.0, events: []}}\n")
     params = {"adrc_attitude_node": FAST_FAILSAFE, "asmc_position_node": FAST_FAILSAFE}
-    with launched_graph("paper", duration_s=25.0, node_params=params, hang_timeout_s=3.0) as g:
+    with launched_graph(str(sc), duration_s=1000.0, node_params=params,
+                        hang_timeout_s=3.0) as g:
         assert g.wait_until(lambda: g.monitor.clock_ns >= 10**9, timeout_s=120)
         inj = Injector(g.graph.domain_id)
         g.injector = inj
@@ -175,13 +193,12 @@ EXPECTED = {"odom": {"asmc_position_node": 7, "adrc_attitude_node": 7},
 def _finite_commands(g, since_ns=0):
     """Every wrench_cmd and setpoint the graph published after ``since_ns`` (receive time) is
     finite (the injector's own messages, known by their stamps, left out)."""
-    mon = g.monitor
     skip = getattr(g, "injected_stamps", set())
     for name, get in (("wrench_cmd", lambda m: (m.wrench.force.z, m.wrench.torque.x,
                                                  m.wrench.torque.y, m.wrench.torque.z)),
                       ("thrust_setpoint", lambda m: (m.vector.z,)),
                       ("attitude_setpoint", lambda m: (m.quaternion.w, m.quaternion.x))):
-        vals = [get(m) for t, m in mon.decoded(g.topic(name)) if t >= since_ns
+        vals = [get(m) for t, m in recent(g, name, 20000) if t >= since_ns
                 and m.header.stamp.sec * 10**9 + m.header.stamp.nanosec not in skip]
         assert vals and np.all(np.isfinite(vals)), name
 
@@ -271,10 +288,10 @@ def test_silent_setpoints_engage_the_failsafe_and_fresh_ones_recover(graph):
     skip = g.injected_stamps
     wr = [(t, m.wrench.force.z) for t, m in (
         (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m)
-        for _, m in g.monitor.decoded(g.topic("wrench_cmd"))) if t not in skip]
+        for _, m in recent(g, "wrench_cmd")) if t not in skip]
     fs_engaged = float(v["failsafe_for_s"])
     assert all(math.isfinite(f) for _, f in wr)
-    odom = g.monitor.decoded(g.topic("odom"))
+    odom = recent(g, "odom")
     vz = [(t, m.pose.pose.position.z, m.pose.pose.orientation) for t, m in (
         (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m) for _, m in odom)
         if t not in skip]

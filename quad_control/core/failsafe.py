@@ -40,7 +40,7 @@ class FailsafeParams:
     setpoint_timeout_s: float = spec(0.05, 0.001, 60.0, "s",
                                      "setpoints / reference older than this (node time) are "
                                      "stale")
-    lockstep_wait_s: float = spec(1.0, 0.01, 60.0, "s",
+    lockstep_wait_s: float = spec(3.0, 0.01, 60.0, "s",
                                   "lockstep: wall time a step waits for a missing input before "
                                   "it is declared silent (sim time does not advance meanwhile)")
     hold_s: float = spec(1.0, 0.0, 3600.0, "s", "hold level at hover thrust this long, then "
