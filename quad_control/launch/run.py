@@ -6,8 +6,9 @@ Ctrl-C / SIGTERM (exit 0), and when a node dies stops the rest and exits 1 namin
 tail of its output. A node that hangs (alive but not responding: no /diagnostics report for
 ``hang_timeout_s`` of wall time, or, in lockstep, simulation time stuck that long -- the step
 timeout) is named, killed (SIGKILL: it cannot handle a signal) and handled the same way. Ends with
-the results table and ``--json`` computed from what the topics
-carried, with the same keys as ``quad-sitl sim``.
+the results table and ``--json`` computed from what the topics carried, with the same keys as
+``quad-sitl sim`` -- except after a stop by SIGINT/SIGTERM, which ends at once (nodes stopped in
+under a second, bag finalised; ``quad-sitl report BAG`` builds the table from the bag).
 
 ``--record [DIR]`` also writes every message the listener receives to a rosbag2 MCAP bag folder
 (quad_control.bagtools.record; default ``bags/<scenario>-<YYYYmmdd-HHMMSS>``), finalises it however
@@ -219,7 +220,9 @@ class Runner:
         res = RunResult(code, reason, wall_s=wall, sim_s=sim_s, exit_codes=codes,
                         counts=dict(mon.counts), workdir=str(g.workdir), monitor=mon,
                         fault_wall=fault_wall)
-        if self.mode == "lockstep" and sim_s > 0:
+        # an intended stop (SIGINT/SIGTERM) ends at once: the results table of a partial flight
+        # takes seconds to build (all messages decoded) and ``quad-sitl report BAG`` has it
+        if self.mode == "lockstep" and sim_s > 0 and not self._stop.is_set():
             outer_ns = 1_000_000_000 // self.sc.rates.outer_hz
             data, _missing = monitor_mod.build_trace(mon, self.namespace, outer_ns,
                                                      min(end_ns, int(sim_s * 1e9) + 1))
@@ -366,6 +369,10 @@ def main_run(args) -> int:
         return res.exit_code
     print(f"{res.reason}: {res.sim_s:.1f} s simulated in {res.wall_s:.1f} s "
           f"({res.real_time_factor:.1f}x real time); node exit codes {res.exit_codes}")
+    if res.results is None and runner._stop.is_set():
+        print("results: not computed for a stopped run" + (
+            f" (quad-sitl report {recorder.path} computes them from the bag)"
+            if recorder is not None else ""))
     if res.results is not None:
         write_outputs(res.results, res.data, runner.sc, args, "node graph")
     if recorder is not None and not getattr(args, "no_report", False):
