@@ -46,7 +46,15 @@ def make_executor(context=None):
 def spin(executor, context, stop=None):
     """Spin until the context shuts down (or ``stop()`` is true), via ``spin_once``."""
     while context.ok() and not (stop is not None and stop()):
-        executor.spin_once(timeout_sec=0.1)
+        try:
+            executor.spin_once(timeout_sec=0.1)
+        except RuntimeError:
+            # the EventsExecutor of these wheels can raise "Unable to convert call argument
+            # '0' to Python object" for a timer event that races the context's shutdown
+            # (seen once on SIGINT, with steady-clock timers): a stop, not a failure
+            if context.ok():
+                raise
+            break
 
 
 def run(node_cls, args=None, name=None) -> int:
