@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -52,6 +53,9 @@ def spin(executor, context, stop=None):
             # the EventsExecutor of these wheels can raise "Unable to convert call argument
             # '0' to Python object" for a timer event that races the context's shutdown
             # (seen once on SIGINT, with steady-clock timers): a stop, not a failure
+            deadline = time.monotonic() + 0.5  # the shutdown may still be on its way
+            while context.ok() and time.monotonic() < deadline:
+                time.sleep(0.01)
             if context.ok():
                 raise
             break
