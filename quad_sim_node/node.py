@@ -321,10 +321,13 @@ class QuadSimNode(Node):
             return
         if self.started:  # armed by the first wrench; until then the vehicle rests, reported
             self._advance()
-        now_ns = self.get_clock().now().nanoseconds
-        self._publish_tick(now_ns - now_ns % self.outer_ns if self.k % (self.outer_ns //
-                                                                       self.h_ns) == 0
-                           else now_ns)
+        # stamps strictly increasing (consumers reject stamps going backwards): odometry carries
+        # the wall clock; telemetry goes out every outer period of physics steps
+        now_ns = max(self.get_clock().now().nanoseconds, getattr(self, "rt_last_ns", -1) + 1)
+        self.rt_last_ns = now_ns
+        self._publish_tick(now_ns)
+        if self.k % (self.outer_ns // self.h_ns) == 0 and now_ns % self.outer_ns:
+            self._publish_telemetry(now_ns)
         if self.k * self.h_ns >= self.duration_ns:
             self.done = True
             self.get_logger().info("scenario finished")
