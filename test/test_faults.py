@@ -107,7 +107,7 @@ def graph(tmp_path_factory):
     sc.write_text(f"base: {scenario.resolve('paper')}\npayload: {{initial_kg: 3.0, events: []}}\n")
     params = {"adrc_attitude_node": FAST_FAILSAFE, "asmc_position_node": FAST_FAILSAFE}
     with launched_graph(str(sc), duration_s=1000.0, node_params=params,
-                        hang_timeout_s=3.0) as g:
+                        hang_timeout_s=4.0) as g:
         assert g.wait_until(lambda: g.monitor.clock_ns >= 10**9, timeout_s=120)
         inj = Injector(g.graph.domain_id)
         g.injector = inj

@@ -255,7 +255,11 @@ class Runner:
             beat = mon.heartbeats.get(p.spec.name)
             procs.append((now - (beat[0] if beat else mon.first_clock_wall), p,
                           _proc_state(p.pid)))
-        suspects = [s for s in procs if s[0] > self.hang_timeout_s]
+        # a runnable process (R) while the graph still advances is most likely starved of CPU by
+        # a loaded machine, not hung: it gets twice the time (seen: a normal-priority node
+        # silent 5.2 s beside other graphs' real-time nodes, load average 11)
+        suspects = [s for s in procs if s[0] > self.hang_timeout_s
+                    * (2.0 if s[2] == "R" and not stalled else 1.0)]
         if stalled and not suspects:
             suspects = [s for s in procs if s[2] == "T"]
         if not suspects and not stalled:
