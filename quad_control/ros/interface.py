@@ -24,6 +24,8 @@ INERTIA_ESTIMATE = "inertia_estimate"
 PAYLOAD_MASS = "payload/mass"
 PAYLOAD_INERTIA = "payload/inertia"
 PAYLOAD_EVENT = "payload/event"
+#: input of the simulator only (std_msgs/Float64, kg; reliable, volatile): not in TOPICS, which
+#: lists what the graph publishes (the listener waits for a publisher of each)
 PAYLOAD_COMMAND = "payload/command"
 SLIDING_SURFACE = "asmc/sliding_surface"
 FORCE_DISTURBANCE_ESTIMATE = "asmc/disturbance_estimate"
