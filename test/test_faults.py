@@ -115,7 +115,7 @@ def graph(tmp_path_factory):
             yield g
         finally:
             inj.close()
-            for name in ("asmc_position_node", "adrc_attitude_node"):
+            for name in ("asmc_position_node", "adrc_attitude_node", "trajectory_node"):
                 try:
                     os.kill(g.graph.by_name(name).pid, signal.SIGCONT)
                 except ProcessLookupError:
@@ -309,6 +309,35 @@ def test_silent_setpoints_engage_the_failsafe_and_fresh_ones_recover(graph):
     os.kill(asmc.pid, signal.SIGCONT)
     _, msg, v = wait_diag(g, "adrc_attitude_node", lambda v: v["failsafe"] == "nominal")
     assert msg == "tracking" and v["failsafe_engaged_count"] == "1"
+    assert not g.graph.dead()
+
+
+def test_silent_reference_engages_the_asmc_failsafe_and_it_recovers(graph):
+    """SIGSTOP the trajectory node: once the references it sent ahead are used up and the
+    lockstep wait is over, the ASMC sends the failsafe setpoints (level, hover thrust from its
+    m_hat), reports it; SIGCONT: fresh references bring it back."""
+    g = graph
+    traj = g.graph.by_name("trajectory_node")
+    os.kill(traj.pid, signal.SIGSTOP)
+    _, msg, v = wait_diag(g, "asmc_position_node", lambda v: v["failsafe"] != "nominal")
+    assert msg.startswith("failsafe ") and "reference silent: none stamped" in msg
+    m_hat = float(v["mass_estimate_kg"])
+    t_now = g.monitor.clock_ns
+    assert g.wait_until(lambda: g.monitor.clock_ns >= t_now + 2 * 10**8, timeout_s=60)
+    skip = g.injected_stamps
+    thr = [(t, m.vector.z) for t, m in (
+        (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m)
+        for _, m in recent(g, "thrust_setpoint", 30)) if t not in skip]
+    att = [m.quaternion for _, m in recent(g, "attitude_setpoint", 30)
+           if m.header.stamp.sec * 10**9 + m.header.stamp.nanosec not in skip]
+    assert all(abs(q.x) < 1e-12 and abs(q.y) < 1e-12 for q in att), "level setpoints"
+    assert all(0.5 * m_hat * 9.81 - 1e-9 <= f <= 1.5 * m_hat * 9.81 + 1e-9 for _, f in thr)
+    print(f"ASMC failsafe: m_hat {m_hat:.3f} kg, thrust setpoints "
+          f"{min(f for _, f in thr):.2f}..{max(f for _, f in thr):.2f} N")
+    os.kill(traj.pid, signal.SIGCONT)
+    _, msg, v = wait_diag(g, "asmc_position_node", lambda v: v["failsafe"] == "nominal")
+    assert msg == "tracking" and v["failsafe_engaged_count"] == "1"
+    _finite_commands(g)
     assert not g.graph.dead()
 
 
