@@ -142,3 +142,32 @@ def test_descent_closed_loop_reaches_the_descent_rate():
         thrust = fs.command(s, m, 0.0, vz, FP, g)[3]
         vz += (thrust / m - g) * dt
     assert vz == pytest.approx(-FP.descent_rate_m_s, abs=1e-6)
+
+
+# ---------------------------------------------------------------------------- ROS parameters
+@pytest.mark.parametrize("name,value,match", [
+    ("validation.max_abs_position_m", -1.0,
+     r"validation\.max_abs_position_m: -1\.0 is out of range \[1\.0, 10000000\.0\] m"),
+    ("failsafe.hold_s", "x", r"failsafe\.hold_s: 'x' is not a number"),
+    ("failsafe.recover_samples", 0, r"failsafe\.recover_samples: 0 is out of range"),
+])
+def test_validation_and_failsafe_limits_are_validated_ros_parameters(name, value, match):
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from quad_control.core.params import ParamError
+    from quad_control.nodes.adrc_attitude_node import AdrcAttitudeNode
+    from quad_control.testing import private_domain_id
+
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=private_domain_id())
+    try:
+        with pytest.raises(ParamError, match=match):
+            AdrcAttitudeNode(context=ctx, parameter_overrides=[Parameter(name, value=value)])
+        node = AdrcAttitudeNode(context=ctx, parameter_overrides=[
+            Parameter("validation.max_abs_rate_rad_s", value=80.0)])
+        assert node.guard.limits.max_abs_rate_rad_s == 80.0
+        assert node.guard.failsafe == fs.FailsafeParams()
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
