@@ -277,6 +277,16 @@ def test_silent_setpoints_engage_the_failsafe_and_fresh_ones_recover(graph):
     _, _, before = wait_diag(g, "adrc_attitude_node", lambda v: float(v["mass_estimate_kg"]) > 0)
     t_stop = time.monotonic()
     os.kill(asmc.pid, signal.SIGSTOP)
+    try:
+        _check_adrc_failsafe(g, t_stop)
+    finally:
+        os.kill(asmc.pid, signal.SIGCONT)
+    _, msg, v = wait_diag(g, "adrc_attitude_node", lambda v: v["failsafe"] == "nominal")
+    assert msg == "tracking" and v["failsafe_engaged_count"] == "1"
+    assert not g.graph.dead()
+
+
+def _check_adrc_failsafe(g, t_stop):
     _, msg, v = wait_diag(g, "adrc_attitude_node", lambda v: v["failsafe"] == "descend")
     print(f"failsafe engaged and reported {time.monotonic() - t_stop:.2f} s (wall) after SIGSTOP")
     assert msg.startswith("failsafe descend: setpoints silent")
@@ -295,7 +305,9 @@ def test_silent_setpoints_engage_the_failsafe_and_fresh_ones_recover(graph):
     vz = [(t, m.pose.pose.position.z, m.pose.pose.orientation) for t, m in (
         (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m) for _, m in odom)
         if t not in skip]
-    last_t, z_end, q_end = vz[-1]
+    # the listener's subscriptions may lag one another: compare up to what both hold
+    last_t = min(vz[-1][0], wr[-1][0])
+    _, z_end, q_end = [x for x in vz if x[0] <= last_t][-1]
     z_then = [z for t, z, _ in vz if t <= last_t - 5 * 10**8][-1]
     assert z_end < z_then, "descending"
     tilt = math.degrees(2 * math.asin(min(1.0, math.hypot(q_end.x, q_end.y))))
@@ -306,10 +318,6 @@ def test_silent_setpoints_engage_the_failsafe_and_fresh_ones_recover(graph):
     print(f"failsafe for {fs_engaged:.2f} s sim; m_hat {m_hat:.3f} kg; z {z_then:.3f} -> "
           f"{z_end:.3f} m; thrust {min(hover):.2f}..{max(hover):.2f} N; tilt {tilt:.2f} deg")
     _finite_commands(g)
-    os.kill(asmc.pid, signal.SIGCONT)
-    _, msg, v = wait_diag(g, "adrc_attitude_node", lambda v: v["failsafe"] == "nominal")
-    assert msg == "tracking" and v["failsafe_engaged_count"] == "1"
-    assert not g.graph.dead()
 
 
 def test_silent_reference_engages_the_asmc_failsafe_and_it_recovers(graph):
@@ -319,26 +327,36 @@ def test_silent_reference_engages_the_asmc_failsafe_and_it_recovers(graph):
     g = graph
     traj = g.graph.by_name("trajectory_node")
     os.kill(traj.pid, signal.SIGSTOP)
-    _, msg, v = wait_diag(g, "asmc_position_node", lambda v: v["failsafe"] != "nominal")
-    assert msg.startswith("failsafe ") and "reference silent: none stamped" in msg
-    m_hat = float(v["mass_estimate_kg"])
-    t_now = g.monitor.clock_ns
-    assert g.wait_until(lambda: g.monitor.clock_ns >= t_now + 2 * 10**8, timeout_s=60)
-    skip = g.injected_stamps
-    thr = [(t, m.vector.z) for t, m in (
-        (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m)
-        for _, m in recent(g, "thrust_setpoint", 30)) if t not in skip]
-    att = [m.quaternion for _, m in recent(g, "attitude_setpoint", 30)
-           if m.header.stamp.sec * 10**9 + m.header.stamp.nanosec not in skip]
-    assert all(abs(q.x) < 1e-12 and abs(q.y) < 1e-12 for q in att), "level setpoints"
-    assert all(0.5 * m_hat * 9.81 - 1e-9 <= f <= 1.5 * m_hat * 9.81 + 1e-9 for _, f in thr)
-    print(f"ASMC failsafe: m_hat {m_hat:.3f} kg, thrust setpoints "
-          f"{min(f for _, f in thr):.2f}..{max(f for _, f in thr):.2f} N")
-    os.kill(traj.pid, signal.SIGCONT)
+    try:
+        _check_asmc_failsafe(g)
+    finally:
+        os.kill(traj.pid, signal.SIGCONT)
     _, msg, v = wait_diag(g, "asmc_position_node", lambda v: v["failsafe"] == "nominal")
     assert msg == "tracking" and v["failsafe_engaged_count"] == "1"
     _finite_commands(g)
     assert not g.graph.dead()
+
+
+def _check_asmc_failsafe(g):
+    _, msg, v = wait_diag(g, "asmc_position_node", lambda v: v["failsafe"] != "nominal")
+    assert msg.startswith("failsafe ") and "reference silent: none stamped" in msg
+    m_hat = float(v["mass_estimate_kg"])
+    t_now = g.monitor.clock_ns  # the failsafe was on before this sim time: it was reported
+    skip = g.injected_stamps
+
+    def after(name):  # the messages stamped in [t_now, t_now + 0.2 s]
+        return [m for _, m in recent(g, name, 5000) if t_now <= m.header.stamp.sec * 10**9
+                + m.header.stamp.nanosec <= t_now + 2 * 10**8
+                and m.header.stamp.sec * 10**9 + m.header.stamp.nanosec not in skip]
+
+    assert g.wait_until(lambda: len(after("thrust_setpoint")) >= 20
+                        and len(after("attitude_setpoint")) >= 20, timeout_s=60)
+    thr = [(0, m.vector.z) for m in after("thrust_setpoint")]
+    att = [m.quaternion for m in after("attitude_setpoint")]
+    assert all(abs(q.x) < 1e-12 and abs(q.y) < 1e-12 for q in att), "level setpoints"
+    assert all(0.5 * m_hat * 9.81 - 1e-9 <= f <= 1.5 * m_hat * 9.81 + 1e-9 for _, f in thr)
+    print(f"ASMC failsafe: m_hat {m_hat:.3f} kg, thrust setpoints "
+          f"{min(f for _, f in thr):.2f}..{max(f for _, f in thr):.2f} N")
 
 
 def test_a_hung_node_is_named_and_the_launcher_exits_non_zero(graph):

@@ -50,7 +50,7 @@ from quad_control.ros.convert import (
     read_quaternion,
     read_vector3,
 )
-from quad_control.ros.guard import InputGuard, steady_timer, wall_s
+from quad_control.ros.guard import InputGuard, RealTimePacer, steady_timer, wall_s
 from quad_control.ros.params import declare_dataclass, declare_simple, validating_callback
 from quad_control.ros.runtime import main_for
 
@@ -79,6 +79,7 @@ class AdrcAttitudeNode(Node):
         self.latest_odom_ns = None
         self.odom_fields = None  # (quat, linear) of the pending odometry (failsafe v_z)
         self.rate = diagnostics.RateMeter()
+        self.pacer = RealTimePacer()
         validating_callback(self, adrc.AdrcParams, "", lambda: self.params, self._set_params)
         q = interface
         self.pub_wrench = self.create_publisher(WrenchStamped, q.WRENCH_CMD, q.CONTROL_QOS)
@@ -275,6 +276,10 @@ class AdrcAttitudeNode(Node):
         self.fs = failsafe.update(prev, t_ns * 1e-9, healthy, cause, self.guard.failsafe)
         if self.fs.mode != prev.mode:
             self._log_transition(prev, t_ns)
+        if not self.fs.active:
+            self.pacer.reset()
+        elif self.mode == "lockstep" and t_ns % self.sp_period_ns == 0:
+            self.pacer.pace(t_ns)
         if self.fs.active:
             eta_last, lin = self.odom_fields
             vz = float(body_to_world(eta_last, lin)[2])

@@ -43,7 +43,7 @@ from quad_control.ros.convert import (
     read_odometry,
     read_reference,
 )
-from quad_control.ros.guard import InputGuard, steady_timer, wall_s
+from quad_control.ros.guard import InputGuard, RealTimePacer, steady_timer, wall_s
 from quad_control.ros.params import declare_dataclass, declare_simple, validating_callback
 from quad_control.ros.runtime import main_for
 
@@ -68,6 +68,7 @@ class AsmcPositionNode(Node):
         self.last_yaw = 0.0  # the last commanded yaw: the failsafe holds it
         self.latest_ref_ns = None
         self.rate = diagnostics.RateMeter()
+        self.pacer = RealTimePacer()
         validating_callback(self, asmc.AsmcParams, "", lambda: self.params, self._set_params)
         q = interface
         self.pub_att = self.create_publisher(QuaternionStamped, q.ATTITUDE_SETPOINT, q.CONTROL_QOS)
@@ -213,8 +214,11 @@ class AsmcPositionNode(Node):
         if self.fs.mode != prev.mode:
             self._log_transition(prev, t_ns)
         if self.fs.active:
+            if self.mode == "lockstep":
+                self.pacer.pace(t_ns)
             self._failsafe_step(t_ns, meas)
         else:
+            self.pacer.reset()
             self._step(t_ns, ref, meas)
 
     def _log_transition(self, prev, t_ns):

@@ -58,3 +58,27 @@ def steady_timer(node, period_s: float, callback):
 
 def wall_s() -> float:
     return time.monotonic()
+
+
+class RealTimePacer:
+    """lockstep, while a controller flies the failsafe: keep sim time from running ahead of the
+    wall clock since the failsafe engaged. Without it the real-time-priority nodes, no longer
+    waiting for the silent one, ping-pong at full speed and can starve a normal-priority node
+    that would come back (the trajectory node after SIGCONT, seen here); and a failsafe flight
+    then has the timing it would have on a vehicle. Sleeps at most ``max_sleep_s`` a call."""
+
+    def __init__(self, max_sleep_s: float = 0.05):
+        self.origin = None
+        self.max_sleep_s = max_sleep_s
+
+    def reset(self):
+        self.origin = None
+
+    def pace(self, t_ns: int):
+        now = time.monotonic()
+        if self.origin is None:
+            self.origin = (t_ns, now)
+            return
+        ahead = (t_ns - self.origin[0]) * 1e-9 - (now - self.origin[1])
+        if ahead > 0.0:
+            time.sleep(min(ahead, self.max_sleep_s))
