@@ -281,7 +281,12 @@ def test_silent_setpoints_engage_the_failsafe_and_fresh_ones_recover(graph):
         _check_adrc_failsafe(g, t_stop)
     finally:
         os.kill(asmc.pid, signal.SIGCONT)
-    _, msg, v = wait_diag(g, "adrc_attitude_node", lambda v: v["failsafe"] == "nominal")
+    t_cont = time.monotonic()
+    # recovery needs the resumed ASMC's setpoints to be current again, i.e. DDS to deliver the
+    # backlog of odometry it missed: seconds here, once about a minute on the loaded machine
+    _, msg, v = wait_diag(g, "adrc_attitude_node", lambda v: v["failsafe"] == "nominal",
+                          timeout_s=180.0)
+    print(f"ADRC back to nominal {time.monotonic() - t_cont:.1f} s (wall) after SIGCONT")
     assert msg == "tracking" and v["failsafe_engaged_count"] == "1"
     assert not g.graph.dead()
 
@@ -331,7 +336,8 @@ def test_silent_reference_engages_the_asmc_failsafe_and_it_recovers(graph):
         _check_asmc_failsafe(g)
     finally:
         os.kill(traj.pid, signal.SIGCONT)
-    _, msg, v = wait_diag(g, "asmc_position_node", lambda v: v["failsafe"] == "nominal")
+    _, msg, v = wait_diag(g, "asmc_position_node", lambda v: v["failsafe"] == "nominal",
+                          timeout_s=180.0)
     assert msg == "tracking" and v["failsafe_engaged_count"] == "1"
     _finite_commands(g)
     assert not g.graph.dead()
@@ -433,8 +439,10 @@ def test_sigterm_to_the_launcher_stops_everything_with_exit_0(tmp_path):
                 (bag / "metadata.yaml").read_bytes():
             assert p.poll() is None and time.monotonic() < deadline, p.communicate()
             time.sleep(0.2)
-        time.sleep(1.0)
-        kids = _children(p.pid)
+        kids = []
+        while len(kids) < 4 and time.monotonic() < deadline:
+            time.sleep(0.5)
+            kids = _children(p.pid)
         t0 = time.monotonic()
         p.send_signal(signal.SIGTERM)
         out, err = p.communicate(timeout=60)
