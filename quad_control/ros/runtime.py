@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -46,7 +47,18 @@ def make_executor(context=None):
 def spin(executor, context, stop=None):
     """Spin until the context shuts down (or ``stop()`` is true), via ``spin_once``."""
     while context.ok() and not (stop is not None and stop()):
-        executor.spin_once(timeout_sec=0.1)
+        try:
+            executor.spin_once(timeout_sec=0.1)
+        except RuntimeError:
+            # the EventsExecutor of these wheels can raise "Unable to convert call argument
+            # '0' to Python object" for a timer event that races the context's shutdown
+            # (seen once on SIGINT, with steady-clock timers): a stop, not a failure
+            deadline = time.monotonic() + 0.5  # the shutdown may still be on its way
+            while context.ok() and time.monotonic() < deadline:
+                time.sleep(0.01)
+            if context.ok():
+                raise
+            break
 
 
 def run(node_cls, args=None, name=None) -> int:
