@@ -330,6 +330,8 @@ def test_silent_reference_engages_the_asmc_failsafe_and_it_recovers(graph):
     lockstep wait is over, the ASMC sends the failsafe setpoints (level, hover thrust from its
     m_hat), reports it; SIGCONT: fresh references bring it back."""
     g = graph
+    _, _, v0 = wait_diag(g, "asmc_position_node", lambda v: v["failsafe"] == "nominal")
+    before = int(v0["failsafe_engaged_count"])  # an earlier test of the module may have had one
     traj = g.graph.by_name("trajectory_node")
     os.kill(traj.pid, signal.SIGSTOP)
     try:
@@ -338,7 +340,7 @@ def test_silent_reference_engages_the_asmc_failsafe_and_it_recovers(graph):
         os.kill(traj.pid, signal.SIGCONT)
     _, msg, v = wait_diag(g, "asmc_position_node", lambda v: v["failsafe"] == "nominal",
                           timeout_s=180.0)
-    assert msg == "tracking" and v["failsafe_engaged_count"] == "1"
+    assert msg == "tracking" and int(v["failsafe_engaged_count"]) == before + 1, v
     _finite_commands(g)
     assert not g.graph.dead()
 

@@ -47,6 +47,7 @@ class TrajectoryNode(Node):
                               "lockstep: publish references this far ahead of /clock")
         self.lead_ns = int(round(lead * 1e9))
         self.next_ns = 0
+        self.skipped = 0  # references never published: the clock had passed them (a pause)
         self.last_clock_ns = -1
         self.t_start_ns = None  # realtime: the trajectory's t = 0
         self.pub = self.create_publisher(MultiDOFJointTrajectory, interface.REFERENCE,
@@ -87,6 +88,14 @@ class TrajectoryNode(Node):
                 self._publish(k)
                 k += self.period_ns
         self.last_clock_ns = max(self.last_clock_ns, t_ns)
+        floor = t_ns - t_ns % self.period_ns
+        if self.next_ns < floor:
+            # back after a pause (a SIGSTOP, a starved process): the references of the past are
+            # of no use to anyone, and a burst of them would sit, on a reliable in-order stream,
+            # in front of the current one (a reader's overflowing queue is then repaired at the
+            # heartbeat period: tens of seconds for thousands of messages)
+            self.skipped += (floor - self.next_ns) // self.period_ns
+            self.next_ns = floor
         while self.next_ns <= horizon:
             self._publish(self.next_ns)
             self.next_ns += self.period_ns
@@ -94,7 +103,8 @@ class TrajectoryNode(Node):
     def _diagnostics(self):
         """/diagnostics, 1 Hz (wall): references published, rate, rejected /clock messages."""
         now = self.get_clock().now().nanoseconds
-        v = {"published": self.count, "sim_time_s": max(self.last_clock_ns, 0) * 1e-9,
+        v = {"published": self.count, "skipped": self.skipped,
+             "sim_time_s": max(self.last_clock_ns, 0) * 1e-9,
              "lead_s": (self.next_ns - max(self.last_clock_ns, 0)) * 1e-9
              if self.mode == "lockstep" else 0.0,
              **self.rate.values(self.count, now), **self.guard.rejections.values()}
