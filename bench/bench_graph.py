@@ -38,6 +38,7 @@ import argparse
 import json
 import os
 import platform
+import signal
 import statistics
 import subprocess
 import sys
@@ -203,6 +204,7 @@ def _pingpong_child(role, rounds, objects, realtime):
     import rclpy
     from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
+    from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
 
     from quad_control.launch import graph
@@ -215,7 +217,7 @@ def _pingpong_child(role, rounds, objects, realtime):
                                              else "adrc_attitude_node"))
     rclpy.init()
     node = Node(f"bench_{role}", namespace="/bench")
-    state = {"k": 0, "t0": None, "t1": None, "done": False}
+    state = {"k": 0, "t0": None, "t1": None, "done": False, "sent": 0.0, "resent": 0}
     raw = not objects
     if role == "ping":  # plays quad_sim_node: odom out, wrench_cmd in
         pub = node.create_publisher(Odometry, q.ODOM, q.CONTROL_QOS)
@@ -225,6 +227,7 @@ def _pingpong_child(role, rounds, objects, realtime):
         m.pose.pose.orientation.w = 1.0
 
         def send():
+            state["sent"] = time.perf_counter()
             t_ns, x = state["k"] * 2_000_000, state["k"] * 1e-3
             if raw:
                 pub.publish(writer.pack(t_ns, (x, 0.0, 1.0), (1.0, 0.0, 0.0, 0.0),
@@ -253,6 +256,10 @@ def _pingpong_child(role, rounds, objects, realtime):
                 time.sleep(0.5)  # let the reverse match settle
                 state["t0"] = time.perf_counter()
                 send()
+            elif state["t0"] is not None and not state["done"] and \
+                    time.perf_counter() - state["sent"] > 1.0:
+                state["resent"] += 1  # no answer for 1 s: re-send, as the simulator does
+                send()
 
         timer = node.create_timer(0.02, on_timer)
     else:  # plays adrc_attitude_node: odom in, wrench_cmd out
@@ -261,7 +268,7 @@ def _pingpong_child(role, rounds, objects, realtime):
         w = WrenchStamped()
         w.header.frame_id = q.BODY_FRAME
 
-        def on_odom(msg):
+        def on_odom(msg):  # answers until the parent stops this process (SIGINT)
             if raw:
                 t_ns, pos, _quat, _lin, _ang = cv.read_odometry(msg)
                 pub.publish(writer.pack(t_ns, 0.0, 0.0, 38.0 + pos[0], 0.0, 0.0, 0.0))
@@ -269,9 +276,6 @@ def _pingpong_child(role, rounds, objects, realtime):
                 w.header.stamp = msg.header.stamp
                 w.wrench.force.z = 38.0 + msg.pose.pose.position.x
                 pub.publish(w)
-            state["k"] += 1
-            if state["k"] >= rounds:
-                state["done"] = True
 
         node.create_subscription(Odometry, q.ODOM, on_odom, q.CONTROL_QOS, raw=raw)
         timer = None
@@ -280,12 +284,12 @@ def _pingpong_child(role, rounds, objects, realtime):
     c0 = time.process_time()
     try:
         spin(ex, node.context, stop=lambda: state["done"])
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
     cpu = time.process_time() - c0
     if role == "ping" and state["t1"] is not None:
-        print(json.dumps({"rounds": rounds, "wall_s": state["t1"] - state["t0"], "cpu_s": cpu}),
-              flush=True)
+        print(json.dumps({"rounds": rounds, "wall_s": state["t1"] - state["t0"], "cpu_s": cpu,
+                          "resent": state["resent"]}), flush=True)
     else:
         print(json.dumps({"cpu_s": cpu}), flush=True)
     if timer is not None:
@@ -305,20 +309,23 @@ def bench_pingpong(rounds, objects=False, realtime=False, timeout_s=600.0):
         cmd.append("--objects")
     if realtime:
         cmd.append("--realtime")
-    procs = [subprocess.Popen(cmd + ["--role", role], env=env, stdout=subprocess.PIPE,
-                              text=True, stdin=subprocess.DEVNULL) for role in ("pong", "ping")]
+    pong_p, ping_p = (subprocess.Popen(cmd + ["--role", role], env=env, stdout=subprocess.PIPE,
+                                       text=True, stdin=subprocess.DEVNULL)
+                      for role in ("pong", "ping"))
     try:
-        outs = [p.communicate(timeout=timeout_s)[0] for p in reversed(procs)]
+        ping_out = ping_p.communicate(timeout=timeout_s)[0]
+        pong_p.send_signal(signal.SIGINT)  # the ping is done: stop the pong, read its CPU
+        pong_out = pong_p.communicate(timeout=30)[0]
     finally:
-        for p in procs:
+        for p in (ping_p, pong_p):
             if p.poll() is None:
                 p.terminate()
                 p.wait(5)
-    ping, pong = (json.loads(o.strip().splitlines()[-1]) for o in outs)
+    ping, pong = (json.loads(o.strip().splitlines()[-1]) for o in (ping_out, pong_out))
     wall = ping["wall_s"]
     return {"rtf": rounds * INNER_DT_S / wall, "wall_s": wall, "sim_s": rounds * INNER_DT_S,
             "cpu": {"ping (Odometry out)": ping["cpu_s"], "pong (Wrench out)": pong["cpu_s"]},
-            "rtt_us": 1e6 * wall / rounds}
+            "rtt_us": 1e6 * wall / rounds, "resent": ping.get("resent", 0)}
 
 
 # ---------------------------------------------------------------------------- report
@@ -434,9 +441,11 @@ def main(argv=None):
                        ("objects", "ping-pong (objects)")):
         if key in results:
             rs = results[key]
+            resent = sum(r.get("resent", 0) for r in rs)
             print(f"{label}: round trip {_med([r['rtt_us'] for r in rs]):.0f} us (median); "
                   "CPU s " + ", ".join(f"{n} {_med([r['cpu'][n] for r in rs]):.2f}"
-                                       for n in rs[0]["cpu"]))
+                                       for n in rs[0]["cpu"])
+                  + (f"; {resent} round trips re-sent after 1 s without answer" if resent else ""))
     print(f"\nafter the run: {load_note()}")
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=1))
