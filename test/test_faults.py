@@ -362,7 +362,8 @@ def _check_asmc_failsafe(g):
     thr = [(0, m.vector.z) for m in after("thrust_setpoint")]
     att = [m.quaternion for m in after("attitude_setpoint")]
     assert all(abs(q.x) < 1e-12 and abs(q.y) < 1e-12 for q in att), "level setpoints"
-    assert all(0.5 * m_hat * 9.81 - 1e-9 <= f <= 1.5 * m_hat * 9.81 + 1e-9 for _, f in thr)
+    tol = 1e-5 * m_hat * 9.81  # m_hat comes from /diagnostics with 6 significant digits
+    assert all(0.5 * m_hat * 9.81 - tol <= f <= 1.5 * m_hat * 9.81 + tol for _, f in thr), thr
     print(f"ASMC failsafe: m_hat {m_hat:.3f} kg, thrust setpoints "
           f"{min(f for _, f in thr):.2f}..{max(f for _, f in thr):.2f} N")
 

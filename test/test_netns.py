@@ -83,9 +83,12 @@ def test_two_hosts_realtime(loss, tmp_path):
         assert f["wrench_loss_rate"] > 0.015, shown
         assert f["odom_loss_rate"] > 0.01, shown
     else:
-        # ~0 on a quiet machine; ticks a loaded one skips or answers late count too (up to
-        # 2.2 % seen at load 10, against 4-5 % with the 2 % loss each way)
-        assert f["wrench_loss_rate"] < 0.03, shown
+        # The link lost nothing (dropped == 0 above); what the vehicle still counts are answers
+        # that came too late for their tick: on 2 cores a realtime graph on both "hosts" (two
+        # launchers, two listeners, four nodes at SCHED_FIFO) is CPU-bound, and that alone gave
+        # 0.05-4.3 % here (4.3 % in a CI run with 141 ms own-loop stalls). So this bound only
+        # says the counter is sane; the loss case above shows it reports what the link drops.
+        assert f["wrench_loss_rate"] < 0.10, shown
 
 
 # ------------------------------------------------------------------ pieces (no root, no graph)
