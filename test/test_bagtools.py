@@ -185,6 +185,7 @@ def test_lockstep_run_records_exactly_what_was_published(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert "bag finalised" in r.stdout
     assert "DROPPED" not in r.stderr and "counts differ" not in r.stderr
+    assert "final tick" not in r.stdout + r.stderr, r.stdout + r.stderr  # no topic ends early
     n_in, n_out = 3 * 500 + 1, 3 * 100 + 1  # ticks 0 .. 3 s inclusive
     expected = {"/clock": 3 * 20 + 1, "/quad/odom": n_in, "/quad/wrench_cmd": n_in,
                 "/quad/reference": n_out + 20, "/quad/wrench_applied": n_out - 1,

@@ -196,9 +196,14 @@ class Recorder:
             self._last_msg = time.monotonic()
 
     def lagging(self, end_ns: int) -> dict:
-        """Stamped topics (not /diagnostics) whose latest stamp is still before ``end_ns``."""
+        """Stamped topics (not /diagnostics) whose latest stamp is still before ``end_ns``;
+        ``wrench_applied`` ends one outer tick earlier (``self.final_slack_ns``): stamped with
+        the command it answers, and the final tick's command is never integrated."""
         return {t: s for t, s in self._latest.items()
-                if s < end_ns and t != interface.DIAGNOSTICS}
+                if s < end_ns - (self.final_slack_ns if t.endswith("/" + interface.WRENCH_APPLIED)
+                                 else 0) and t != interface.DIAGNOSTICS}
+
+    final_slack_ns = 0  #: set by the launcher to the outer period (see :meth:`lagging`)
 
     def wait_final_tick(self, end_ns: int, timeout_s: float = 5.0, quiet_s: float = 0.3) -> bool:
         """Lockstep end of run, before the graph is stopped: wait until every stamped topic has

@@ -489,6 +489,7 @@ def _make_recorder(runner: Runner, args):
     runner.sink = recorder.sink
     if runner.mode == "lockstep":
         outer_ns = 1_000_000_000 // runner.sc.rates.outer_hz
+        recorder.final_slack_ns = outer_ns
         runner.settle = lambda end_ns: recorder.wait_final_tick(end_ns - end_ns % outer_ns)
     return recorder
 
