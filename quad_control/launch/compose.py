@@ -25,10 +25,9 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from quad_control import scenario as scenario_mod
-from quad_control.core import metrics
 from quad_control.launch import graph as graph_mod
 from quad_control.launch import monitor as monitor_mod
-from quad_control.launch.run import RunResult
+from quad_control.launch.run import RunResult, fill_results
 from quad_control.ros.runtime import NodeExit, make_executor
 
 NODE_CLASSES = {  # spec name -> "module:Class"
@@ -132,18 +131,7 @@ def run_composed(scenario_name=None, duration_s=None, *, namespace="/quad", doma
     res = RunResult(code, reason, wall_s=wall, sim_s=sim_s, exit_codes=codes,
                     counts=dict(mon.counts), workdir="", monitor=mon)
     if sim_s > 0:
-        outer_ns = 1_000_000_000 // sc.rates.outer_hz
-        data, _missing = monitor_mod.build_trace(mon, ns, outer_ns,
-                                                 min(end_ns, int(sim_s * 1e9) + 1))
-        evs = [t for t in monitor_mod.event_times(mon, ns, [e.t_s for e in sc.events])
-               if t < sim_s]
-        mp = sc.metrics
-        if len(data["t_s"]):
-            res.results = metrics.compute(data, evs, steady_start_s=mp.steady_start_s,
-                                          exclude_after_event_s=mp.exclude_after_event_s,
-                                          settle_band=mp.settle_band,
-                                          real_time_factor=res.real_time_factor)
-        res.data, res.event_times = data, evs
+        fill_results(res, mon, ns, sc, end_ns)
     return res
 
 

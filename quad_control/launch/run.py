@@ -65,6 +65,23 @@ _RESULT_TOPICS = (interface.GROUND_TRUTH, interface.REFERENCE, interface.ATTITUD
                   interface.SLIDING_SURFACE, interface.FORCE_DISTURBANCE_ESTIMATE)
 
 
+def fill_results(res: RunResult, mon, namespace: str, sc, end_ns: int):
+    """``res.data``, ``res.event_times`` and ``res.results`` (the table of ``quad-sitl sim``)
+    from what the listener ``mon`` heard up to ``res.sim_s`` (lockstep runs)."""
+    outer_ns = 1_000_000_000 // sc.rates.outer_hz
+    data, _missing = monitor_mod.build_trace(mon, namespace, outer_ns,
+                                             min(end_ns, int(res.sim_s * 1e9) + 1))
+    evs = [t for t in monitor_mod.event_times(mon, namespace, [e.t_s for e in sc.events])
+           if t < res.sim_s]
+    mp = sc.metrics
+    if len(data["t_s"]):
+        res.results = metrics.compute(data, evs, steady_start_s=mp.steady_start_s,
+                                      exclude_after_event_s=mp.exclude_after_event_s,
+                                      settle_band=mp.settle_band,
+                                      real_time_factor=res.real_time_factor)
+    res.data, res.event_times = data, evs
+
+
 class GraphDied(RuntimeError):
     """A node of the graph exited while a caller was waiting on it."""
 
@@ -250,19 +267,7 @@ class Runner:
         # an intended stop (SIGINT/SIGTERM) ends at once: the results table of a partial flight
         # takes seconds to build (all messages decoded) and ``quad-sitl report BAG`` has it
         if self.mode == "lockstep" and sim_s > 0 and not self._stop.is_set():
-            outer_ns = 1_000_000_000 // self.sc.rates.outer_hz
-            data, _missing = monitor_mod.build_trace(mon, self.namespace, outer_ns,
-                                                     min(end_ns, int(sim_s * 1e9) + 1))
-            evs = [t for t in monitor_mod.event_times(mon, self.namespace,
-                                                      [e.t_s for e in self.sc.events])
-                   if t < sim_s]
-            mp = self.sc.metrics
-            if len(data["t_s"]):
-                res.results = metrics.compute(data, evs, steady_start_s=mp.steady_start_s,
-                                              exclude_after_event_s=mp.exclude_after_event_s,
-                                              settle_band=mp.settle_band,
-                                              real_time_factor=res.real_time_factor)
-            res.data, res.event_times = data, evs
+            fill_results(res, mon, self.namespace, self.sc, end_ns)
         elif self.mode == "realtime":
             res.realtime = realtime_stats.compute(mon, self.namespace)
         return res

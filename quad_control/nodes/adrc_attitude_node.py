@@ -39,9 +39,7 @@ from std_msgs.msg import Float64
 from quad_control.core import adrc, failsafe
 from quad_control.core.frames import body_to_world
 from quad_control.core.validate import (
-    check_frame,
     check_mass,
-    check_odometry,
     check_quaternion,
     check_thrust,
 )
@@ -217,10 +215,7 @@ class AdrcAttitudeNode(Node):
         try:
             t_ns, pos, quat, lin, ang = read_odometry(data)
             if not (self.mode == "lockstep" and t_ns == self.last_t_ns):
-                frame, child = read_frame_ids(data, Odometry, child=True)
-                bad = (self.guard.header(q.ODOM, t_ns, frame, q.WORLD_FRAME)
-                       or check_frame("child_frame_id", child, q.BODY_FRAME)
-                       or check_odometry(pos, quat, lin, ang, self.guard.limits))
+                bad = self.guard.odometry(data, t_ns, pos, quat, lin, ang)
                 if bad:
                     return self._reject(q.ODOM, bad)
             eta = quaternion_euler_wxyz(*quat)

@@ -37,7 +37,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from quad_control.core import asmc, failsafe
 from quad_control.core.frames import quaternion_from_euler
-from quad_control.core.validate import check_frame, check_odometry, check_reference
+from quad_control.core.validate import check_reference
 from quad_control.ros import diagnostics, interface
 from quad_control.ros.convert import (
     StampedWriter,
@@ -134,10 +134,7 @@ class AsmcPositionNode(Node):
             if self.mode == "lockstep" and peek_stamp_ns(data) % self.period_ns:
                 return  # between outer ticks: the ASMC does not need this one
             t_ns, pos, quat, lin, ang = read_odometry(data)
-            frame, child = read_frame_ids(data, Odometry, child=True)
-            bad = (self.guard.header(q.ODOM, t_ns, frame, q.WORLD_FRAME)
-                   or check_frame("child_frame_id", child, q.BODY_FRAME)
-                   or check_odometry(pos, quat, lin, ang, self.guard.limits))
+            bad = self.guard.odometry(data, t_ns, pos, quat, lin, ang)
             if bad:
                 return self._reject(q.ODOM, bad)
             meas = odometry_state(pos, quat, lin, ang)

@@ -14,7 +14,15 @@ import time
 from rclpy.clock import Clock, ClockType
 
 from quad_control.core.failsafe import FailsafeParams
-from quad_control.core.validate import Rejections, ValidationParams, check_frame, check_stamp
+from quad_control.core.validate import (
+    Rejections,
+    ValidationParams,
+    check_frame,
+    check_odometry,
+    check_stamp,
+)
+from quad_control.ros import interface
+from quad_control.ros.convert import read_frame_ids
 from quad_control.ros.params import declare_dataclass
 
 
@@ -44,6 +52,16 @@ class InputGuard:
         if floor_ns is not None:
             last = floor_ns if last is None else max(last, floor_ns)
         return check_stamp(t_ns, last)
+
+    def odometry(self, data: bytes, t_ns, pos, quat, lin, ang):
+        """The reason the odometry read from ``data`` is bad (its frames, its stamp, the
+        limits of every field), else None. Malformed CDR raises, as the readers do."""
+        from nav_msgs.msg import Odometry
+
+        frame, child = read_frame_ids(data, Odometry, child=True)
+        return (self.header(interface.ODOM, t_ns, frame, interface.WORLD_FRAME)
+                or check_frame("child_frame_id", child, interface.BODY_FRAME)
+                or check_odometry(pos, quat, lin, ang, self.limits))
 
     def accepted(self, topic: str, t_ns: int):
         """Record ``t_ns`` as the stream's last accepted stamp."""
