@@ -18,6 +18,10 @@ Measured in one run on this machine and printed as a plain-text table:
 5. the same ping-pong with rclpy message objects both ways (what the nodes did before), to show
    what the conversions cost.
 
+The graph runs as ``quad-sitl run`` runs it: in lockstep the sim, the ADRC and the ASMC share one
+CPU (``graph.cpu_plan``), and the floor ping-pong's two processes share one CPU the same way. The
+"unpinned" rows are the same with ``QUAD_CPU_PIN=off``: what the pinning buys, side by side.
+
 Real-time factor = simulated seconds / wall seconds. For the graph, the wall time runs from the
 first to the last /clock the launcher's monitor receives (start-up and discovery not included).
 ``--repeat N`` runs the whole set N times, interleaved (in-process, graph, composed, ping-pongs,
@@ -50,7 +54,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-KEYS = ("inprocess", "graph", "compose", "pingpong", "pingpong_rt", "objects")
+KEYS = ("inprocess", "graph", "graph_unpinned", "compose", "pingpong", "pingpong_unpinned",
+        "pingpong_rt", "objects")
 INNER_DT_S = 0.002  #: simulated time per ping-pong round trip (one 500 Hz inner-loop tick)
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 
@@ -119,7 +124,21 @@ def bench_inprocess(scenario_name, duration_s):
 
 
 # ---------------------------------------------------------------------------- 2. the graph
-def bench_graph(scenario_name, duration_s):
+def bench_graph(scenario_name, duration_s, pin=True):
+    """``pin`` False: the same with QUAD_CPU_PIN=off (no CPU pinning, graph.cpu_plan)."""
+    saved = os.environ.get("QUAD_CPU_PIN")
+    if not pin:
+        os.environ["QUAD_CPU_PIN"] = "off"
+    try:
+        return _bench_graph(scenario_name, duration_s)
+    finally:
+        if saved is None:
+            os.environ.pop("QUAD_CPU_PIN", None)
+        else:
+            os.environ["QUAD_CPU_PIN"] = saved
+
+
+def _bench_graph(scenario_name, duration_s):
     from quad_control.launch.run import Runner
     from quad_control.testing import private_domain_id
 
@@ -299,18 +318,26 @@ def _pingpong_child(role, rounds, objects, realtime):
     return 0
 
 
-def bench_pingpong(rounds, objects=False, realtime=False, timeout_s=600.0):
-    from quad_control.launch.graph import child_env
+def bench_pingpong(rounds, objects=False, realtime=False, timeout_s=600.0, pin=True):
+    """``pin``: both sides on the one CPU the graph's critical path gets (graph.cpu_plan), as
+    the sim and the ADRC are; False: wherever the kernel puts them."""
+    from quad_control.launch.graph import child_env, cpu_plan
     from quad_control.testing import private_domain_id
 
     env = child_env(private_domain_id())
+    plan = cpu_plan("lockstep") if pin else None
+    cpus = {plan.critical} if plan is not None else None
+    if plan is not None:
+        plan.release()
     cmd = [sys.executable, str(Path(__file__).resolve()), "--rounds", str(rounds)]
     if objects:
         cmd.append("--objects")
     if realtime:
         cmd.append("--realtime")
     pong_p, ping_p = (subprocess.Popen(cmd + ["--role", role], env=env, stdout=subprocess.PIPE,
-                                       text=True, stdin=subprocess.DEVNULL)
+                                       text=True, stdin=subprocess.DEVNULL,
+                                       preexec_fn=(lambda: os.sched_setaffinity(0, cpus))
+                                       if cpus else None)
                       for role in ("pong", "ping"))
     try:
         ping_out = ping_p.communicate(timeout=timeout_s)[0]
@@ -374,11 +401,22 @@ def main(argv=None):
           + (", ".join(f"{n} {p}" for n, p in rt.items()) if any(rt.values())
              else "off (QUAD_RT_PRIORITY=0)")
           + "; the floor ping-pong runs with normal scheduling (faster there)")
+    plan = graph_mod.cpu_plan("lockstep")
+    if plan is not None:
+        plan.release()
+    print("CPU pinning (QUAD_CPU_PIN, graph.cpu_plan): " + (
+        f"{', '.join(graph_mod.CPU_PIN_NODES)} on one CPU (e.g. {plan.critical}), the "
+        f"trajectory node and the listener on the others; the floor ping-pong on one CPU too; "
+        f"'unpinned' rows: QUAD_CPU_PIN=off" if plan is not None else "off"))
     print()
     kinds = [("in-process (sim.run)", bench_inprocess, (args.scenario, dur), "inprocess"),
              ("graph, 4 processes", bench_graph, (args.scenario, dur), "graph"),
+             ("graph, 4 processes, unpinned", bench_graph, (args.scenario, dur, False),
+              "graph_unpinned"),
              ("graph composed, 1 process", bench_compose, (args.scenario, dur), "compose"),
              ("floor: ping-pong, CDR bytes", bench_pingpong, (rounds,), "pingpong"),
+             ("floor, unpinned", bench_pingpong, (rounds, False, False, 600.0, False),
+              "pingpong_unpinned"),
              ("ping-pong, CDR, real-time priority", bench_pingpong, (rounds, False, True),
               "pingpong_rt"),
              ("ping-pong, rclpy message objects", bench_pingpong, (rounds, True), "objects")]
@@ -402,18 +440,23 @@ def main(argv=None):
         wall = _med([r["wall_s"] for r in rs])
         print(f"{label:36s} {_med(rtf):9.2f}x {_rng(rtf):>11s} {wall:8.1f} "
               f"{1e6 * INNER_DT_S / _med(rtf):8.0f}")
-    if "pingpong" in results:
-        f = _med([r["rtf"] for r in results["pingpong"]])
-        for key, label in (("graph", "graph"), ("compose", "composed")):
-            if key in results:
-                g = _med([r["rtf"] for r in results[key]])
-                print(f"{'ratio ' + label + ' / floor':36s} {g / f:9.2f}")
+    for fkey, key, label in (("pingpong", "graph", "graph / floor"),
+                             ("pingpong", "compose", "composed / floor"),
+                             ("pingpong_unpinned", "graph_unpinned",
+                              "unpinned graph / unpinned floor")):
+        if fkey in results and key in results:
+            f = _med([r["rtf"] for r in results[fkey]])
+            g = _med([r["rtf"] for r in results[key]])
+            print(f"{'ratio ' + label:36s} {g / f:9.2f}")
     print("(us/tick: wall time per 2 ms inner-loop tick, from the median)")
     print()
-    if "graph" in results:
-        rs = results["graph"]
-        print("graph: CPU seconds per process (median), during the lockstep run (first to last "
-              "/clock) and in all (with start-up); context switches of all its threads")
+    for gkey in ("graph", "graph_unpinned"):
+        if gkey not in results:
+            continue
+        rs = results[gkey]
+        print(f"{gkey.replace('_', ', ')}: CPU seconds per process (median), during the "
+              "lockstep run (first to last /clock) and in all (with start-up); context switches "
+              "of all its threads")
         names = list(rs[0]["cpu"])
         wall = _med([r["wall_s"] for r in rs])
         print(f"  {'process':28s} {'run CPU s':>9s} {'% of wall':>9s} {'total CPU s':>11s} "
@@ -437,7 +480,9 @@ def main(argv=None):
             c = _med([next(iter(r["cpu"].values())) for r in rs])
             print(f"{label}: {c:.2f} CPU s in the one process "
                   f"({1e6 * c / (rs[0]['sim_s'] / INNER_DT_S):.0f} us per tick)")
-    for key, label in (("pingpong", "ping-pong (CDR)"), ("pingpong_rt", "ping-pong (CDR, RT)"),
+    for key, label in (("pingpong", "ping-pong (CDR)"),
+                       ("pingpong_unpinned", "ping-pong (CDR, unpinned)"),
+                       ("pingpong_rt", "ping-pong (CDR, RT)"),
                        ("objects", "ping-pong (objects)")):
         if key in results:
             rs = results[key]

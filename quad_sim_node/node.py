@@ -1,6 +1,7 @@
 """quad_sim_node: the simulated vehicle as a ROS 2 node (thin wrapper of quad_sim_node.core).
 
-Publishes odometry (inner-loop rate), /clock and telemetry (outer-loop rate) and payload events;
+Publishes odometry (inner-loop rate; the same messages at outer ticks on ``odom_outer`` too), /clock
+and telemetry (outer-loop rate) and payload events;
 takes ``wrench_cmd``. Two modes (docs/interfaces.md, "Time"):
 
 * ``lockstep`` (simulation default): the node owns time. At each inner tick t_k it publishes
@@ -45,7 +46,7 @@ from quad_control.ros.convert import (
 from quad_control.ros.guard import InputGuard
 from quad_control.ros.loss import StreamLoss
 from quad_control.ros.params import declare_simple
-from quad_control.ros.runtime import NodeExit, main_for
+from quad_control.ros.runtime import NodeExit, main_for, publish_if_heard
 from quad_sim_node.core import plant
 from quad_sim_node.core.sensors import SensorModel
 
@@ -62,8 +63,9 @@ class QuadSimNode(Node):
                                    choices=("lockstep", "realtime"))
         dur = declare_simple(self, "duration_s", 0.0, 0.0, 1e5, "s",
                              "stop after this (0: the scenario's duration)")
-        self.expected_odom_subs = declare_simple(self, "expected_odom_subscribers", 2, 0, 100,
-                                                 doc="lockstep starts once this many listen")
+        self.expected_odom_subs = declare_simple(
+            self, "expected_odom_subscribers", 2, 0, 100,
+            doc="lockstep starts once this many listen to odom and odom_outer together")
         self.expected_clock_subs = declare_simple(self, "expected_clock_subscribers", 1, 0, 100,
                                                   doc="lockstep starts once this many listen")
         self.start_timeout_s = declare_simple(self, "start_timeout_s", 60.0, 0.1, 3600.0, "s",
@@ -132,6 +134,9 @@ class QuadSimNode(Node):
         q = interface
         cq = q.control_qos(self.mode)  # lockstep: reliable, deep; realtime: best effort, 1
         self.pub_odom = self.create_publisher(Odometry, q.ODOM, cq)
+        # the outer-loop controller needs one odometry message in inner_hz/outer_hz: on this
+        # topic it is not woken for the others (docs/interfaces.md, "odom_outer")
+        self.pub_odom_outer = self.create_publisher(Odometry, q.ODOM_OUTER, cq)
         self.pub_clock = self.create_publisher(Clock, q.CLOCK, q.CLOCK_QOS) \
             if self.mode == "lockstep" else None
         self.pub_truth = self.create_publisher(Odometry, q.GROUND_TRUTH, q.TELEMETRY_QOS)
@@ -262,8 +267,11 @@ class QuadSimNode(Node):
         """odom (the ADRC and the ASMC wait for it), then /clock and telemetry."""
         x = self._measure(t_ns)
         eta = x[6:9]
-        self.pub_odom.publish(self.w_odom.pack(
-            t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12]))
+        odom = self.w_odom.pack(
+            t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12])
+        self.pub_odom.publish(odom)
+        if t_ns % self.outer_ns == 0:
+            self.pub_odom_outer.publish(odom)
         if self.pub_clock is not None and (t_ns % self.clock_ns == 0 or self.done):
             self.pub_clock.publish(clock_cdr(t_ns))
         if t_ns % self.outer_ns == 0:
@@ -271,18 +279,18 @@ class QuadSimNode(Node):
 
     def _publish_telemetry(self, t_ns):
         mass = self.ps.mass_kg(self.veh)
-        self.pub_mass.publish(float64_cdr(mass))
+        publish_if_heard(self.pub_mass, float64_cdr(mass))
         ixx, iyy, izz, ixy, ixz, iyz = (float(v) for v in self.ps.inertia)
         off = self.ps.payload_offset_b_m
         k = self.ps.payload_kg / mass if mass > 0 else 0.0
-        self.pub_inertia.publish(self.w_inertia.pack(
+        publish_if_heard(self.pub_inertia, self.w_inertia.pack(
             t_ns, mass, k * off[0], k * off[1], k * off[2], ixx, ixy, ixz, iyy, iyz, izz))
         if self.mode != "lockstep":  # lockstep: on_wrench publishes it, once the command is in
             self._publish_applied(t_ns - self.inner_ns)
         # the controllers may see a sensor model (odom): the truth, for the metrics
         x = self.ps.x
         eta = x[6:9]
-        self.pub_truth.publish(self.w_odom.pack(
+        publish_if_heard(self.pub_truth, self.w_odom.pack(
             t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12]))
 
     def _publish_applied(self, t_ns):
@@ -293,7 +301,7 @@ class QuadSimNode(Node):
         if self.applied_mean is None or t_ns < 0:
             return
         mean = tuple(float(v) for v in self.applied_mean)
-        self.pub_applied.publish(self.w_applied.pack(t_ns, 0.0, 0.0, *mean))
+        publish_if_heard(self.pub_applied, self.w_applied.pack(t_ns, 0.0, 0.0, *mean))
 
     def _send_tick(self):
         self.waiting_ns = self.k * self.h_ns
@@ -301,8 +309,12 @@ class QuadSimNode(Node):
         self._publish_tick(self.waiting_ns)
 
     # ---------------------------------------------------------------- lockstep
+    def _odom_subscribers(self):
+        return (self.count_subscribers(self.pub_odom.topic_name)
+                + self.count_subscribers(self.pub_odom_outer.topic_name))
+
     def _graph_ready(self):
-        return (self.count_subscribers(self.pub_odom.topic_name) >= self.expected_odom_subs
+        return (self._odom_subscribers() >= self.expected_odom_subs
                 and self.count_subscribers(interface.CLOCK) >= self.expected_clock_subs
                 and self.count_publishers(interface.resolve(self.get_namespace(),
                                                             interface.WRENCH_CMD)) >= 1)
@@ -322,8 +334,8 @@ class QuadSimNode(Node):
                 self._send_tick()
             elif now - self.t0_wall > self.start_timeout_s:
                 wrench = interface.resolve(self.get_namespace(), interface.WRENCH_CMD)
-                raise NodeExit(3, f"graph not up after {self.start_timeout_s:g} s: odom has "
-                               f"{self.count_subscribers(self.pub_odom.topic_name)} of "
+                raise NodeExit(3, f"graph not up after {self.start_timeout_s:g} s: odom and "
+                               f"odom_outer have {self._odom_subscribers()} of "
                                f"{self.expected_odom_subs} subscribers, /clock "
                                f"{self.count_subscribers(interface.CLOCK)} of "
                                f"{self.expected_clock_subs}, {wrench} "

@@ -190,10 +190,10 @@ def test_lockstep_run_records_exactly_what_was_published(tmp_path):
     expected = {"/clock": 3 * 20 + 1, "/quad/odom": n_in, "/quad/wrench_cmd": n_in,
                 "/quad/reference": n_out + 20, "/quad/wrench_applied": n_out - 1,
                 "/quad/payload/event": 0}
-    for name in ("ground_truth/odom", "attitude_setpoint", "thrust_setpoint", "mass_estimate",
-                 "inertia_estimate", "payload/mass", "payload/inertia", "asmc/sliding_surface",
-                 "asmc/disturbance_estimate", "tracking_error", "adrc/disturbance_estimate",
-                 "adrc/euler_rate_setpoint"):
+    for name in ("odom_outer", "ground_truth/odom", "attitude_setpoint", "thrust_setpoint",
+                 "mass_estimate", "inertia_estimate", "payload/mass", "payload/inertia",
+                 "asmc/sliding_surface", "asmc/disturbance_estimate", "tracking_error",
+                 "adrc/disturbance_estimate", "adrc/euler_rate_setpoint"):
         expected[f"/quad/{name}"] = n_out
     counts = _channel_counts(_mcap_summary(bag))  # the MCAP reference reader
     diag = counts.pop("/diagnostics", 0)

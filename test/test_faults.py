@@ -68,7 +68,7 @@ class Injector:
 
     #: subscribers of each topic in the graph + listener (a reliable volatile message reaches
     #: only the readers matched when it is sent)
-    READERS = {"odom": 3, "/clock": 5}
+    READERS = {"odom": 2, "/clock": 5}  # odom: ADRC, listener (the ASMC reads odom_outer)
 
     def pub(self, topic, cls, qos):
         if topic not in self.pubs:
@@ -221,6 +221,8 @@ def test_bad_messages_on_every_topic_are_rejected_counted_and_reported(graph):
     g.injected_stamps = {0, t_bad}
     for topic, msg in _bad_messages(t_bad):
         inj.pub(topic, types[topic], interface.CONTROL_QOS).publish(msg)
+        if topic == "odom":  # the ASMC reads odom_outer in lockstep (the launcher's remap)
+            inj.pub("odom_outer", Odometry, interface.CONTROL_QOS).publish(msg)
     nan_mass = inj.pub("mass_estimate", Float64, interface.TELEMETRY_QOS)
     nan_mass.publish(Float64(data=math.nan))
     nan_mass.publish(Float64(data=-1.0))

@@ -2,6 +2,7 @@
 
 import json
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -54,7 +55,8 @@ def _stamps(mon, name):
 
 
 @pytest.mark.parametrize("name,rate_hz", [
-    ("odom", 500), ("wrench_cmd", 500), ("reference", 100), ("attitude_setpoint", 100),
+    ("odom", 500), ("wrench_cmd", 500), ("odom_outer", 100), ("reference", 100),
+    ("attitude_setpoint", 100),
     ("thrust_setpoint", 100), ("inertia_estimate", 100), ("payload/inertia", 100),
     ("adrc/disturbance_estimate", 100), ("asmc/sliding_surface", 100),
 ])
@@ -63,6 +65,54 @@ def test_rates_are_as_configured_in_sim_time(paper_graph, name, rate_hz):
     steps = np.diff(st)
     assert np.all(steps == 10**9 // rate_hz), (name, np.unique(steps)[:5])
     assert st[0] == 0 and st[-1] >= 119 * 10**9
+
+
+def test_odom_outer_is_odom_at_the_outer_ticks(paper_graph):
+    from quad_control.ros.convert import peek_stamp_ns
+
+    msgs = paper_graph.monitor.msgs
+    odom = {peek_stamp_ns(b): bytes(b) for _, b in msgs["/quad/odom"]}
+    outer = msgs["/quad/odom_outer"]
+    assert len(outer) >= 12000
+    for _, b in outer:
+        t = peek_stamp_ns(b)
+        assert t % 10**7 == 0 and odom[t] == bytes(b), t
+
+
+def _allowed_cpus(pid):
+    with open(f"/proc/{pid}/status") as f:
+        line = next(x for x in f if x.startswith("Cpus_allowed_list:"))
+    out = set()
+    for part in line.split(":", 1)[1].strip().split(","):
+        a, _, b = part.partition("-")
+        out.update(range(int(a), int(b or a) + 1))
+    return out
+
+
+def test_lockstep_pins_the_critical_path_and_the_asmc_reads_odom_outer():
+    """docs/interfaces.md "CPUs (lockstep)" and ``odom_outer``: the sim, ADRC and ASMC share one
+    CPU, the trajectory node and the launcher's threads have the others (restored after); the
+    ASMC subscribes to odom_outer, not odom."""
+    before = os.sched_getaffinity(0)
+    with launched_graph("paper", duration_s=30.0) as g:
+        assert g.wait_until(lambda: g.monitor.clock_ns >= 10**9, timeout_s=60)
+        cpus = {p.spec.name: _allowed_cpus(p.pid) for p in g.graph.procs}
+        during = os.sched_getaffinity(0)
+        readers = {t: {i.node_name for i in g.monitor.get_subscriptions_info_by_topic(t)}
+                   for t in ("/quad/odom", "/quad/odom_outer")}
+        plan = g.graph.cpus
+    assert "asmc_position_node" in readers["/quad/odom_outer"]
+    assert "asmc_position_node" not in readers["/quad/odom"]
+    assert "adrc_attitude_node" in readers["/quad/odom"]
+    assert os.sched_getaffinity(0) == before
+    if len(before) < 2:
+        assert plan is None
+        return
+    crit = cpus["quad_sim_node"]
+    assert len(crit) == 1 and crit == {plan.critical}
+    assert cpus["adrc_attitude_node"] == cpus["asmc_position_node"] == crit
+    assert cpus["trajectory_node"] == before - crit
+    assert during == before - crit
 
 
 def test_messages_are_finite_and_in_the_documented_frames(paper_graph):
@@ -115,6 +165,8 @@ def test_two_lockstep_runs_give_identical_metrics():
     a = run_scenario("paper", duration_s=35.0, listen_all=True)
     b = run_scenario("paper", duration_s=35.0)
     assert "/quad/odom" in a.counts and "/quad/odom" not in b.counts
+    assert "/quad/asmc/sliding_surface" not in b.counts and np.all(np.isnan(b.data["s_x"]))
+    assert np.all(np.isfinite(a.data["s_x"]))
     assert a.exit_code == b.exit_code == 0
     same = {**b.results, "real_time_factor": a.results["real_time_factor"]}
     assert json.dumps(a.results, sort_keys=True) == json.dumps(same, sort_keys=True)  # NaN-safe

@@ -230,6 +230,8 @@ def replay_nodes(src: BagSource, sc, asmc_p, adrc_p, domain_id=None, step_timeou
     sc2 = dataclasses.replace(sc, asmc=asmc_p, adrc=adrc_p)  # the gains as given
     specs = [s for s in graph_mod.node_specs(sc2, sc.source, "lockstep")
              if s.name in ("asmc_position_node", "adrc_attitude_node")]
+    for s in specs:
+        s.remaps = {}  # the bag's odom drives both (no odom_outer here, as with a bridge)
     ns = src.namespace
     odom = {}
     for _, data in src.raw(src.topic(q.ODOM)):

@@ -6,7 +6,8 @@
 localhost, logs each node's output to ``<workdir>/<node>.log``, and stops them by PID: SIGINT in
 reverse start order, then SIGTERM, then SIGKILL, each after a timeout. Children get
 PR_SET_PDEATHSIG so that they end if the launcher itself is killed, and the nodes on the lockstep
-critical path get real-time (SCHED_FIFO) priority where permitted (:data:`RT_NODES`).
+critical path get real-time (SCHED_FIFO) priority where permitted (:data:`RT_NODES`) and, in
+lockstep, one CPU of their own (:func:`cpu_plan`).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ class NodeSpec:
     module: str  #: python module with a main()
     params: dict = field(default_factory=dict)
     argv: list | None = None  #: full command instead of ``python -m module``
+    remaps: dict = field(default_factory=dict)  #: topic remappings (``-r from:=to``)
 
 
 @dataclass
@@ -144,14 +146,116 @@ def restore_threads(saved: dict):
             pass
 
 
-def _child_setup(name, mode=None):
-    """preexec_fn of a node: PR_SET_PDEATHSIG, and real-time priority for the critical path;
-    a node not in :data:`RT_NODES` gets normal scheduling even though the launching thread may
-    be real-time by then (:meth:`Graph.start`)."""
+#: Lockstep: the nodes that share one CPU (:func:`cpu_plan`); the others and the launcher get the
+#: remaining CPUs.
+CPU_PIN_NODES = RT_NODES
+_CPU_LOCK_DIR = os.path.join(tempfile.gettempdir(), "quad_control-cpus")
+
+
+@dataclass
+class CpuPlan:
+    """Where a lockstep graph runs: ``critical`` (one CPU) for :data:`CPU_PIN_NODES`, ``others``
+    for the rest of the graph and the launcher. ``fd`` holds the flock that claims ``critical``
+    while the graph runs (None: not claimed, every CPU was taken by other graphs)."""
+
+    critical: int
+    others: frozenset
+    fd: int | None = None
+
+    def cpus_for(self, name: str) -> set:
+        return {self.critical} if name in CPU_PIN_NODES else set(self.others)
+
+    def release(self):
+        if self.fd is not None:
+            os.close(self.fd)
+            self.fd = None
+
+
+def cpu_plan(mode: str | None = "lockstep") -> CpuPlan | None:
+    """The CPUs of a lockstep graph, or None (realtime mode, one CPU, ``QUAD_CPU_PIN=off``).
+
+    A lockstep tick is a chain (odom -> ADRC -> wrench_cmd, and on outer ticks through the ASMC):
+    at any moment one of its processes works and the others wait for it, so the chain gains
+    nothing from a second CPU, and on the reference machine (a 2-vCPU VM) every hand-over to a
+    process asleep on the other CPU costs far more than the work: a bare Odometry/Wrench
+    ping-pong takes ~140 us a round trip with both processes on one CPU and ~480 us across two,
+    and the 4-process paper graph runs ~1.6x faster with the sim, ADRC and ASMC on one CPU
+    (docs/performance.md, ``bench/bench_graph.py`` measures both). The trajectory node (it
+    publishes ahead) and the launcher's listener run on the other CPUs.
+
+    ``QUAD_CPU_PIN``: ``auto`` (default) claims a CPU no other graph of this machine holds (an
+    flock under ``$TMPDIR/quad_control-cpus``), the last one first, so two graphs on two CPUs
+    take one each; ``N``: CPU N; ``off``: no pinning.
+    """
+    text = os.environ.get("QUAD_CPU_PIN", "auto").strip().lower()
+    if mode == "realtime" or text in ("off", "no", "false", "none"):
+        return None
+    try:
+        allowed = sorted(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return None
+    if len(allowed) < 2:
+        return None
+    if text not in ("", "auto"):
+        try:
+            cpu = int(text)
+        except ValueError:
+            cpu = None
+        if cpu not in allowed:
+            os.write(2, f"quad-sitl: QUAD_CPU_PIN={text!r} is not one of the CPUs {allowed} "
+                     "(or auto, off): no CPU pinning\n".encode())
+            return None
+        return CpuPlan(cpu, frozenset(allowed) - {cpu})
+    import fcntl
+
+    os.makedirs(_CPU_LOCK_DIR, exist_ok=True)
+    for cpu in reversed(allowed):
+        fd = os.open(os.path.join(_CPU_LOCK_DIR, f"{cpu}.lock"), os.O_CREAT | os.O_RDWR, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue
+        return CpuPlan(cpu, frozenset(allowed) - {cpu}, fd)
+    cpu = allowed[os.getpid() % len(allowed)]  # more graphs than CPUs: share one
+    return CpuPlan(cpu, frozenset(allowed) - {cpu})
+
+
+def pin_threads(cpus) -> dict:
+    """Set the CPU affinity of every thread of this process (threads started later inherit it
+    from theirs); returns what to pass to :func:`restore_affinity`."""
+    saved = {}
+    for t in os.listdir("/proc/self/task"):
+        tid = int(t)
+        try:
+            saved[tid] = os.sched_getaffinity(tid)
+            os.sched_setaffinity(tid, cpus)
+        except OSError:  # the thread has ended
+            saved.pop(tid, None)
+    return saved
+
+
+def restore_affinity(saved: dict):
+    for tid, cpus in saved.items():
+        try:
+            os.sched_setaffinity(tid, cpus)
+        except OSError:
+            pass
+
+
+def _child_setup(name, mode=None, cpus=None):
+    """preexec_fn of a node: PR_SET_PDEATHSIG, real-time priority for the critical path (a node
+    not in :data:`RT_NODES` gets normal scheduling even though the launching thread may be
+    real-time by then, :meth:`Graph.start`) and the CPUs of :func:`cpu_plan`."""
     prio = rt_priority(name, mode)
 
     def setup():
         _pdeathsig()
+        if cpus:
+            try:
+                os.sched_setaffinity(0, cpus)
+            except OSError:
+                pass
         if prio > 0:
             set_realtime(prio)
         else:
@@ -187,10 +291,19 @@ def child_env(domain_id: int, extra: dict | None = None) -> dict:
     return env
 
 
+#: The vehicles of this package (our plant, MuJoCo): they publish every vehicle-side topic of the
+#: contract, ``odom_outer`` included.
+SIM_MODULES = ("quad_sim_node.node", "quad_sim_node.mujoco_node")
+
+
 def node_specs(sc: scenario_mod.Scenario, scenario_path: str, mode: str, duration_s=None,
                expected_odom_subscribers=2, expected_clock_subscribers=4,
                step_timeout_s=10.0, vehicle: NodeSpec | None = None):
-    """The four nodes with their parameters, derived from the scenario."""
+    """The four nodes with their parameters, derived from the scenario.
+
+    In lockstep with one of our vehicles (:data:`SIM_MODULES`) the ASMC's ``odom`` is remapped
+    to ``odom_outer`` (the outer-tick odometry only): it is then not woken by the 4 in 5
+    messages it does not use, on the critical path of every tick (docs/performance.md)."""
     r = sc.rates
     sim_time = mode == "lockstep"
     sim = vehicle or NodeSpec("quad_sim_node", "quad_sim_node.node")
@@ -207,6 +320,8 @@ def node_specs(sc: scenario_mod.Scenario, scenario_path: str, mode: str, duratio
                     {**to_mapping(sc.asmc), "mode": mode, "rate_hz": float(r.outer_hz),
                      "feedforward_payload": bool(sc.feedforward_payload),
                      "use_sim_time": sim_time})
+    if mode == "lockstep" and sim.module in SIM_MODULES and sim.argv is None:
+        asmc.remaps = {"odom": "odom_outer"}
     adrc = NodeSpec("adrc_attitude_node", "quad_control.nodes.adrc_attitude_node",
                     {**to_mapping(sc.adrc), "mode": mode, "rate_hz": float(r.inner_hz),
                      "setpoint_rate_hz": float(r.outer_hz), "use_sim_time": sim_time})
@@ -260,6 +375,8 @@ class Graph:
         self.env = child_env(self.domain_id, env)
         self.procs: list[NodeProcess] = []
         self._promoted = {}
+        self._pinned = {}
+        self.cpus: CpuPlan | None = None
         self.exit_codes: dict[str, int] = {}
 
     def start(self):
@@ -268,6 +385,13 @@ class Graph:
         # Threads already real-time keep their priority (run.py sets its spinning thread's).
         self._promoted = promote_threads(max((rt_priority(s.name, s.params.get("mode"))
                                               for s in self.specs), default=0))
+        # pinned only a whole lockstep graph: a part of one (the vehicle alone for an outside
+        # controller, a bag replay's controllers) talks to processes this launcher did not place
+        modes = {s.params.get("mode") for s in self.specs}
+        whole = set(CPU_PIN_NODES) <= {s.name for s in self.specs}
+        self.cpus = cpu_plan("lockstep") if modes == {"lockstep"} and whole else None
+        if self.cpus is not None:
+            self._pinned = pin_threads(self.cpus.others)  # the launcher off the critical CPU
         pfile = self.workdir / "params.yaml"
         pfile.write_text(params_yaml(self.specs, self.namespace))
         for spec in self.specs:
@@ -275,11 +399,14 @@ class Graph:
             cmd = spec.argv or [sys.executable, "-m", spec.module]
             cmd = cmd + ["--ros-args", "-r", f"__ns:={self.namespace}", "-r",
                          f"__node:={spec.name}", "--params-file", str(pfile)]
+            for a, b in spec.remaps.items():
+                cmd += ["-r", f"{a}:={b}"]
             fh = open(log, "wb")  # noqa: SIM115 - lives as long as the process
             p = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=self.env,
                                  stdin=subprocess.DEVNULL, start_new_session=True,
-                                 preexec_fn=_child_setup(spec.name,
-                                                         spec.params.get("mode")))
+                                 preexec_fn=_child_setup(
+                                     spec.name, spec.params.get("mode"),
+                                     self.cpus.cpus_for(spec.name) if self.cpus else None))
             fh.close()
             self.procs.append(NodeProcess(spec, p, log))
         return self
@@ -319,6 +446,10 @@ class Graph:
         self.exit_codes = {p.spec.name: p.popen.poll() for p in self.procs}
         restore_threads(self._promoted)
         self._promoted = {}
+        restore_affinity(self._pinned)
+        self._pinned = {}
+        if self.cpus is not None:
+            self.cpus.release()
         return self.exit_codes
 
     def __enter__(self):

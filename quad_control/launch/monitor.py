@@ -30,12 +30,14 @@ class Monitor(Node):
     """Raw subscriber to every contract topic in ``namespace``; counts and stores messages."""
 
     def __init__(self, namespace: str, topics=interface.TOPICS, store=True, sink=None,
-                 context=None, gate_topic=interface.CLOCK, high_rate=None):
+                 context=None, gate_topic=interface.CLOCK, high_rate=None, plots=True):
         """``high_rate``: subscribe to every topic in ``topics``, the inner-loop-rate streams
         (interface.HIGH_RATE: odom, wrench_cmd) too. Default: only with a ``sink`` (a recorder
         wants everything); else only to interface.RESULTS — the results need the outer-rate
         ``ground_truth/odom`` and ``wrench_applied``, not the 500 Hz streams, and every reader
         costs its publisher on the lockstep critical path (docs/performance.md).
+        ``plots`` False: a results-only listener also leaves out interface.PLOT_ONLY (the sliding
+        surface and the disturbance estimates: plot columns, not results).
         ``gate_topic`` is subscribed last, by :meth:`open_gate`."""
         super().__init__("quad_sitl_monitor", namespace=namespace, context=context)
         self.lock = threading.Lock()
@@ -58,7 +60,8 @@ class Monitor(Node):
             full = interface.resolve(namespace, name)
             self.types[full] = type_str
             self.qos[full] = qos
-            if not self.high_rate and name not in interface.RESULTS:
+            if not self.high_rate and (name not in interface.RESULTS
+                                       or (not plots and name in interface.PLOT_ONLY)):
                 continue  # results-only: no 500 Hz stream, no duplicate or unused telemetry
             if name == gate_topic:
                 self._gate = (full, type_str, qos)

@@ -95,11 +95,15 @@ class Runner:
     def __init__(self, scenario_name=None, *, namespace="/quad", domain_id=None,
                  mode="lockstep", duration_s=None, workdir=None, progress=None,
                  step_timeout_s=10.0, start_timeout_s=60.0, sink=None, vehicle=None,
-                 listen_all=None, nodes="all", hang_timeout_s=5.0, node_params=None):
+                 listen_all=None, nodes="all", hang_timeout_s=5.0, node_params=None,
+                 plots=False):
         """``listen_all``: the listener also takes the 500 Hz streams (odom, wrench_cmd); default:
         only when recording (``sink``) and in realtime (its stream-gap table needs them). Off,
         the results are the same (they come from ``ground_truth/odom`` and ``wrench_applied``)
-        and the graph runs faster."""
+        and the graph runs faster. ``plots``: a results-only listener also takes what only the
+        plots use (interface.PLOT_ONLY: sliding surface, disturbance estimates); without it those
+        trace columns are NaN."""
+        self.plots = bool(plots)
         self.listen_all = True if listen_all is None and mode != "lockstep" else listen_all
         self.scenario_path = str(scenario_mod.resolve(scenario_name).resolve())
         self.sc = scenario_mod.load(self.scenario_path)
@@ -151,7 +155,7 @@ class Runner:
                    signal_handler_options=SignalHandlerOptions.NO)
         self.monitor = monitor_mod.Monitor(self.namespace, topics=interface.topics(self.mode),
                                            sink=self.sink, context=self._ctx,
-                                           high_rate=self.listen_all)
+                                           high_rate=self.listen_all, plots=self.plots)
         self._executor = make_executor(context=self._ctx)
         self._executor.add_node(self.monitor)
         self._done = threading.Event()
@@ -389,7 +393,8 @@ def main_run(args) -> int:
         runner = Runner(args.scenario, namespace=args.namespace, domain_id=domain,
                         mode=args.mode, duration_s=args.duration, workdir=args.workdir,
                         vehicle=getattr(args, "vehicle", None),
-                        nodes=getattr(args, "nodes", "all"))
+                        nodes=getattr(args, "nodes", "all"),
+                        plots=bool(getattr(args, "plot", None)))
     except ValueError as exc:
         print(f"quad-sitl: error: {exc}", file=sys.stderr)
         return 2

@@ -25,7 +25,7 @@ import shutil
 import sys
 
 from quad_control.core.params import ParamError
-from quad_control.launch.graph import NodeSpec
+from quad_control.launch.graph import SIM_MODULES, NodeSpec
 
 #: the node name every vehicle process gets (parameter file key, log file name, RT priority)
 VEHICLE_NODE = "quad_sim_node"
@@ -37,7 +37,7 @@ BUILTIN = {
 }
 #: vehicles that publish every vehicle-side topic of the contract (the simulators); for any
 #: other vehicle the launcher does not wait for the optional ones (:data:`OPTIONAL_TOPICS`)
-FULL = ("quad_sim_node.node", "quad_sim_node.mujoco_node")
+FULL = SIM_MODULES
 #: vehicle-side topics a bridge may leave out (docs/interfaces.md, "Vehicle bridge")
 OPTIONAL_TOPICS = ("/clock", "ground_truth/odom", "wrench_applied", "payload/mass",
                    "payload/inertia", "payload/event")

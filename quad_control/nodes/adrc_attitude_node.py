@@ -58,7 +58,7 @@ from quad_control.ros.convert import (
 from quad_control.ros.guard import InputGuard, RealTimePacer, steady_timer, wall_s
 from quad_control.ros.loss import StreamLoss
 from quad_control.ros.params import declare_dataclass, declare_simple, validating_callback
-from quad_control.ros.runtime import main_for
+from quad_control.ros.runtime import main_for, publish_if_heard
 
 
 class AdrcAttitudeNode(Node):
@@ -363,8 +363,10 @@ class AdrcAttitudeNode(Node):
         self.pub_wrench.publish(self.last_wrench)  # first: the simulator waits for it
         if t_ns % self.sp_period_ns == 0:
             d, r = out.disturbance_rad_s2, out.eta_d_dot_rad_s
-            self.pub_eso.publish(self.w_vec.pack(t_ns, float(d[0]), float(d[1]), float(d[2])))
-            self.pub_rate.publish(self.w_vec.pack(t_ns, float(r[0]), float(r[1]), float(r[2])))
+            publish_if_heard(self.pub_eso, self.w_vec.pack(t_ns, float(d[0]), float(d[1]),
+                                                           float(d[2])))
+            publish_if_heard(self.pub_rate, self.w_vec.pack(t_ns, float(r[0]), float(r[1]),
+                                                            float(r[2])))
         self.last_eso = out.disturbance_rad_s2
 
     def _diagnostics(self):

@@ -1,9 +1,10 @@
 """asmc_position_node: the outer loop (ASMC with online mass estimate) as a ROS 2 node.
 
-Takes ``odom`` and ``reference``; publishes ``attitude_setpoint`` + ``thrust_setpoint`` (same
-stamp), ``mass_estimate`` / ``inertia_estimate`` and telemetry (sliding surface, Delta_1_hat,
-tracking error). Parameters: the fields of :class:`quad_control.core.asmc.AsmcParams` plus
-``rate_hz`` and ``mode``.
+Takes ``odom`` (in lockstep with our vehicles the launcher remaps it to ``odom_outer``, the same
+odometry at the outer ticks only) and ``reference``; publishes ``attitude_setpoint`` +
+``thrust_setpoint`` (same stamp), ``mass_estimate`` / ``inertia_estimate`` and telemetry (sliding
+surface, Delta_1_hat, tracking error). Parameters: the fields of
+:class:`quad_control.core.asmc.AsmcParams` plus ``rate_hz`` and ``mode``.
 
 lockstep: computes when the odometry stamped at an outer tick (a multiple of 1/rate_hz) and the
 reference stamped at that same time are both in; a re-sent odometry gets the same answer again.
@@ -51,7 +52,7 @@ from quad_control.ros.convert import (
 )
 from quad_control.ros.guard import InputGuard, RealTimePacer, steady_timer, wall_s
 from quad_control.ros.params import declare_dataclass, declare_simple, validating_callback
-from quad_control.ros.runtime import main_for
+from quad_control.ros.runtime import main_for, publish_if_heard
 
 
 class AsmcPositionNode(Node):
@@ -279,8 +280,8 @@ class AsmcPositionNode(Node):
         self.resend = lambda: self._publish_setpoints(*self.last_sp)
         self.resend()
         m_hat = float(self.state.mass_hat_kg)
-        self.pub_mass.publish(float64_cdr(m_hat))
-        self.pub_inertia.publish(self.w_inertia.pack(t_ns, m_hat, *(0.0,) * 9))
+        publish_if_heard(self.pub_mass, float64_cdr(m_hat))
+        publish_if_heard(self.pub_inertia, self.w_inertia.pack(t_ns, m_hat, *(0.0,) * 9))
 
     def _step(self, t_ns, ref, meas):
         used = self.state
@@ -332,12 +333,12 @@ class AsmcPositionNode(Node):
         """The setpoints first (the ADRC waits for them), then telemetry."""
         self._publish_setpoints(t_ns, out.roll_rad, out.pitch_rad, out.yaw_rad, out.thrust_n)
         m_hat = float(used.mass_hat_kg)
-        self.pub_mass.publish(float64_cdr(m_hat))
-        self.pub_inertia.publish(self.w_inertia.pack(t_ns, m_hat, *(0.0,) * 9))
+        publish_if_heard(self.pub_mass, float64_cdr(m_hat))
+        publish_if_heard(self.pub_inertia, self.w_inertia.pack(t_ns, m_hat, *(0.0,) * 9))
         vec = self.w_vec
         for pub, v in ((self.pub_s, out.s), (self.pub_delta, used.delta_hat_n),
                        (self.pub_err, out.error_m)):
-            pub.publish(vec.pack(t_ns, float(v[0]), float(v[1]), float(v[2])))
+            publish_if_heard(pub, vec.pack(t_ns, float(v[0]), float(v[1]), float(v[2])))
 
 
 main = main_for(AsmcPositionNode)

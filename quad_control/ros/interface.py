@@ -16,6 +16,9 @@ BODY_FRAME = "base_link"  #: FLU (REP 103)
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
 ODOM = "odom"
+#: ``odom`` at the outer-loop ticks only (the same messages, every 5th at 500/100 Hz): what the
+#: ASMC reads in lockstep when the vehicle offers it (docs/interfaces.md, "odom_outer")
+ODOM_OUTER = "odom_outer"
 GROUND_TRUTH = "ground_truth/odom"
 REFERENCE = "reference"
 ATTITUDE_SETPOINT = "attitude_setpoint"
@@ -69,7 +72,7 @@ REALTIME_LISTENER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                                    reliability=ReliabilityPolicy.BEST_EFFORT,
                                    durability=DurabilityPolicy.VOLATILE)
 #: Topics whose QoS depends on the mode (:func:`control_qos`).
-CONTROL_STREAMS = (ODOM, REFERENCE, ATTITUDE_SETPOINT, THRUST_SETPOINT, WRENCH_CMD)
+CONTROL_STREAMS = (ODOM, ODOM_OUTER, REFERENCE, ATTITUDE_SETPOINT, THRUST_SETPOINT, WRENCH_CMD)
 
 
 def realtime_reliable() -> bool:
@@ -89,6 +92,7 @@ def control_qos(mode: str) -> QoSProfile:
 TOPICS = (
     (CLOCK, "rosgraph_msgs/msg/Clock", CLOCK_QOS),
     (ODOM, "nav_msgs/msg/Odometry", CONTROL_QOS),
+    (ODOM_OUTER, "nav_msgs/msg/Odometry", CONTROL_QOS),
     (GROUND_TRUTH, "nav_msgs/msg/Odometry", TELEMETRY_QOS),
     (REFERENCE, "trajectory_msgs/msg/MultiDOFJointTrajectory", CONTROL_QOS),
     (ATTITUDE_SETPOINT, "geometry_msgs/msg/QuaternionStamped", CONTROL_QOS),
@@ -111,12 +115,18 @@ TOPICS = (
 
 #: The inner-loop-rate streams: what a listener that only computes results leaves out (it takes
 #: the state from GROUND_TRUTH and the torques from WRENCH_APPLIED, both at the outer rate).
-HIGH_RATE = (ODOM, WRENCH_CMD)
+HIGH_RATE = (ODOM, WRENCH_CMD)  # (odom_outer: a copy of odom, not needed for the results)
 #: What the launcher's results and plots are built from (quad_control.launch.monitor.build_trace,
 #: event_times), plus the global topics: all a results-only listener subscribes to.
 RESULTS = (CLOCK, DIAGNOSTICS, GROUND_TRUTH, REFERENCE, ATTITUDE_SETPOINT, THRUST_SETPOINT,
            WRENCH_APPLIED, INERTIA_ESTIMATE, PAYLOAD_INERTIA, PAYLOAD_EVENT, SLIDING_SURFACE,
            FORCE_DISTURBANCE_ESTIMATE, ESO_DISTURBANCE)
+
+
+#: Of :data:`RESULTS`, what only the plots use (the trace's extra columns): a results-only
+#: listener leaves these out unless it plots (``quad-sitl run --plot``). Each of them is three
+#: more cross-CPU messages per outer tick from the pinned critical path (docs/performance.md).
+PLOT_ONLY = (SLIDING_SURFACE, FORCE_DISTURBANCE_ESTIMATE, ESO_DISTURBANCE)
 
 
 def topics(mode: str = "lockstep"):

@@ -27,6 +27,15 @@ class NodeExit(Exception):
         self.code = code
 
 
+def publish_if_heard(pub, data):
+    """Publish ``data`` (a message or CDR bytes) on a *volatile telemetry* topic only if a
+    subscriber is matched. For a volatile writer that is the same thing (a reader that matches
+    later never gets what was published before), and the matched-reader count costs ~1 us where
+    a publication costs 12-40 us on the lockstep critical path (docs/performance.md)."""
+    if pub.get_subscription_count():
+        pub.publish(data)
+
+
 def make_executor(context=None):
     """The EventsExecutor (default), or SingleThreadedExecutor with QUAD_EXECUTOR=single.
 

@@ -1,0 +1,56 @@
+"""quad_control.launch.graph.cpu_plan: which CPUs a lockstep graph's processes get (no ROS)."""
+
+import os
+
+import pytest
+
+from quad_control.launch import graph
+
+CPUS = sorted(os.sched_getaffinity(0))
+many = pytest.mark.skipif(len(CPUS) < 2, reason="needs 2 CPUs or more")
+
+
+def test_off_realtime_and_a_bad_value_give_no_plan(monkeypatch, capfd):
+    monkeypatch.setenv("QUAD_CPU_PIN", "off")
+    assert graph.cpu_plan("lockstep") is None
+    monkeypatch.setenv("QUAD_CPU_PIN", "auto")
+    assert graph.cpu_plan("realtime") is None
+    monkeypatch.setenv("QUAD_CPU_PIN", "9999")
+    assert graph.cpu_plan("lockstep") is None
+    assert "QUAD_CPU_PIN='9999' is not one of the CPUs" in capfd.readouterr().err
+
+
+@many
+def test_an_explicit_cpu_is_taken(monkeypatch):
+    monkeypatch.setenv("QUAD_CPU_PIN", str(CPUS[0]))
+    plan = graph.cpu_plan("lockstep")
+    assert plan.critical == CPUS[0] and plan.others == frozenset(CPUS[1:])
+    assert plan.cpus_for("quad_sim_node") == {CPUS[0]}
+    assert plan.cpus_for("adrc_attitude_node") == plan.cpus_for("asmc_position_node")
+    assert plan.cpus_for("trajectory_node") == set(CPUS[1:])
+
+
+@many
+def test_concurrent_graphs_claim_different_cpus_and_give_them_back(monkeypatch, tmp_path):
+    monkeypatch.setenv("QUAD_CPU_PIN", "auto")
+    monkeypatch.setattr(graph, "_CPU_LOCK_DIR", str(tmp_path))
+    plans = [graph.cpu_plan("lockstep") for _ in CPUS]
+    assert sorted(p.critical for p in plans) == CPUS  # one each, the last CPU first
+    assert plans[0].critical == CPUS[-1]
+    extra = graph.cpu_plan("lockstep")  # more graphs than CPUs: shares one, claims none
+    assert extra.critical in CPUS and extra.fd is None
+    plans[0].release()
+    again = graph.cpu_plan("lockstep")
+    assert again.critical == CPUS[-1] and again.fd is not None
+    for p in plans[1:] + [again]:
+        p.release()
+
+
+def test_pin_threads_and_restore(monkeypatch):
+    before = os.sched_getaffinity(0)
+    saved = graph.pin_threads({CPUS[0]})
+    try:
+        assert os.sched_getaffinity(0) == {CPUS[0]}
+    finally:
+        graph.restore_affinity(saved)
+    assert os.sched_getaffinity(0) == before
