@@ -159,11 +159,12 @@ def test_graph_agrees_with_the_in_process_run(paper_graph, paper_inprocess):
         assert g["max_abs_error_m"][a] == pytest.approx(i["max_abs_error_m"][a], abs=1e-4)
 
 
-def test_two_lockstep_runs_give_identical_metrics():
+def test_two_lockstep_runs_give_identical_metrics(capfd):
     """...and the listener's fast path (results from ground_truth/odom and wrench_applied, no
     500 Hz subscription: the default of ``quad-sitl run``) gives the same as the full one."""
     a = run_scenario("paper", duration_s=35.0, listen_all=True)
     b = run_scenario("paper", duration_s=35.0)
+    assert "did not receive every topic's last tick" not in capfd.readouterr().err
     assert "/quad/odom" in a.counts and "/quad/odom" not in b.counts
     assert "/quad/asmc/sliding_surface" not in b.counts and np.all(np.isnan(b.data["s_x"]))
     assert np.all(np.isfinite(a.data["s_x"]))

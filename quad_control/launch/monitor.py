@@ -72,6 +72,10 @@ class Monitor(Node):
         self._subs[full] = self.create_subscription(get_message(type_str), full,
                                                     self._cb(full, type_str), qos, raw=True)
 
+    def subscribed(self) -> set:
+        """The topics (absolute names) this listener subscribes to."""
+        return set(self._subs)
+
     def unmatched(self, optional=(interface.DIAGNOSTICS,)):
         """Topics whose subscription has no matched publisher yet."""
         return [t for t, s in self._subs.items()

@@ -329,7 +329,8 @@ class Runner:
         swap = {interface.GROUND_TRUTH: interface.ODOM, interface.WRENCH_APPLIED:
                 interface.WRENCH_CMD} if self.monitor.high_rate else {}  # a bridge has these
         topics = [swap.get(n, n) for n in _RESULT_TOPICS]
-        names = [interface.resolve(self.namespace, n) for n in topics]
+        heard = self.monitor.subscribed()  # a results-only listener leaves out the plot topics
+        names = [n for n in (interface.resolve(self.namespace, t) for t in topics) if n in heard]
 
         def have_all():
             for n in names:
