@@ -58,9 +58,8 @@ def private_domain_id() -> int:
     share a domain. The search starts at a pid-dependent offset, so that even without the
     lock directory two processes rarely try the same id first.
     """
-    import fcntl
+    from quad_control.launch.graph import claim_lock
 
-    os.makedirs(_LOCK_DIR, exist_ok=True)
     if len(_claimed) >= _MAX_HELD:  # long sessions: give back the oldest (its graph is gone)
         os.close(_claimed.pop(0)[1])
     _counter[0] += 1
@@ -70,11 +69,8 @@ def private_domain_id() -> int:
         domain = 1 + (start + k) % 101
         if domain in held:
             continue
-        fd = os.open(os.path.join(_LOCK_DIR, f"{domain}.lock"), os.O_CREAT | os.O_RDWR, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
+        fd = claim_lock(_LOCK_DIR, f"{domain}.lock")
+        if fd is None:
             continue
         _claimed.append((domain, fd))
         return domain

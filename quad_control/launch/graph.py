@@ -206,19 +206,28 @@ def cpu_plan(mode: str | None = "lockstep") -> CpuPlan | None:
                      "(or auto, off): no CPU pinning\n".encode())
             return None
         return CpuPlan(cpu, frozenset(allowed) - {cpu})
-    import fcntl
-
-    os.makedirs(_CPU_LOCK_DIR, exist_ok=True)
     for cpu in reversed(allowed):
-        fd = os.open(os.path.join(_CPU_LOCK_DIR, f"{cpu}.lock"), os.O_CREAT | os.O_RDWR, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            continue
-        return CpuPlan(cpu, frozenset(allowed) - {cpu}, fd)
+        fd = claim_lock(_CPU_LOCK_DIR, f"{cpu}.lock")
+        if fd is not None:
+            return CpuPlan(cpu, frozenset(allowed) - {cpu}, fd)
     cpu = allowed[os.getpid() % len(allowed)]  # more graphs than CPUs: share one
     return CpuPlan(cpu, frozenset(allowed) - {cpu})
+
+
+def claim_lock(directory: str, name: str) -> int | None:
+    """An exclusive, non-blocking ``flock`` on ``directory/name`` (created as needed): the open
+    file descriptor that holds it (close it to give it back; the kernel drops it when the process
+    ends, however it ends), or None if another process holds it."""
+    import fcntl
+
+    os.makedirs(directory, exist_ok=True)
+    fd = os.open(os.path.join(directory, name), os.O_CREAT | os.O_RDWR, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return None
+    return fd
 
 
 def pin_threads(cpus) -> dict:
