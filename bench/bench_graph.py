@@ -397,7 +397,8 @@ def main(argv=None):
     print("child environment: " + ", ".join(
         f"{k}={env[k]}" for k in sorted(env) if k.startswith(("RMW_", "FASTRTPS", "FASTDDS",
                                                                "QUAD_", "ROS_AUTOMATIC"))))
-    print("real-time priority (SCHED_FIFO) of the graph's critical-path nodes and listener: "
+    print("real-time priority (SCHED_FIFO) of the graph's critical-path nodes and listener "
+          "when not pinned (pinned: normal scheduling): "
           + (", ".join(f"{n} {p}" for n, p in rt.items()) if any(rt.values())
              else "off (QUAD_RT_PRIORITY=0)")
           + "; the floor ping-pong runs with normal scheduling (faster there)")

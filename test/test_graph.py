@@ -97,6 +97,8 @@ def test_lockstep_pins_the_critical_path_and_the_asmc_reads_odom_outer():
     with launched_graph("paper", duration_s=30.0) as g:
         assert g.wait_until(lambda: g.monitor.clock_ns >= 10**9, timeout_s=60)
         cpus = {p.spec.name: _allowed_cpus(p.pid) for p in g.graph.procs}
+        policies = {p.spec.name: os.sched_getscheduler(p.pid) for p in g.graph.procs}
+        mine = {int(t): os.sched_getscheduler(int(t)) for t in os.listdir("/proc/self/task")}
         during = os.sched_getaffinity(0)
         readers = {t: {i.node_name for i in g.monitor.get_subscriptions_info_by_topic(t)}
                    for t in ("/quad/odom", "/quad/odom_outer")}
@@ -113,6 +115,9 @@ def test_lockstep_pins_the_critical_path_and_the_asmc_reads_odom_outer():
     assert cpus["adrc_attitude_node"] == cpus["asmc_position_node"] == crit
     assert cpus["trajectory_node"] == before - crit
     assert during == before - crit
+    # pinned, nothing runs real-time (a busy loop at SCHED_FIFO on one CPU starves the rest)
+    assert set(policies.values()) == {os.SCHED_OTHER}, policies
+    assert os.SCHED_FIFO not in mine.values(), mine
 
 
 def test_messages_are_finite_and_in_the_documented_frames(paper_graph):

@@ -6,8 +6,8 @@
 localhost, logs each node's output to ``<workdir>/<node>.log``, and stops them by PID: SIGINT in
 reverse start order, then SIGTERM, then SIGKILL, each after a timeout. Children get
 PR_SET_PDEATHSIG so that they end if the launcher itself is killed, and the nodes on the lockstep
-critical path get real-time (SCHED_FIFO) priority where permitted (:data:`RT_NODES`) and, in
-lockstep, one CPU of their own (:func:`cpu_plan`).
+critical path get, in lockstep, one CPU of their own (:func:`cpu_plan`), or, when not pinned,
+real-time (SCHED_FIFO) priority where permitted (:data:`RT_NODES`).
 """
 
 from __future__ import annotations
@@ -253,10 +253,10 @@ def restore_affinity(saved: dict):
 
 
 def _child_setup(name, mode=None, cpus=None):
-    """preexec_fn of a node: PR_SET_PDEATHSIG, real-time priority for the critical path (a node
-    not in :data:`RT_NODES` gets normal scheduling even though the launching thread may be
-    real-time by then, :meth:`Graph.start`) and the CPUs of :func:`cpu_plan`."""
-    prio = rt_priority(name, mode)
+    """preexec_fn of a node: PR_SET_PDEATHSIG, real-time priority for the critical path unless
+    pinned (a node not in :data:`RT_NODES` gets normal scheduling even though the launching
+    thread may be real-time by then, :meth:`Graph.start`) and the CPUs of :func:`cpu_plan`."""
+    prio = 0 if cpus else rt_priority(name, mode)
 
     def setup():
         _pdeathsig()
@@ -388,19 +388,33 @@ class Graph:
         self.cpus: CpuPlan | None = None
         self.exit_codes: dict[str, int] = {}
 
-    def start(self):
-        # This process listens to the nodes (the launcher's monitor records every message): at
-        # their priority, its threads (its DDS receive threads too) are not starved by them.
-        # Threads already real-time keep their priority (run.py sets its spinning thread's).
-        self._promoted = promote_threads(max((rt_priority(s.name, s.params.get("mode"))
-                                              for s in self.specs), default=0))
-        # pinned only a whole lockstep graph: a part of one (the vehicle alone for an outside
-        # controller, a bag replay's controllers) talks to processes this launcher did not place
+    def _pinnable(self) -> bool:
+        """Only a whole lockstep graph is pinned: a part of one (the vehicle alone for an outside
+        controller, a bag replay's controllers) talks to processes this launcher did not place."""
         modes = {s.params.get("mode") for s in self.specs}
-        whole = set(CPU_PIN_NODES) <= {s.name for s in self.specs}
-        self.cpus = cpu_plan("lockstep") if modes == {"lockstep"} and whole else None
+        return modes == {"lockstep"} and set(CPU_PIN_NODES) <= {s.name for s in self.specs}
+
+    def will_pin(self) -> bool:
+        """Whether :meth:`start` will pin the graph (:func:`cpu_plan`); then nothing of it runs
+        at real-time priority."""
+        plan = cpu_plan("lockstep") if self._pinnable() else None
+        if plan is not None:
+            plan.release()
+        return plan is not None
+
+    def start(self):
+        self.cpus = cpu_plan("lockstep") if self._pinnable() else None
         if self.cpus is not None:
-            self._pinned = pin_threads(self.cpus.others)  # the launcher off the critical CPU
+            # Pinned: the nodes alone on their CPU, at normal priority (SCHED_FIFO gains nothing
+            # there, measured, and one busy loop at SCHED_FIFO on a single CPU would starve the
+            # rest: seen once, four empty node logs after 60 s); the launcher off that CPU.
+            self._pinned = pin_threads(self.cpus.others)
+        else:
+            # This process listens to the nodes (the launcher's monitor records every message):
+            # at their priority, its threads (its DDS receive threads too) are not starved by
+            # them. Threads already real-time keep theirs (run.py sets its spinning thread's).
+            self._promoted = promote_threads(max((rt_priority(s.name, s.params.get("mode"))
+                                                  for s in self.specs), default=0))
         pfile = self.workdir / "params.yaml"
         pfile.write_text(params_yaml(self.specs, self.namespace))
         for spec in self.specs:

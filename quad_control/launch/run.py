@@ -163,7 +163,9 @@ class Runner:
         # The listener must keep up with the real-time-priority nodes (graph.RT_NODES): its
         # spinning thread (only that thread) gets their real-time priority (below it, it starves
         # while they ping-pong on both cores).
-        prio = graph_mod.rt_priority(graph_mod.RT_NODES[0]) if self.mode == "lockstep" else 0
+        # (not when the graph is pinned: then nothing runs real-time, graph.Graph.start)
+        prio = graph_mod.rt_priority(graph_mod.RT_NODES[0]) \
+            if self.mode == "lockstep" and not self.graph.will_pin() else 0
         self._spinner = threading.Thread(target=_spin, args=(self._executor, self._ctx,
                                                              self._done, self._calls, prio),
                                          daemon=True)
@@ -176,9 +178,10 @@ class Runner:
                                                 else ()) + self.vehicle_optional
         ok = self.wait_until(lambda: not self.monitor.unmatched(optional), self.start_timeout_s)
         if not ok:
+            missing = ", ".join(self.monitor.unmatched(optional))  # before the listener goes
             self.__exit__(None, None, None)
             raise GraphDied(f"publishers not matched after {self.start_timeout_s:g} s: "
-                            f"{', '.join(self.monitor.unmatched(optional))}")
+                            f"{missing}")
         self._calls.put(self.monitor.open_gate)
         if self.mode == "realtime":
             # realtime: the flight's duration counts from here, when every topic is matched
