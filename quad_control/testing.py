@@ -77,6 +77,19 @@ def private_domain_id() -> int:
     raise RuntimeError(f"no free ROS domain id in 1..101 (all locked under {_LOCK_DIR})")
 
 
+def child_pids(pid: int) -> list:
+    """The pids of the direct children of process ``pid`` (every thread's, from /proc)."""
+    from pathlib import Path
+
+    out = []
+    for task in os.listdir(f"/proc/{pid}/task"):
+        try:
+            out += [int(c) for c in Path(f"/proc/{pid}/task/{task}/children").read_text().split()]
+        except OSError:
+            pass
+    return out
+
+
 class LaunchedGraph(Runner):
     """A :class:`Runner` that exposes its pieces while the graph is up."""
 

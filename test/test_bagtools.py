@@ -27,6 +27,7 @@ pytest.importorskip("mcap")
 
 from quad_control import cli  # noqa: E402
 from quad_control.bag import BagReader, BagWriter  # noqa: E402
+from quad_control.testing import child_pids as _children  # noqa: E402
 from quad_control.testing import private_domain_id  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -83,16 +84,6 @@ def _wait_for_messages(bag: Path, proc, topic="/quad/odom", n=1000, timeout_s=12
             return
         time.sleep(0.2)
     raise AssertionError(f"{topic} did not reach {n} messages in {bag}")
-
-
-def _children(pid):
-    out = []
-    for task in os.listdir(f"/proc/{pid}/task"):
-        try:
-            out += [int(c) for c in Path(f"/proc/{pid}/task/{task}/children").read_text().split()]
-        except OSError:
-            pass
-    return out
 
 
 def _alive(pid):

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from quad_control.ros import interface
+from quad_control.testing import child_pids as _children
 from quad_control.testing import launched_graph, private_domain_id
 
 pytestmark = pytest.mark.graph
@@ -467,16 +468,6 @@ def test_sigterm_to_the_launcher_stops_everything_with_exit_0(tmp_path):
     reader = BagReader(bag)
     assert not reader.truncated
     assert reader.metadata["custom_data"]["quad_sitl.end"] == "stopped by SIGTERM"
-
-
-def _children(pid):
-    out = []
-    for task in os.listdir(f"/proc/{pid}/task"):
-        try:
-            out += [int(c) for c in Path(f"/proc/{pid}/task/{task}/children").read_text().split()]
-        except OSError:
-            pass
-    return out
 
 
 def _state(pid):

@@ -81,8 +81,7 @@ def run_composed(scenario_name=None, duration_s=None, *, namespace="/quad", doma
         for s in specs:
             nodes[s.name] = _node_class(NODE_CLASSES[s.name])(
                 context=ctx, namespace=ns, parameter_overrides=_overrides(s.params),
-                cli_args=["--ros-args", *(a for k, v in s.remaps.items()
-                                          for a in ("-r", f"{k}:={v}"))] if s.remaps else None)
+                cli_args=["--ros-args", *s.remap_args()] if s.remaps else None)
             executor.add_node(nodes[s.name])
         sim = nodes["quad_sim_node"]
         gated = not hasattr(mon, "open_gate")

@@ -37,6 +37,10 @@ class NodeSpec:
     argv: list | None = None  #: full command instead of ``python -m module``
     remaps: dict = field(default_factory=dict)  #: topic remappings (``-r from:=to``)
 
+    def remap_args(self) -> list:
+        """``remaps`` as ROS arguments: ``["-r", "from:=to", ...]``."""
+        return [a for k, v in self.remaps.items() for a in ("-r", f"{k}:={v}")]
+
 
 @dataclass
 class NodeProcess:
@@ -421,9 +425,8 @@ class Graph:
             log = self.workdir / f"{spec.name}.log"
             cmd = spec.argv or [sys.executable, "-m", spec.module]
             cmd = cmd + ["--ros-args", "-r", f"__ns:={self.namespace}", "-r",
-                         f"__node:={spec.name}", "--params-file", str(pfile)]
-            for a, b in spec.remaps.items():
-                cmd += ["-r", f"{a}:={b}"]
+                         f"__node:={spec.name}", "--params-file", str(pfile),
+                         *spec.remap_args()]
             fh = open(log, "wb")  # noqa: SIM115 - lives as long as the process
             p = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=self.env,
                                  stdin=subprocess.DEVNULL, start_new_session=True,

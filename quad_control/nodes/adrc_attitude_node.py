@@ -276,10 +276,8 @@ class AdrcAttitudeNode(Node):
     def on_wait_check(self):
         """lockstep, steady clock: a step that has waited too long for its setpoint goes on in
         the failsafe (sim time stands still while it waits, so this is wall time)."""
-        if self.pending is None or self.wait_since is None or not self.fs.armed:
-            return
-        waited = wall_s() - self.wait_since
-        if waited < self.guard.failsafe.lockstep_wait_s:
+        waited = self.guard.lockstep_overdue(self.pending, self.wait_since, self.fs)
+        if waited is None:
             return
         t_ns, eta = self.pending
         need = t_ns - t_ns % self.sp_period_ns

@@ -63,6 +63,14 @@ class InputGuard:
                 or check_frame("child_frame_id", child, interface.BODY_FRAME)
                 or check_odometry(pos, quat, lin, ang, self.limits))
 
+    def lockstep_overdue(self, pending, wait_since, fs):
+        """Seconds the pending lockstep step has waited (wall) for a missing input, if that is
+        past ``failsafe.lockstep_wait_s`` and the failsafe ``fs`` is armed; else None."""
+        if pending is None or wait_since is None or not fs.armed:
+            return None
+        waited = wall_s() - wait_since
+        return waited if waited >= self.failsafe.lockstep_wait_s else None
+
     def accepted(self, topic: str, t_ns: int):
         """Record ``t_ns`` as the stream's last accepted stamp."""
         if t_ns > self.last_ns.get(topic, -1):
