@@ -19,7 +19,8 @@ Measured in one run on this machine and printed as a plain-text table:
    what the conversions cost.
 
 The graph runs as ``quad-sitl run`` runs it: in lockstep the sim, the ADRC and the ASMC share one
-CPU (``graph.cpu_plan``), and the floor ping-pong's two processes share one CPU the same way. The
+CPU (``graph.cpu_plan``) at SCHED_BATCH (``graph.pin_policy``), and the floor ping-pong's two
+processes share one CPU the same way. The
 "unpinned" rows are the same with ``QUAD_CPU_PIN=off``: what the pinning buys, side by side.
 
 Real-time factor = simulated seconds / wall seconds. For the graph, the wall time runs from the
@@ -321,7 +322,7 @@ def _pingpong_child(role, rounds, objects, realtime):
 def bench_pingpong(rounds, objects=False, realtime=False, timeout_s=600.0, pin=True):
     """``pin``: both sides on the one CPU the graph's critical path gets (graph.cpu_plan), as
     the sim and the ADRC are; False: wherever the kernel puts them."""
-    from quad_control.launch.graph import child_env, cpu_plan
+    from quad_control.launch.graph import child_env, cpu_plan, pin_policy, set_pinned_policy
     from quad_control.testing import private_domain_id
 
     env = child_env(private_domain_id())
@@ -329,6 +330,12 @@ def bench_pingpong(rounds, objects=False, realtime=False, timeout_s=600.0, pin=T
     cpus = {plan.critical} if plan is not None else None
     if plan is not None:
         plan.release()
+    policy = pin_policy()
+
+    def pinned():  # the graph's pinned nodes' CPU and scheduling (graph._child_setup)
+        os.sched_setaffinity(0, cpus)
+        set_pinned_policy(policy)
+
     cmd = [sys.executable, str(Path(__file__).resolve()), "--rounds", str(rounds)]
     if objects:
         cmd.append("--objects")
@@ -336,8 +343,7 @@ def bench_pingpong(rounds, objects=False, realtime=False, timeout_s=600.0, pin=T
         cmd.append("--realtime")
     pong_p, ping_p = (subprocess.Popen(cmd + ["--role", role], env=env, stdout=subprocess.PIPE,
                                        text=True, stdin=subprocess.DEVNULL,
-                                       preexec_fn=(lambda: os.sched_setaffinity(0, cpus))
-                                       if cpus else None)
+                                       preexec_fn=pinned if cpus else None)
                       for role in ("pong", "ping"))
     try:
         ping_out = ping_p.communicate(timeout=timeout_s)[0]
@@ -356,6 +362,10 @@ def bench_pingpong(rounds, objects=False, realtime=False, timeout_s=600.0, pin=T
 
 
 # ---------------------------------------------------------------------------- report
+def _policy_name(policy):
+    return {os.SCHED_BATCH: "SCHED_BATCH", os.SCHED_OTHER: "SCHED_OTHER"}.get(policy, str(policy))
+
+
 def _med(xs):
     return statistics.median(xs) if xs else float("nan")
 
@@ -398,16 +408,17 @@ def main(argv=None):
         f"{k}={env[k]}" for k in sorted(env) if k.startswith(("RMW_", "FASTRTPS", "FASTDDS",
                                                                "QUAD_", "ROS_AUTOMATIC"))))
     print("real-time priority (SCHED_FIFO) of the graph's critical-path nodes and listener "
-          "when not pinned (pinned: normal scheduling): "
+          "when not pinned (pinned: no real-time, graph.pin_policy instead): "
           + (", ".join(f"{n} {p}" for n, p in rt.items()) if any(rt.values())
              else "off (QUAD_RT_PRIORITY=0)")
-          + "; the floor ping-pong runs with normal scheduling (faster there)")
+          + "; the unpinned floor ping-pong runs with normal scheduling (faster there)")
     plan = graph_mod.cpu_plan("lockstep")
     if plan is not None:
         plan.release()
     print("CPU pinning (QUAD_CPU_PIN, graph.cpu_plan): " + (
         f"{', '.join(graph_mod.CPU_PIN_NODES)} on one CPU (e.g. {plan.critical}), the "
         f"trajectory node and the listener on the others; the floor ping-pong on one CPU too; "
+        f"all of them {_policy_name(graph_mod.pin_policy())} (QUAD_PIN_SCHED); "
         f"'unpinned' rows: QUAD_CPU_PIN=off" if plan is not None else "off"))
     print()
     kinds = [("in-process (sim.run)", bench_inprocess, (args.scenario, dur), "inprocess"),

@@ -47,10 +47,21 @@ def test_concurrent_graphs_claim_different_cpus_and_give_them_back(monkeypatch, 
 
 
 def test_pin_threads_and_restore(monkeypatch):
-    before = os.sched_getaffinity(0)
-    saved = graph.pin_threads({CPUS[0]})
+    before = os.sched_getaffinity(0), os.sched_getscheduler(0)
+    saved = graph.pin_threads({CPUS[0]}, os.SCHED_BATCH)
     try:
         assert os.sched_getaffinity(0) == {CPUS[0]}
+        assert os.sched_getscheduler(0) == os.SCHED_BATCH
     finally:
-        graph.restore_affinity(saved)
-    assert os.sched_getaffinity(0) == before
+        graph.restore_pinned(saved)
+    assert (os.sched_getaffinity(0), os.sched_getscheduler(0)) == before
+
+
+def test_pin_policy_default_switch_and_a_bad_value(monkeypatch, capfd):
+    monkeypatch.delenv("QUAD_PIN_SCHED", raising=False)
+    assert graph.pin_policy() == os.SCHED_BATCH
+    monkeypatch.setenv("QUAD_PIN_SCHED", "other")
+    assert graph.pin_policy() == os.SCHED_OTHER
+    monkeypatch.setenv("QUAD_PIN_SCHED", "fifo")
+    assert graph.pin_policy() == os.SCHED_BATCH
+    assert "QUAD_PIN_SCHED='fifo' is not one of batch, other" in capfd.readouterr().err

@@ -89,6 +89,17 @@ def _allowed_cpus(pid):
     return out
 
 
+def _policies(pid) -> set:
+    """The scheduling policies of every thread of process ``pid``."""
+    out = set()
+    for t in os.listdir(f"/proc/{pid}/task"):
+        try:
+            out.add(os.sched_getscheduler(int(t)))
+        except OSError:  # the thread has ended
+            pass
+    return out
+
+
 def test_lockstep_pins_the_critical_path_and_the_asmc_reads_odom_outer():
     """docs/interfaces.md "CPUs (lockstep)" and ``odom_outer``: the sim, ADRC and ASMC share one
     CPU, the trajectory node and the launcher's threads have the others (restored after); the
@@ -97,8 +108,8 @@ def test_lockstep_pins_the_critical_path_and_the_asmc_reads_odom_outer():
     with launched_graph("paper", duration_s=30.0) as g:
         assert g.wait_until(lambda: g.monitor.clock_ns >= 10**9, timeout_s=60)
         cpus = {p.spec.name: _allowed_cpus(p.pid) for p in g.graph.procs}
-        policies = {p.spec.name: os.sched_getscheduler(p.pid) for p in g.graph.procs}
-        mine = {int(t): os.sched_getscheduler(int(t)) for t in os.listdir("/proc/self/task")}
+        policies = {p.spec.name: _policies(p.pid) for p in g.graph.procs}
+        mine = _policies(os.getpid())
         during = os.sched_getaffinity(0)
         readers = {t: {i.node_name for i in g.monitor.get_subscriptions_info_by_topic(t)}
                    for t in ("/quad/odom", "/quad/odom_outer")}
@@ -115,9 +126,12 @@ def test_lockstep_pins_the_critical_path_and_the_asmc_reads_odom_outer():
     assert cpus["adrc_attitude_node"] == cpus["asmc_position_node"] == crit
     assert cpus["trajectory_node"] == before - crit
     assert during == before - crit
-    # pinned, nothing runs real-time (a busy loop at SCHED_FIFO on one CPU starves the rest)
-    assert set(policies.values()) == {os.SCHED_OTHER}, policies
-    assert os.SCHED_FIFO not in mine.values(), mine
+    # pinned, nothing runs real-time (a busy loop at SCHED_FIFO on one CPU starves the rest):
+    # every thread of the nodes and the launcher is SCHED_BATCH (graph.pin_policy), and the
+    # launcher's are as they were once the graph has stopped
+    assert all(pol == {os.SCHED_BATCH} for pol in policies.values()), policies
+    assert mine == {os.SCHED_BATCH}, mine
+    assert _policies(os.getpid()) == {os.SCHED_OTHER}
 
 
 def test_messages_are_finite_and_in_the_documented_frames(paper_graph):

@@ -234,33 +234,75 @@ def claim_lock(directory: str, name: str) -> int | None:
     return fd
 
 
-def pin_threads(cpus) -> dict:
-    """Set the CPU affinity of every thread of this process (threads started later inherit it
-    from theirs); returns what to pass to :func:`restore_affinity`."""
+#: The scheduling policy of a pinned lockstep graph: its nodes and the launcher's threads.
+#: SCHED_BATCH is normal time-sharing without wake-up preemption: a node that publishes wakes the
+#: reader, but the reader runs when the writer blocks, not at once. A lockstep tick is a chain in
+#: which the writer blocks right after publishing anyway, so nothing waits longer; what goes is
+#: the preemption in the middle of a callback (the reader's DDS thread, then its executor thread,
+#: then back to the writer to finish its callback): on the reference machine the sim's context
+#: switches per tick fell from ~18 to ~3, the 4-process graph ran 1.3-1.5x faster and the floor
+#: ping-pong ~1.3x (docs/performance.md, session 4). Unprivileged, unlike SCHED_FIFO.
+#: ``QUAD_PIN_SCHED=other`` keeps SCHED_OTHER (to measure the difference).
+PIN_POLICIES = {"batch": os.SCHED_BATCH, "other": os.SCHED_OTHER}
+
+
+def pin_policy() -> int:
+    """The policy of :data:`PIN_POLICIES` that ``QUAD_PIN_SCHED`` names (default batch)."""
+    text = os.environ.get("QUAD_PIN_SCHED", "batch").strip().lower()
+    if text not in PIN_POLICIES:
+        os.write(2, f"quad-sitl: QUAD_PIN_SCHED={text!r} is not one of "
+                 f"{', '.join(PIN_POLICIES)}: batch\n".encode())
+        text = "batch"
+    return PIN_POLICIES[text]
+
+
+def set_pinned_policy(policy: int, tid: int = 0):
+    """Give thread ``tid`` (0: the caller) ``policy`` at static priority 0; a thread that has
+    ended, or a policy that is not permitted, is left as it is."""
+    try:
+        if os.sched_getscheduler(tid) != policy:
+            os.sched_setscheduler(tid, policy, os.sched_param(0))
+    except OSError:
+        pass
+
+
+def pin_threads(cpus, policy: int | None = None) -> dict:
+    """Set the CPU affinity (and, unless None, the scheduling ``policy``) of every thread of this
+    process (threads started later inherit both from theirs); returns what to pass to
+    :func:`restore_pinned`."""
     saved = {}
     for t in os.listdir("/proc/self/task"):
         tid = int(t)
         try:
-            saved[tid] = os.sched_getaffinity(tid)
+            saved[tid] = (os.sched_getaffinity(tid), os.sched_getscheduler(tid),
+                          os.sched_getparam(tid))
             os.sched_setaffinity(tid, cpus)
         except OSError:  # the thread has ended
             saved.pop(tid, None)
+            continue
+        if policy is not None:
+            set_pinned_policy(policy, tid)
     return saved
 
 
-def restore_affinity(saved: dict):
-    for tid, cpus in saved.items():
+def restore_pinned(saved: dict):
+    """Undo :func:`pin_threads`: each thread's affinity and scheduling as they were."""
+    for tid, (cpus, policy, param) in saved.items():
         try:
             os.sched_setaffinity(tid, cpus)
+            if os.sched_getscheduler(tid) != policy:
+                os.sched_setscheduler(tid, policy, param)
         except OSError:
             pass
 
 
 def _child_setup(name, mode=None, cpus=None):
-    """preexec_fn of a node: PR_SET_PDEATHSIG, real-time priority for the critical path unless
-    pinned (a node not in :data:`RT_NODES` gets normal scheduling even though the launching
-    thread may be real-time by then, :meth:`Graph.start`) and the CPUs of :func:`cpu_plan`."""
+    """preexec_fn of a node: PR_SET_PDEATHSIG; pinned: the CPUs of :func:`cpu_plan` and
+    :func:`pin_policy`; else real-time priority for the critical path (a node not in
+    :data:`RT_NODES` gets normal scheduling even though the launching thread may be real-time
+    by then, :meth:`Graph.start`)."""
     prio = 0 if cpus else rt_priority(name, mode)
+    policy = pin_policy() if cpus else os.SCHED_OTHER
 
     def setup():
         _pdeathsig()
@@ -272,11 +314,7 @@ def _child_setup(name, mode=None, cpus=None):
         if prio > 0:
             set_realtime(prio)
         else:
-            try:
-                if os.sched_getscheduler(0) != os.SCHED_OTHER:
-                    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-            except OSError:
-                pass
+            set_pinned_policy(policy)
 
     return setup
 
@@ -409,10 +447,11 @@ class Graph:
     def start(self):
         self.cpus = cpu_plan("lockstep") if self._pinnable() else None
         if self.cpus is not None:
-            # Pinned: the nodes alone on their CPU, at normal priority (SCHED_FIFO gains nothing
+            # Pinned: the nodes alone on their CPU, not real-time (SCHED_FIFO gains nothing
             # there, measured, and one busy loop at SCHED_FIFO on a single CPU would starve the
-            # rest: seen once, four empty node logs after 60 s); the launcher off that CPU.
-            self._pinned = pin_threads(self.cpus.others)
+            # rest: seen once, four empty node logs after 60 s) but SCHED_BATCH (pin_policy),
+            # and so is the launcher, off that CPU.
+            self._pinned = pin_threads(self.cpus.others, pin_policy())
         else:
             # This process listens to the nodes (the launcher's monitor records every message):
             # at their priority, its threads (its DDS receive threads too) are not starved by
@@ -472,7 +511,7 @@ class Graph:
         self.exit_codes = {p.spec.name: p.popen.poll() for p in self.procs}
         restore_threads(self._promoted)
         self._promoted = {}
-        restore_affinity(self._pinned)
+        restore_pinned(self._pinned)
         self._pinned = {}
         if self.cpus is not None:
             self.cpus.release()
