@@ -78,7 +78,7 @@ def rhs(x, thrust_n, tau_nm, force_w_n, torque_b_nm, mass_kg, inertia, inertia_i
     ``gyro_momentum_nms`` is J_r Omega_r (N m s). ``payload_moment_arm_m`` is m_p g r_p (N m per
     unit body-frame gravity direction) or None for a payload at the centre.
     """
-    xp = ops_for(*x)
+    xp = ops_for(x[6], x[7], x[8])  # only the angles go through xp; the rest is arithmetic
     sf, cf = xp.sin(x[6]), xp.cos(x[6])
     st, ct = xp.sin(x[7]), xp.cos(x[7])
     sp, cp = xp.sin(x[8]), xp.cos(x[8])
@@ -109,12 +109,13 @@ def rhs(x, thrust_n, tau_nm, force_w_n, torque_b_nm, mass_kg, inertia, inertia_i
 
 def rk4_step(f, x, dt_s, f_args_t0, f_args_mid, f_args_t1):
     """One classical RK4 step of x_dot = f(x, *args); args may differ at t, t+h/2 and t+h."""
+    # list comprehensions, not generators: this is the plant's inner loop (~2x faster here)
     h2 = 0.5 * dt_s
     k1 = f(x, *f_args_t0)
-    k2 = f(tuple(xi + h2 * ki for xi, ki in zip(x, k1)), *f_args_mid)
-    k3 = f(tuple(xi + h2 * ki for xi, ki in zip(x, k2)), *f_args_mid)
-    k4 = f(tuple(xi + dt_s * ki for xi, ki in zip(x, k3)), *f_args_t1)
+    k2 = f([xi + h2 * ki for xi, ki in zip(x, k1)], *f_args_mid)
+    k3 = f([xi + h2 * ki for xi, ki in zip(x, k2)], *f_args_mid)
+    k4 = f([xi + dt_s * ki for xi, ki in zip(x, k3)], *f_args_t1)
     h6 = dt_s / 6.0
-    return tuple(
+    return tuple([
         xi + h6 * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4)
-    )
+    ])
