@@ -389,6 +389,47 @@ def test_replay_check_cli_exit_code_on_a_difference(tmp_path, ref_source, capsys
 
 
 @pytest.mark.graph
+def test_replay_check_of_a_realistic_recording(tmp_path, capsys):
+    """The realistic scenario's ADRC feeds its ESO the applied torque (``wrench_applied``) and
+    its ASMC feeds the payload forward (``payload/inertia``), both waited for in lockstep: the
+    replay feeds them from the bag, in-process and through the node processes (it used to
+    ignore them, and --nodes then waited 10 s for every step). A bag without them is refused
+    with a message naming the topic."""
+    from quad_control import scenario as scenario_mod
+    from quad_control.bagtools import BagSource
+
+    sc = scenario_mod.load("realistic")
+    assert sc.adrc.use_applied_torque and sc.feedforward_payload  # what this test is about
+    assert sc.events[0].t_s == 30.0  # the first payload change is in the recording
+    bag = tmp_path / "realistic30s"
+    r = _sitl("run", "realistic", "--duration", 30.2, "--record", bag, "--no-report", "--quiet")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert cli.main(["replay-check", str(bag)]) == 0
+    out = capsys.readouterr().out
+    assert "3021 ASMC and 15101 ADRC steps through the in-process cores" in out, out
+    assert "replay-check: PASS" in out and "note:" not in out, out
+    src = BagSource(bag)
+    small = _small_bag(tmp_path / "realistic1s", src, seconds=1.0)
+    assert cli.main(["replay-check", str(small), "--nodes",
+                     "--domain-id", str(private_domain_id())]) == 0
+    out = capsys.readouterr().out
+    assert "101 ASMC and 501 ADRC steps through the controller node processes" in out, out
+    assert "replay-check: PASS" in out and "note:" not in out, out
+    src = BagSource(bag)
+    stripped = tmp_path / "no_applied"
+    with BagWriter(stripped, custom_data=src.custom) as w:
+        for t in src.reader.topics:
+            if t.name != "/quad/wrench_applied":
+                w.create_topic(t.name, t.type, t.offered_qos_profiles)
+        for m in src.reader.messages():
+            if m.topic != "/quad/wrench_applied":
+                w.write(m.topic, m.data, log_time_ns=m.log_time_ns)
+    assert cli.main(["replay-check", str(stripped)]) == 2
+    err = capsys.readouterr().err
+    assert "has no /quad/wrench_applied (replay-check with the realistic gains needs it)" in err
+
+
+@pytest.mark.graph
 def test_replay_check_nodes_runs_the_real_controller_processes(tmp_path, ref_source, capsys):
     small = _small_bag(tmp_path / "first1s", ref_source, seconds=1.0)
     assert cli.main(["replay-check", str(small), "--nodes",
@@ -447,7 +488,8 @@ def test_report_of_a_bag_written_by_another_tool(tmp_path, ref_source):
 
 # -- bad input -----------------------------------------------------------------------------------
 def _small_bag(path: Path, ref_source, seconds=0.5, rename=None, chunk_size=64 * 1024):
-    """The first ``seconds`` of the reference bag, rewritten (small chunks)."""
+    """The first ``seconds`` of the reference bag (or of another BagSource), rewritten (small
+    chunks)."""
     with BagWriter(path, chunk_size=chunk_size, flush_interval_s=None,
                    custom_data=ref_source.custom) as w:
         for t in ref_source.reader.topics:

@@ -14,10 +14,18 @@ adrc_attitude_node call them in lockstep, fed from the bag's decoded messages in
   ``dt = 1 / inner_hz``, the state started from the first attitude; the wrench is
   (T_d, tau), the ESO estimates are published on outer ticks.
 
+Scenarios whose controllers take a vehicle stream besides odometry get it from the bag as well,
+as the nodes do in lockstep: with ``adrc.use_applied_torque`` the ADRC's ESO is fed the torque of
+the recorded ``wrench_applied`` stamped t - 1/inner_hz (the period that ends at t); with
+``feedforward_payload`` the ASMC feeds m_hat forward by the change of the recorded
+``payload/inertia`` mass stamped t, before its step. The bag must then hold that topic (a clear
+error names it otherwise).
+
 ``--nodes``: the real asmc_position_node and adrc_attitude_node processes, started with the
 gains of the scenario; the recorded odometry (the recorded bytes) and references are published to
 them in lockstep -- the next odometry only after the wrench_cmd of the previous one, references
-0.2 s ahead as trajectory_node does -- and what they publish is compared the same way.
+0.2 s ahead as trajectory_node does, ``wrench_applied`` and ``payload/inertia`` before the
+odometry they belong to as the simulator does -- and what they publish is compared the same way.
 
 Both compare, per output topic in the bag (attitude_setpoint, thrust_setpoint, wrench_cmd,
 inertia_estimate, asmc/sliding_surface, asmc/disturbance_estimate, tracking_error,
@@ -78,6 +86,14 @@ OUTPUTS = {
     q.RATE_SETPOINT: (("roll", "pitch", "yaw"), lambda m: (m.vector.x, m.vector.y, m.vector.z)),
 }
 INPUTS = (q.ODOM, q.REFERENCE)
+
+
+def vehicle_inputs(adrc_p, feedforward: bool) -> tuple:
+    """The vehicle streams besides odometry that the controllers wait for in lockstep with
+    these gains: ``wrench_applied`` (ADRC ``use_applied_torque``), ``payload/inertia`` (ASMC
+    ``feedforward_payload``)."""
+    return (((q.WRENCH_APPLIED,) if adrc_p.use_applied_torque else ())
+            + ((q.PAYLOAD_INERTIA,) if feedforward else ()))
 
 _KEY = re.compile(r"^(asmc|adrc)\.([a-z_0-9]+)(?:\[([0-9, ]+)\])?$")
 
@@ -143,10 +159,23 @@ def _skip(rep, why):
     rep.skipped[why] = rep.skipped.get(why, 0) + 1
 
 
-def replay_cores(src: BagSource, asmc_p, adrc_p, outer_hz: int, inner_hz: int) -> Replay:
-    """The controller cores driven by the bag's odometry and references (see module doc)."""
+def replay_cores(src: BagSource, asmc_p, adrc_p, outer_hz: int, inner_hz: int,
+                 feedforward: bool = False) -> Replay:
+    """The controller cores driven by the bag's odometry and references (and the vehicle streams
+    of :func:`vehicle_inputs`; see module doc)."""
     rep = Replay()
     out = rep.outputs
+    h_ns = int(round(1e9 / float(inner_hz)))
+    applied = {}  # stamp -> torque applied over [t, t + h] (use_applied_torque)
+    if adrc_p.use_applied_torque:
+        for _, m in src.decoded(src.topic(q.WRENCH_APPLIED)):
+            tq = m.wrench.torque
+            applied.setdefault(stamp_to_ns(m.header.stamp), (tq.x, tq.y, tq.z))
+    masses = {}  # stamp -> the vehicle's total mass report (feedforward_payload)
+    if feedforward:
+        for _, m in src.decoded(src.topic(q.PAYLOAD_INERTIA)):
+            masses.setdefault(stamp_to_ns(m.header.stamp), m.inertia.m)
+    ff_mass = None
     period_ns = int(round(1e9 / float(outer_hz)))
     asmc_dt = period_ns * 1e-9
     sp_period_ns = int(round(1e9 / float(outer_hz)))
@@ -177,7 +206,14 @@ def replay_cores(src: BagSource, asmc_p, adrc_p, outer_hz: int, inner_hz: int) -
                 _skip(rep, "odometry rejected (as the node would)")
             elif ref is None:
                 _skip(rep, "outer tick without its reference in the bag")
+            elif feedforward and t not in masses:
+                _skip(rep, "outer tick without its payload/inertia in the bag")
             else:
+                if feedforward:  # as asmc_position_node: m_hat follows the reported change
+                    if ff_mass is not None and masses[t] != ff_mass:
+                        a_state = asmc_core.feedforward_mass_change(a_state, masses[t] - ff_mass,
+                                                                    asmc_p)
+                    ff_mass = masses[t]
                 used = a_state
                 o, a_state = asmc_core.step(a_state, ref, pos, vel, asmc_dt, asmc_p)
                 rep.asmc_steps += 1
@@ -201,9 +237,15 @@ def replay_cores(src: BagSource, asmc_p, adrc_p, outer_hz: int, inner_hz: int) -
             _skip(rep, "inner tick without the setpoint of its outer tick")
             continue
         eta_d, thrust = sp[need]
+        tau_applied = None
+        if adrc_p.use_applied_torque and d_state is not None:
+            tau_applied = applied.get(t - h_ns)  # as adrc_attitude_node: the period ending at t
+            if tau_applied is None:
+                _skip(rep, "inner tick without the wrench_applied before it in the bag")
+                continue
         if d_state is None:
             d_state = adrc_core.initial_state(eta)
-        o, d_state = ctl.step(d_state, eta_d, eta)
+        o, d_state = ctl.step(d_state, eta_d, eta, tau_applied)
         rep.adrc_steps += 1
         out[q.WRENCH_CMD][t] = (float(thrust), *(float(v) for v in o.tau_nm))
         if t % sp_period_ns == 0:
@@ -238,6 +280,12 @@ def replay_nodes(src: BagSource, sc, asmc_p, adrc_p, domain_id=None, step_timeou
         odom.setdefault(peek_stamp_ns(data), data)
     refs = sorted((peek_stamp_ns(d), d) for _, d in src.raw(src.topic(q.REFERENCE)))
     lead_ns = 200_000_000
+    h_ns = int(round(1e9 / float(sc.rates.inner_hz)))
+    extra = {}  # vehicle stream -> {stamp: bytes}, published before the odometry they go with
+    for rel in vehicle_inputs(adrc_p, sc.feedforward_payload):
+        extra[rel] = {}
+        for _, data in src.raw(src.topic(rel)):
+            extra[rel].setdefault(peek_stamp_ns(data), data)
     g = graph_mod.Graph(specs, namespace=ns, domain_id=domain_id)
     got = {k: [] for k in OUTPUTS}
     lock = threading.Lock()
@@ -265,6 +313,8 @@ def replay_nodes(src: BagSource, sc, asmc_p, adrc_p, domain_id=None, step_timeou
         pub_ref = node.create_publisher(get_message_class(src.types[src.topic(q.REFERENCE)]),
                                         q.REFERENCE, q.CONTROL_QOS)
         pub_clock = node.create_publisher(Clock, q.CLOCK, q.CLOCK_QOS)
+        pub_extra = {rel: node.create_publisher(get_message_class(src.types[src.topic(rel)]),
+                                                rel, q.TELEMETRY_QOS) for rel in extra}
         for rel, type_str, qos in interface.TOPICS:
             if rel in OUTPUTS:
                 node.create_subscription(get_message_class(type_str), rel, collector(rel), qos,
@@ -280,6 +330,7 @@ def replay_nodes(src: BagSource, sc, asmc_p, adrc_p, domain_id=None, step_timeou
         while not (node.count_subscribers(pub_odom.topic_name) >= 2
                    and node.count_subscribers(pub_ref.topic_name) >= 1
                    and node.count_publishers(wrench) >= 1
+                   and all(node.count_subscribers(p.topic_name) >= 1 for p in pub_extra.values())
                    and all(node.count_publishers(interface.resolve(ns, r)) >= 1
                            for r in (q.ATTITUDE_SETPOINT, q.ESO_DISTURBANCE))):
             dead = g.dead()
@@ -300,6 +351,9 @@ def replay_nodes(src: BagSource, sc, asmc_p, adrc_p, domain_id=None, step_timeou
             if t % 50_000_000 == 0:
                 ns_to_stamp(t, clock.clock)
                 pub_clock.publish(clock)
+            for rel, stamp in ((q.WRENCH_APPLIED, t - h_ns), (q.PAYLOAD_INERTIA, t)):
+                if rel in extra and stamp in extra[rel]:
+                    pub_extra[rel].publish(extra[rel][stamp])
             sent = t0 = time.monotonic()
             with lock:
                 pub_odom.publish(odom[t])
@@ -454,7 +508,9 @@ def main_replay_check(args) -> int:
     tol = float(args.tolerance)
     if not (tol >= 0.0):
         raise ParamError(f"--tolerance {args.tolerance!r}: must be >= 0")
-    src.load([src.topic(r) for r in (*INPUTS, *OUTPUTS)])
+    extra = vehicle_inputs(adrc_p, sc.feedforward_payload)
+    src.require(extra, f"replay-check with the {sc.name} gains")
+    src.load([src.topic(r) for r in (*INPUTS, *extra, *OUTPUTS)])
     t0 = time.perf_counter()
     if args.nodes:
         domain = args.domain_id
@@ -462,7 +518,8 @@ def main_replay_check(args) -> int:
             domain = int(os.environ["ROS_DOMAIN_ID"])
         rep = replay_nodes(src, sc, asmc_p, adrc_p, domain_id=domain)
     else:
-        rep = replay_cores(src, asmc_p, adrc_p, sc.rates.outer_hz, sc.rates.inner_hz)
+        rep = replay_cores(src, asmc_p, adrc_p, sc.rates.outer_hz, sc.rates.inner_hz,
+                           feedforward=sc.feedforward_payload)
     wall = time.perf_counter() - t0
     diffs = compare(src, rep, tol)
     changed = f", with {', '.join(args.set)}" if args.set else ""
