@@ -165,6 +165,26 @@ def test_recorder_log_times_and_counted_drops(tmp_path):
     rt.close()
 
 
+def test_a_realtime_recording_offers_the_realtime_qos(tmp_path):
+    """The bag says what the publishers offered: in realtime the control streams are best effort,
+    keep last 1 (a player then offers the same); telemetry stays reliable; lockstep all
+    reliable."""
+    from rclpy.qos import ReliabilityPolicy
+
+    from quad_control.bag.qos import qos_to_rclpy
+    from quad_control.bagtools.record import Recorder, select_topics
+
+    for mode, odom_rel, depth in (("realtime", ReliabilityPolicy.BEST_EFFORT, 1),
+                                  ("lockstep", ReliabilityPolicy.RELIABLE, 5000)):
+        topics = select_topics("/quad", ["odom", "wrench_cmd", "mass_estimate"], mode)
+        Recorder(tmp_path / mode, topics, mode=mode).close()
+        offered = {t.name: qos_to_rclpy(t.offered_qos_profiles[0])
+                   for t in BagReader(tmp_path / mode).topics}
+        for name in ("/quad/odom", "/quad/wrench_cmd"):
+            assert (offered[name].reliability, offered[name].depth) == (odom_rel, depth), mode
+        assert offered["/quad/mass_estimate"].reliability == ReliabilityPolicy.RELIABLE
+
+
 # -- recording -----------------------------------------------------------------------------------
 @pytest.mark.graph
 def test_lockstep_run_records_exactly_what_was_published(tmp_path):

@@ -58,8 +58,10 @@ def default_bag_path(scenario_name: str, root="bags") -> Path:
     return path
 
 
-def select_topics(namespace: str, names=None):
-    """The contract topics to record as ``[(absolute name, type, QoS)]``.
+def select_topics(namespace: str, names=None, mode: str = "lockstep"):
+    """The contract topics to record as ``[(absolute name, type, QoS)]``, the QoS the one their
+    publishers offer in ``mode`` (interface.offered: in realtime the control streams are best
+    effort, keep last 1).
 
     ``names``: None or empty for all of quad_control.ros.interface.TOPICS, else names relative to
     the namespace (``odom``, ``asmc/sliding_surface``) or absolute (``/clock``, ``/quad/odom``).
@@ -67,7 +69,7 @@ def select_topics(namespace: str, names=None):
     Raises:
         BagError: a name that is not a topic of the contract.
     """
-    table = [(interface.resolve(namespace, n), t, q) for n, t, q in interface.TOPICS]
+    table = [(interface.resolve(namespace, n), t, q) for n, t, q in interface.offered(mode)]
     if not names:
         return table
     by_name = {full: (full, t, q) for full, t, q in table}

@@ -494,7 +494,7 @@ def _make_recorder(runner: Runner, args):
     path = Path(record) if record else rec.default_bag_path(runner.sc.name)
     names = [n for item in (getattr(args, "record_topics", None) or [])
              for n in item.split(",") if n.strip()]
-    topics = rec.select_topics(runner.namespace, [n.strip() for n in names])
+    topics = rec.select_topics(runner.namespace, [n.strip() for n in names], runner.mode)
     info = {"quad_sitl.scenario": runner.sc.name,
             "quad_sitl.scenario_config": json.dumps(runner.sc.raw, sort_keys=True),
             "quad_sitl.namespace": runner.namespace,

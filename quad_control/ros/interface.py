@@ -137,6 +137,13 @@ def topics(mode: str = "lockstep"):
                  for n, t, q in TOPICS)
 
 
+def offered(mode: str = "lockstep"):
+    """:data:`TOPICS` with the QoS their publishers offer in ``mode`` (what a bag records as
+    ``offered_qos_profiles``, so that a player offers the same): the control streams in realtime
+    as :func:`control_qos` gives them, the rest as in the contract."""
+    return tuple((n, t, control_qos(mode) if n in CONTROL_STREAMS else q) for n, t, q in TOPICS)
+
+
 def resolve(namespace: str, name: str) -> str:
     """Absolute topic name of a relative contract name in ``namespace``."""
     if name.startswith("/"):
