@@ -200,7 +200,7 @@ def test_lockstep_run_records_exactly_what_was_published(tmp_path):
     n_in, n_out = 3 * 500 + 1, 3 * 100 + 1  # ticks 0 .. 3 s inclusive
     expected = {"/clock": 3 * 20 + 1, "/quad/odom": n_in, "/quad/wrench_cmd": n_in,
                 "/quad/reference": n_out + 20, "/quad/wrench_applied": n_out - 1,
-                "/quad/payload/event": 0}
+                "/quad/payload/event": 0, "/quad/payload/command": 0}
     for name in ("odom_outer", "ground_truth/odom", "attitude_setpoint", "thrust_setpoint",
                  "mass_estimate", "inertia_estimate", "payload/mass", "payload/inertia",
                  "asmc/sliding_surface", "asmc/disturbance_estimate", "tracking_error",

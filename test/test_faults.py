@@ -69,12 +69,13 @@ class Injector:
 
     #: subscribers of each topic in the graph + listener (a reliable volatile message reaches
     #: only the readers matched when it is sent)
-    READERS = {"odom": 2, "/clock": 5}  # odom: ADRC, listener (the ASMC reads odom_outer)
+    #: odom: ADRC, listener (the ASMC reads odom_outer); payload/command: sim, listener
+    READERS = {"odom": 2, "/clock": 5, "payload/command": 2}
 
     def pub(self, topic, cls, qos):
         if topic not in self.pubs:
             self.pubs[topic] = self.node.create_publisher(cls, topic, qos)
-            n = self.READERS.get(topic, 1 if topic == "payload/command" else 2)
+            n = self.READERS.get(topic, 2)
             deadline = time.monotonic() + 30
             while self.pubs[topic].get_subscription_count() < n:
                 assert time.monotonic() < deadline, f"{topic}: fewer than {n} subscribers"
@@ -268,6 +269,9 @@ def test_runtime_payload_commands_refused_or_applied(graph):
         in log
     evs = [m.data for _, m in g.monitor.decoded(g.topic("payload/event"))]
     assert len(evs) == 1 and "pick-up 0.5 kg: total 4.375 kg (payload/command)" in evs[0]
+    # the commands are part of the contract (interface.TOPICS): the listener (a recorder)
+    # has them too, refused ones included
+    assert [m.data for _, m in g.monitor.decoded(g.topic("payload/command"))] == [10.0, -5.0, 0.5]
     assert not g.graph.dead()
 
 

@@ -43,6 +43,8 @@ def test_every_node_exits_cleanly(paper_graph):
 def test_every_contract_topic_appears_with_its_type(paper_graph):
     mon = paper_graph.monitor
     for name, type_str, _ in interface.TOPICS:
+        if name in interface.INPUT_ONLY:  # published on demand by an operator (test_faults)
+            continue
         full = interface.resolve("/quad", name)
         assert paper_graph.counts.get(full, 0) > 0, f"{full} carried nothing"
         msgs = mon.decoded(full)

@@ -104,6 +104,7 @@ TOPICS = (
     (PAYLOAD_MASS, "std_msgs/msg/Float64", TELEMETRY_QOS),
     (PAYLOAD_INERTIA, "geometry_msgs/msg/InertiaStamped", TELEMETRY_QOS),
     (PAYLOAD_EVENT, "std_msgs/msg/String", EVENT_QOS),
+    (PAYLOAD_COMMAND, "std_msgs/msg/Float64", CONTROL_QOS),
     (SLIDING_SURFACE, "geometry_msgs/msg/Vector3Stamped", TELEMETRY_QOS),
     (FORCE_DISTURBANCE_ESTIMATE, "geometry_msgs/msg/Vector3Stamped", TELEMETRY_QOS),
     (TRACKING_ERROR, "geometry_msgs/msg/Vector3Stamped", TELEMETRY_QOS),
@@ -121,6 +122,12 @@ HIGH_RATE = (ODOM, WRENCH_CMD)  # (odom_outer: a copy of odom, not needed for th
 RESULTS = (CLOCK, DIAGNOSTICS, GROUND_TRUTH, REFERENCE, ATTITUDE_SETPOINT, THRUST_SETPOINT,
            WRENCH_APPLIED, INERTIA_ESTIMATE, PAYLOAD_INERTIA, PAYLOAD_EVENT, SLIDING_SURFACE,
            FORCE_DISTURBANCE_ESTIMATE, ESO_DISTURBANCE)
+
+
+#: Topics of :data:`TOPICS` that only an operator or a test publishes, on demand (no node of the
+#: graph does): a listener records them but does not wait for a publisher, and a run may carry
+#: none.
+INPUT_ONLY = (PAYLOAD_COMMAND,)
 
 
 #: Of :data:`RESULTS`, what only the plots use (the trace's extra columns): a results-only
