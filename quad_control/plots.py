@@ -26,6 +26,15 @@ def _mark_events(ax, event_times):
 def overview(data: dict, event_times, path, title="quad_control"):
     """One PNG: 3-D path vs reference, position errors, attitude, mass, thrust and torques."""
     plt = _mpl()
+    fig = overview_figure(data, event_times, title)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def overview_figure(data: dict, event_times, title="quad_control"):
+    """The figure of :func:`overview` (the caller saves and closes it)."""
+    plt = _mpl()
     t = np.asarray(data["t_s"])
     fig = plt.figure(figsize=(15, 10), constrained_layout=True)
     fig.suptitle(title)
@@ -36,6 +45,11 @@ def overview(data: dict, event_times, path, title="quad_control"):
     ax3.set_xlabel("X [m]")
     ax3.set_ylabel("Y [m]")
     ax3.set_zlabel("Z [m]")
+    # a 3-D axes draws its labels outside the box constrained_layout gives it: shrink the box
+    # so that "Z [m]" does not land on the next panel's axis label
+    ax3.set_box_aspect(None, zoom=0.82)
+    for axis in (ax3.xaxis, ax3.yaxis):  # the default 9 ticks of +-2 m run into each other
+        axis.set_major_locator(plt.MaxNLocator(5))
     ax3.legend(loc="upper left")
     ax3.set_title("3-D path (ENU)")
 
@@ -110,6 +124,4 @@ def overview(data: dict, event_times, path, title="quad_control"):
     _mark_events(ax, event_times)
     ax.set_xlabel("t [s]")
     ax.grid(alpha=0.3)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return fig
