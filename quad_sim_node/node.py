@@ -9,7 +9,9 @@ takes ``wrench_cmd``. Two modes (docs/interfaces.md, "Time"):
   only then does it integrate to t_{k+1}. A missing answer is re-sent after ``resend_after_s``;
   after ``step_timeout_s`` the node exits with code 3 naming the missing topic.
 * ``realtime``: a wall-clock timer at the inner rate integrates with the latest wrench and stamps
-  with the wall clock, as a real vehicle would; it starts on the first wrench received.
+  with the wall clock, as a real vehicle would; it starts on the first wrench received. A tick
+  the timer skipped is integrated at the next one (the wrench held), so odometry stamped t is the
+  state at t.
 
 ``wrench_cmd`` is validated (quad_control.core.validate: finite, thrust in range, torques bounded,
 frame ``base_link``, stamps not going backwards); a bad one is rejected, counted and reported and
@@ -119,6 +121,7 @@ class QuadSimNode(Node):
         self.rt_t0_ns = None
         self.rt_tick = None
         self.skipped_ticks = 0
+        self.slipped_ticks = 0  # realtime: inner periods not integrated (stalls beyond catch-up)
         self.rt_prev_now = None
         self.rt_ticks = 0
         self.max_tick_gap_s = 0.0  # the largest gap between two ticks: the vehicle's own stall
@@ -411,16 +414,28 @@ class QuadSimNode(Node):
         self.rt_ticks += 1
         return self.rt_t0_ns + n * self.inner_ns
 
+    #: realtime: the most inner periods one timer tick integrates after a stall (5 s at 500 Hz);
+    #: a longer stall slips the vehicle's time by the rest (``slipped_s`` on /diagnostics)
+    MAX_CATCH_UP_TICKS = 2500
+
     def on_realtime_tick(self):
         if self.done:
             return
+        last = self.rt_tick
+        stamp = self._realtime_stamp(self.get_clock().now().nanoseconds)
         if self.started:  # armed by the first wrench; until then the vehicle rests, reported
-            self._advance()
-        self._publish_tick(self._realtime_stamp(self.get_clock().now().nanoseconds))
+            # a tick the timer skipped is flown too, with the wrench held (a real vehicle does
+            # not wait for its simulator): the state published at a stamp is the state at it
+            n = self.rt_tick - last if last is not None else 1
+            for _ in range(min(n, self.MAX_CATCH_UP_TICKS)):
+                self._advance()
+            self.slipped_ticks += max(0, n - self.MAX_CATCH_UP_TICKS)
+        self._publish_tick(stamp)
         if self.rt_ticks % 500 == 0:
             self.diag.set(diagnostics.OK, "running" if self.started else "waiting for wrench_cmd",
                           sim_time_s=self.k * self.h_s, rejected_wrench=self.rejected,
                           saturated_ticks=self.saturated_steps, skipped_ticks=self.skipped_ticks,
+                          slipped_s=self.slipped_ticks * self.inner_ns * 1e-9,
                           max_tick_gap_ms=self.max_tick_gap_s * 1e3,
                           mass_kg=self.ps.mass_kg(self.veh), **self.wrench_loss.values())
         if self.k * self.h_ns >= self.duration_ns:
