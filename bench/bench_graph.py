@@ -21,7 +21,8 @@ Measured in one run on this machine and printed as a plain-text table:
 The graph runs as ``quad-sitl run`` runs it: in lockstep the sim, the ADRC and the ASMC share one
 CPU (``graph.cpu_plan``) at SCHED_BATCH (``graph.pin_policy``), and the floor ping-pong's two
 processes share one CPU the same way. The
-"unpinned" rows are the same with ``QUAD_CPU_PIN=off``: what the pinning buys, side by side.
+"unpinned" rows are the same with ``QUAD_CPU_PIN=off``: what the pinning buys, side by side; the
+"SCHED_OTHER" row the pinned graph with ``QUAD_PIN_SCHED=other``: what SCHED_BATCH buys.
 
 Real-time factor = simulated seconds / wall seconds. For the graph, the wall time runs from the
 first to the last /clock the launcher's monitor receives (start-up and discovery not included).
@@ -55,8 +56,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-KEYS = ("inprocess", "graph", "graph_unpinned", "compose", "pingpong", "pingpong_unpinned",
-        "pingpong_rt", "objects")
+KEYS = ("inprocess", "graph", "graph_other", "graph_unpinned", "compose", "pingpong",
+        "pingpong_unpinned", "pingpong_rt", "objects")
 INNER_DT_S = 0.002  #: simulated time per ping-pong round trip (one 500 Hz inner-loop tick)
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 
@@ -125,18 +126,22 @@ def bench_inprocess(scenario_name, duration_s):
 
 
 # ---------------------------------------------------------------------------- 2. the graph
-def bench_graph(scenario_name, duration_s, pin=True):
-    """``pin`` False: the same with QUAD_CPU_PIN=off (no CPU pinning, graph.cpu_plan)."""
-    saved = os.environ.get("QUAD_CPU_PIN")
-    if not pin:
-        os.environ["QUAD_CPU_PIN"] = "off"
+def bench_graph(scenario_name, duration_s, pin=True, policy=None):
+    """``pin`` False: the same with QUAD_CPU_PIN=off (no CPU pinning, graph.cpu_plan);
+    ``policy``: QUAD_PIN_SCHED for the pinned graph (graph.pin_policy; default batch)."""
+    env = {"QUAD_CPU_PIN": None if pin else "off", "QUAD_PIN_SCHED": policy}
+    saved = {k: os.environ.get(k) for k in env}
+    for k, v in env.items():
+        if v is not None:
+            os.environ[k] = v
     try:
         return _bench_graph(scenario_name, duration_s)
     finally:
-        if saved is None:
-            os.environ.pop("QUAD_CPU_PIN", None)
-        else:
-            os.environ["QUAD_CPU_PIN"] = saved
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def _bench_graph(scenario_name, duration_s):
@@ -423,6 +428,8 @@ def main(argv=None):
     print()
     kinds = [("in-process (sim.run)", bench_inprocess, (args.scenario, dur), "inprocess"),
              ("graph, 4 processes", bench_graph, (args.scenario, dur), "graph"),
+             ("graph, pinned, SCHED_OTHER", bench_graph, (args.scenario, dur, True, "other"),
+              "graph_other"),
              ("graph, 4 processes, unpinned", bench_graph, (args.scenario, dur, False),
               "graph_unpinned"),
              ("graph composed, 1 process", bench_compose, (args.scenario, dur), "compose"),
@@ -453,6 +460,7 @@ def main(argv=None):
         print(f"{label:36s} {_med(rtf):9.2f}x {_rng(rtf):>11s} {wall:8.1f} "
               f"{1e6 * INNER_DT_S / _med(rtf):8.0f}")
     for fkey, key, label in (("pingpong", "graph", "graph / floor"),
+                             ("graph_other", "graph", "graph / graph at SCHED_OTHER"),
                              ("pingpong", "compose", "composed / floor"),
                              ("pingpong_unpinned", "graph_unpinned",
                               "unpinned graph / unpinned floor")):
@@ -462,7 +470,7 @@ def main(argv=None):
             print(f"{'ratio ' + label:36s} {g / f:9.2f}")
     print("(us/tick: wall time per 2 ms inner-loop tick, from the median)")
     print()
-    for gkey in ("graph", "graph_unpinned"):
+    for gkey in ("graph", "graph_other", "graph_unpinned"):
         if gkey not in results:
             continue
         rs = results[gkey]
