@@ -240,8 +240,9 @@ def claim_lock(directory: str, name: str) -> int | None:
 #: which the writer blocks right after publishing anyway, so nothing waits longer; what goes is
 #: the preemption in the middle of a callback (the reader's DDS thread, then its executor thread,
 #: then back to the writer to finish its callback): on the reference machine the sim's context
-#: switches per tick fell from ~18 to ~3, the 4-process graph ran 1.3-1.5x faster and the floor
-#: ping-pong ~1.3x (docs/performance.md, session 4). Unprivileged, unlike SCHED_FIFO.
+#: switches per tick fell from ~18 to ~3 and the 4-process graph ran 1.03-1.4x faster side by
+#: side (120 s; more when context switches are dear, which varies with the machine's state), the
+#: floor ping-pong ~1.3x (docs/performance.md, session 4). Unprivileged, unlike SCHED_FIFO.
 #: ``QUAD_PIN_SCHED=other`` keeps SCHED_OTHER (to measure the difference).
 PIN_POLICIES = {"batch": os.SCHED_BATCH, "other": os.SCHED_OTHER}
 
