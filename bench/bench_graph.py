@@ -417,9 +417,7 @@ def main(argv=None):
           + (", ".join(f"{n} {p}" for n, p in rt.items()) if any(rt.values())
              else "off (QUAD_RT_PRIORITY=0)")
           + "; the unpinned floor ping-pong runs with normal scheduling (faster there)")
-    plan = graph_mod.cpu_plan("lockstep")
-    if plan is not None:
-        plan.release()
+    plan = graph_mod.cpu_plan("lockstep", claim=False)
     print("CPU pinning (QUAD_CPU_PIN, graph.cpu_plan): " + (
         f"{', '.join(graph_mod.CPU_PIN_NODES)} on one CPU (e.g. {plan.critical}), the "
         f"trajectory node and the listener on the others; the floor ping-pong on one CPU too; "

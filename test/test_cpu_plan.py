@@ -46,6 +46,21 @@ def test_concurrent_graphs_claim_different_cpus_and_give_them_back(monkeypatch, 
         p.release()
 
 
+@many
+def test_a_plan_without_claim_takes_no_cpu(monkeypatch, tmp_path):
+    """Graph.will_pin asks this way: it used to claim a CPU and give it back, which a graph
+    starting at the same moment could see as taken."""
+    monkeypatch.setenv("QUAD_CPU_PIN", "auto")
+    monkeypatch.setattr(graph, "_CPU_LOCK_DIR", str(tmp_path))
+    probe = graph.cpu_plan("lockstep", claim=False)
+    assert probe is not None and probe.fd is None
+    real = graph.cpu_plan("lockstep")  # the last CPU is still free
+    assert real.critical == CPUS[-1] and real.fd is not None
+    real.release()
+    monkeypatch.setenv("QUAD_CPU_PIN", "off")
+    assert graph.cpu_plan("lockstep", claim=False) is None
+
+
 def test_pin_threads_and_restore(monkeypatch):
     before = os.sched_getaffinity(0), os.sched_getscheduler(0)
     saved = graph.pin_threads({CPUS[0]}, os.SCHED_BATCH)

@@ -175,7 +175,7 @@ class CpuPlan:
             self.fd = None
 
 
-def cpu_plan(mode: str | None = "lockstep") -> CpuPlan | None:
+def cpu_plan(mode: str | None = "lockstep", claim: bool = True) -> CpuPlan | None:
     """The CPUs of a lockstep graph, or None (realtime mode, one CPU, ``QUAD_CPU_PIN=off``).
 
     A lockstep tick is a chain (odom -> ADRC -> wrench_cmd, and on outer ticks through the ASMC):
@@ -189,7 +189,8 @@ def cpu_plan(mode: str | None = "lockstep") -> CpuPlan | None:
 
     ``QUAD_CPU_PIN``: ``auto`` (default) claims a CPU no other graph of this machine holds (an
     flock under ``$TMPDIR/quad_control-cpus``), the last one first, so two graphs on two CPUs
-    take one each; ``N``: CPU N; ``off``: no pinning.
+    take one each; ``N``: CPU N; ``off``: no pinning. ``claim`` False: whether there would be a
+    plan, without claiming a CPU (the plan's CPU is then only a guess).
     """
     text = os.environ.get("QUAD_CPU_PIN", "auto").strip().lower()
     if mode == "realtime" or text in ("off", "no", "false", "none"):
@@ -210,6 +211,8 @@ def cpu_plan(mode: str | None = "lockstep") -> CpuPlan | None:
                      "(or auto, off): no CPU pinning\n".encode())
             return None
         return CpuPlan(cpu, frozenset(allowed) - {cpu})
+    if not claim:
+        return CpuPlan(allowed[-1], frozenset(allowed[:-1]))
     for cpu in reversed(allowed):
         fd = claim_lock(_CPU_LOCK_DIR, f"{cpu}.lock")
         if fd is not None:
@@ -440,10 +443,7 @@ class Graph:
     def will_pin(self) -> bool:
         """Whether :meth:`start` will pin the graph (:func:`cpu_plan`); then nothing of it runs
         at real-time priority."""
-        plan = cpu_plan("lockstep") if self._pinnable() else None
-        if plan is not None:
-            plan.release()
-        return plan is not None
+        return self._pinnable() and cpu_plan("lockstep", claim=False) is not None
 
     def start(self):
         self.cpus = cpu_plan("lockstep") if self._pinnable() else None
