@@ -356,7 +356,10 @@ def _check_asmc_failsafe(g):
     _, msg, v = wait_diag(g, "asmc_position_node", lambda v: v["failsafe"] != "nominal")
     assert msg.startswith("failsafe ") and "reference silent: none stamped" in msg
     m_hat = float(v["mass_estimate_kg"])
-    t_now = g.monitor.clock_ns  # the failsafe was on before this sim time: it was reported
+    # The failsafe engaged at an outer tick at or before the sim time of the report; /clock
+    # (20 Hz of sim time) can still read the tick before it when the report came at once (the
+    # pacer runs sim time at wall speed then): the window starts two clock periods later.
+    t_now = g.monitor.clock_ns + 10**8
     skip = g.injected_stamps
 
     def after(name):  # the messages stamped in [t_now, t_now + 0.2 s]
@@ -367,8 +370,11 @@ def _check_asmc_failsafe(g):
     assert g.wait_until(lambda: len(after("thrust_setpoint")) >= 20
                         and len(after("attitude_setpoint")) >= 20, timeout_s=60)
     thr = [(0, m.vector.z) for m in after("thrust_setpoint")]
-    att = [m.quaternion for m in after("attitude_setpoint")]
-    assert all(abs(q.x) < 1e-12 and abs(q.y) < 1e-12 for q in att), "level setpoints"
+    msgs = after("attitude_setpoint")
+    att = [m.quaternion for m in msgs]
+    tilted = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m, q in zip(msgs, att)
+              if not (abs(q.x) < 1e-12 and abs(q.y) < 1e-12)]
+    assert not tilted, f"not level at t = {tilted[:5]} s (window from {t_now * 1e-9:.3f} s)"
     tol = 1e-5 * m_hat * 9.81  # m_hat comes from /diagnostics with 6 significant digits
     assert all(0.5 * m_hat * 9.81 - tol <= f <= 1.5 * m_hat * 9.81 + tol for _, f in thr), thr
     print(f"ASMC failsafe: m_hat {m_hat:.3f} kg, thrust setpoints "
