@@ -273,11 +273,12 @@ class QuadSimNode(Node):
         odom = self.w_odom.pack(
             t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12])
         self.pub_odom.publish(odom)
-        if t_ns % self.outer_ns == 0:
+        outer = t_ns % self.outer_ns == 0
+        if outer:
             self.pub_odom_outer.publish(odom)
         if self.pub_clock is not None and (t_ns % self.clock_ns == 0 or self.done):
             self.pub_clock.publish(clock_cdr(t_ns))
-        if t_ns % self.outer_ns == 0:
+        if outer:
             self._publish_telemetry(t_ns)
 
     def _publish_telemetry(self, t_ns):

@@ -275,17 +275,19 @@ def replay_nodes(src: BagSource, sc, asmc_p, adrc_p, domain_id=None, step_timeou
     for s in specs:
         s.remaps = {}  # the bag's odom drives both (no odom_outer here, as with a bridge)
     ns = src.namespace
-    odom = {}
-    for _, data in src.raw(src.topic(q.ODOM)):
-        odom.setdefault(peek_stamp_ns(data), data)
+
+    def by_stamp(rel):  # {stamp: CDR bytes} of a topic, the first message of each stamp
+        out = {}
+        for _, data in src.raw(src.topic(rel)):
+            out.setdefault(peek_stamp_ns(data), data)
+        return out
+
+    odom = by_stamp(q.ODOM)
     refs = sorted((peek_stamp_ns(d), d) for _, d in src.raw(src.topic(q.REFERENCE)))
     lead_ns = 200_000_000
     h_ns = int(round(1e9 / float(sc.rates.inner_hz)))
-    extra = {}  # vehicle stream -> {stamp: bytes}, published before the odometry they go with
-    for rel in vehicle_inputs(adrc_p, sc.feedforward_payload):
-        extra[rel] = {}
-        for _, data in src.raw(src.topic(rel)):
-            extra[rel].setdefault(peek_stamp_ns(data), data)
+    # vehicle stream -> {stamp: bytes}, published before the odometry they go with
+    extra = {rel: by_stamp(rel) for rel in vehicle_inputs(adrc_p, sc.feedforward_payload)}
     g = graph_mod.Graph(specs, namespace=ns, domain_id=domain_id)
     got = {k: [] for k in OUTPUTS}
     lock = threading.Lock()

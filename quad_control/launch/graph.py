@@ -300,13 +300,13 @@ def restore_pinned(saved: dict):
             pass
 
 
-def _child_setup(name, mode=None, cpus=None):
+def _child_setup(name, mode=None, cpus=None, policy=os.SCHED_OTHER):
     """preexec_fn of a node: PR_SET_PDEATHSIG; pinned: the CPUs of :func:`cpu_plan` and
-    :func:`pin_policy`; else real-time priority for the critical path (a node not in
-    :data:`RT_NODES` gets normal scheduling even though the launching thread may be real-time
-    by then, :meth:`Graph.start`)."""
+    ``policy`` (:func:`pin_policy`); else real-time priority for the critical path (a node not
+    in :data:`RT_NODES` gets normal scheduling even though the launching thread may be
+    real-time by then, :meth:`Graph.start`)."""
     prio = 0 if cpus else rt_priority(name, mode)
-    policy = pin_policy() if cpus else os.SCHED_OTHER
+    policy = policy if cpus else os.SCHED_OTHER
 
     def setup():
         _pdeathsig()
@@ -447,12 +447,13 @@ class Graph:
 
     def start(self):
         self.cpus = cpu_plan("lockstep") if self._pinnable() else None
+        policy = pin_policy() if self.cpus is not None else os.SCHED_OTHER
         if self.cpus is not None:
             # Pinned: the nodes alone on their CPU, not real-time (SCHED_FIFO gains nothing
             # there, measured, and one busy loop at SCHED_FIFO on a single CPU would starve the
             # rest: seen once, four empty node logs after 60 s) but SCHED_BATCH (pin_policy),
             # and so is the launcher, off that CPU.
-            self._pinned = pin_threads(self.cpus.others, pin_policy())
+            self._pinned = pin_threads(self.cpus.others, policy)
         else:
             # This process listens to the nodes (the launcher's monitor records every message):
             # at their priority, its threads (its DDS receive threads too) are not starved by
@@ -472,7 +473,8 @@ class Graph:
                                  stdin=subprocess.DEVNULL, start_new_session=True,
                                  preexec_fn=_child_setup(
                                      spec.name, spec.params.get("mode"),
-                                     self.cpus.cpus_for(spec.name) if self.cpus else None))
+                                     self.cpus.cpus_for(spec.name) if self.cpus else None,
+                                     policy))
             fh.close()
             self.procs.append(NodeProcess(spec, p, log))
         return self

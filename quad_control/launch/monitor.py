@@ -55,6 +55,7 @@ class Monitor(Node):
         #: launcher's heartbeat of each node (quad_control.launch.run, hang detection)
         self.heartbeats = {}
         self._subs = {}
+        self._input_only = {interface.resolve(namespace, n) for n in interface.INPUT_ONLY}
         self._gate = None
         for name, type_str, qos in topics:
             full = interface.resolve(namespace, name)
@@ -77,9 +78,11 @@ class Monitor(Node):
         return set(self._subs)
 
     def unmatched(self, optional=(interface.DIAGNOSTICS,)):
-        """Topics whose subscription has no matched publisher yet."""
+        """Topics whose subscription has no matched publisher yet (not counting ``optional`` and
+        interface.INPUT_ONLY, which no node of the graph publishes)."""
         return [t for t, s in self._subs.items()
-                if s.get_publisher_count() == 0 and t not in optional]
+                if s.get_publisher_count() == 0 and t not in optional
+                and t not in self._input_only]
 
     def open_gate(self):
         """Subscribe to the gate topic (/clock) last: the simulator starts only once it counts

@@ -175,8 +175,7 @@ class Runner:
         # The listener must hear every publisher before the simulator starts (volatile topics:
         # what is published before a match is lost to that reader).
         optional = (interface.DIAGNOSTICS,) + ((interface.CLOCK,) if self.mode != "lockstep"
-                                                else ()) + self.vehicle_optional + tuple(
-            interface.resolve(self.namespace, n) for n in interface.INPUT_ONLY)
+                                                else ()) + self.vehicle_optional
         ok = self.wait_until(lambda: not self.monitor.unmatched(optional), self.start_timeout_s)
         if not ok:
             missing = ", ".join(self.monitor.unmatched(optional))  # before the listener goes
