@@ -26,14 +26,14 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
-            "quad-sitl = quad_control.cli:main",
+            "quad-sitl = quad_sitl.cli:main",
             "quad_sim_node = quad_sim_node.node:main",
             "mujoco_sim_node = quad_sim_node.mujoco_node:main",
             "trajectory_node = quad_control.nodes.trajectory_node:main",
             "asmc_position_node = quad_control.nodes.asmc_position_node:main",
             "adrc_attitude_node = quad_control.nodes.adrc_attitude_node:main",
         ],
-        # vehicles for `quad-sitl run --vehicle NAME` (quad_control/launch/vehicles.py); a bridge
+        # vehicles for `quad-sitl run --vehicle NAME` (quad_sitl/launch/vehicles.py); a bridge
         # package registers its own in this group
         "quad_control.vehicles": [
             "sim = quad_sim_node.node:main",

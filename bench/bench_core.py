@@ -3,7 +3,7 @@
 Measured in one run on this machine and printed as plain-text tables:
 
 1. the real-time factor of the paper scenario (120 s, 1 kHz RK4 physics, 500 Hz ADRC, 100 Hz
-   ASMC) on the float path — what ``python -m quad_control sim paper`` and the nodes run;
+   ASMC) on the float path — what ``python -m quad_sitl sim paper`` and the nodes run;
 2. the batched numpy path (``sim.run(..., batch=N)``, what ``quad_control sweep`` runs) for
    N = 1, 16, 256 vehicles, as simulated seconds per wall second (N x duration / wall);
 3. a cProfile of the float run: the top functions by own time (tottime), and the same time
@@ -37,7 +37,7 @@ if str(ROOT) not in sys.path:
 
 import numpy as np  # noqa: E402
 
-from quad_control import scenario, sim  # noqa: E402
+from quad_sitl import scenario, sim  # noqa: E402
 
 # Component of each profiled function, by the file it lives in (first match wins).
 COMPONENTS = (
@@ -48,8 +48,8 @@ COMPONENTS = (
     ("quad_control/core/adrc.py", "ADRC (ESO, TD, PD)"),
     ("quad_control/core/asmc.py", "ASMC"),
     ("quad_control/core/trajectory.py", "trajectory"),
-    ("quad_control/core/ops.py", "ops (scalar math shims, ops_for)"),
-    ("quad_control/sim.py", "sim loop"),
+    ("quad_common/ops.py", "ops (scalar math shims, ops_for)"),
+    ("quad_sitl/sim.py", "sim loop"),
     ("dataclasses.py", "dataclasses.replace / __init__"),
 )
 

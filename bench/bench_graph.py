@@ -2,18 +2,18 @@
 
 Measured in one run on this machine and printed as a plain-text table:
 
-1. the scenario in-process (``quad_control.sim.run``, no ROS): the ceiling of the Python core;
+1. the scenario in-process (``quad_sitl.sim.run``, no ROS): the ceiling of the Python core;
 2. the same scenario through the four-process lockstep graph
-   (``quad_control.launch.run.Runner``, what ``quad-sitl run`` and ``test/test_graph.py`` run),
+   (``quad_sitl.launch.run.Runner``, what ``quad-sitl run`` and ``test/test_graph.py`` run),
    with the CPU seconds and context switches of every process read from ``/proc/<pid>/`` at the
    first /clock and just before the processes are stopped;
 3. the same four node classes composed in one process on one executor
-   (``quad_control.launch.compose.run_composed``);
+   (``quad_sitl.launch.compose.run_composed``);
 4. the floor that DDS sets: a bare ping-pong between two processes with the graph's message types
    (nav_msgs/Odometry one way, geometry_msgs/WrenchStamped back), the same executor
-   (quad_control.ros.runtime), the same QoS (``interface.CONTROL_QOS``), the same environment
+   (quad_common.ros.runtime), the same QoS (``interface.CONTROL_QOS``), the same environment
    (``graph.child_env``: synchronous publication) and scheduling (``graph.rt_priority``), and
-   the same raw-CDR path as the nodes (quad_control.ros.convert). Each round trip counts as 2 ms
+   the same raw-CDR path as the nodes (quad_common.ros.convert). Each round trip counts as 2 ms
    of simulated time (one 500 Hz inner-loop tick);
 5. the same ping-pong with rclpy message objects both ways (what the nodes did before), to show
    what the conversions cost.
@@ -116,7 +116,7 @@ def load_note(short=False) -> str:
 
 # ---------------------------------------------------------------------------- 1. in-process
 def bench_inprocess(scenario_name, duration_s):
-    from quad_control import scenario, sim
+    from quad_sitl import scenario, sim
 
     sc = scenario.load(scenario_name)
     c0 = time.process_time()
@@ -145,8 +145,8 @@ def bench_graph(scenario_name, duration_s, pin=True, policy=None):
 
 
 def _bench_graph(scenario_name, duration_s):
-    from quad_control.launch.run import Runner
-    from quad_control.testing import private_domain_id
+    from quad_sitl.launch.run import Runner
+    from quad_sitl.testing import private_domain_id
 
     runner = Runner(scenario_name, duration_s=duration_s, domain_id=private_domain_id())
     graph = runner.graph
@@ -203,14 +203,14 @@ def _rows(res, sc):
 
 # ---------------------------------------------------------------------------- 3. composed
 def bench_compose(scenario_name, duration_s):
-    from quad_control.launch.compose import run_composed
-    from quad_control.testing import private_domain_id
+    from quad_sitl.launch.compose import run_composed
+    from quad_sitl.testing import private_domain_id
 
     c0 = time.process_time()
     res = run_composed(scenario_name, duration_s=duration_s, domain_id=private_domain_id())
     if res.exit_code != 0:
         raise RuntimeError(f"composed run failed: {res.reason}")
-    from quad_control import scenario
+    from quad_sitl import scenario
 
     return {"rtf": res.real_time_factor, "wall_s": res.wall_s, "sim_s": res.sim_s,
             "cpu": {"composed process": time.process_time() - c0},
@@ -221,7 +221,7 @@ def bench_compose(scenario_name, duration_s):
 def _pingpong_child(role, rounds, objects, realtime):
     """One side of the ping-pong, in its own process (argv: --role ping|pong).
 
-    ``objects`` False: raw subscriptions and CDR bytes (quad_control.ros.convert), as the nodes
+    ``objects`` False: raw subscriptions and CDR bytes (quad_common.ros.convert), as the nodes
     do; True: rclpy message objects both ways (what the nodes did before; for comparison).
     ``realtime``: the SCHED_FIFO priority the launcher gives the sim and the ADRC.
     """
@@ -232,10 +232,10 @@ def _pingpong_child(role, rounds, objects, realtime):
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
 
-    from quad_control.launch import graph
-    from quad_control.ros import convert as cv
-    from quad_control.ros import interface as q
-    from quad_control.ros.runtime import make_executor, spin
+    from quad_common.ros import convert as cv
+    from quad_common.ros import interface as q
+    from quad_common.ros.runtime import make_executor, spin
+    from quad_sitl.launch import graph
 
     if realtime:  # the scheduling the launcher gives the node this side plays
         graph.set_realtime(graph.rt_priority("quad_sim_node" if role == "ping"
@@ -327,8 +327,8 @@ def _pingpong_child(role, rounds, objects, realtime):
 def bench_pingpong(rounds, objects=False, realtime=False, timeout_s=600.0, pin=True):
     """``pin``: both sides on the one CPU the graph's critical path gets (graph.cpu_plan), as
     the sim and the ADRC are; False: wherever the kernel puts them."""
-    from quad_control.launch.graph import child_env, cpu_plan, pin_policy, set_pinned_policy
-    from quad_control.testing import private_domain_id
+    from quad_sitl.launch.graph import child_env, cpu_plan, pin_policy, set_pinned_policy
+    from quad_sitl.testing import private_domain_id
 
     env = child_env(private_domain_id())
     plan = cpu_plan("lockstep") if pin else None
@@ -400,7 +400,7 @@ def main(argv=None):
     rounds = int(round(dur / INNER_DT_S))
     skip = set(filter(None, args.skip.split(",")))
 
-    from quad_control.launch import graph as graph_mod
+    from quad_sitl.launch import graph as graph_mod
 
     env = graph_mod.child_env(0)
     rt = {n: graph_mod.rt_priority(n) for n in graph_mod.RT_NODES}

@@ -55,8 +55,11 @@ if str(ROOT) not in sys.path:
 
 import numpy as np  # noqa: E402
 
-from quad_control import scenario, sim  # noqa: E402
-from quad_control.core import metrics  # noqa: E402
+from quad_sitl import (  # noqa: E402
+    metrics,  # noqa: E402
+    scenario,
+    sim,
+)
 
 W_DIST = 0.1  # rad/s, the paper's force disturbance sin(0.1 t) (1 N per axis)
 W_HELIX = 0.2  # rad/s, the helix X = 2 sin(0.2 t), Y = 2 cos(0.2 t)

@@ -28,7 +28,7 @@ MOTOR_TAUS_S = (0.010, 0.025, 0.040, 0.060)
 
 
 def _overrides(factor, value):
-    from quad_control import scenario
+    from quad_sitl import scenario
 
     base = scenario.load("realistic").sensors
     if factor == "noise":
@@ -43,8 +43,7 @@ def _overrides(factor, value):
 
 def run_one(job):
     factor, value, duration = job
-    from quad_control import scenario, sim
-    from quad_control.core import metrics
+    from quad_sitl import metrics, scenario, sim
 
     sc = scenario.load("realistic", _overrides(factor, value))
     tr = sim.run(sc, duration_s=duration)

@@ -11,7 +11,7 @@
   * Writers heartbeat every 50 ms instead of Fast DDS's default 3 s: on the reliable topics that
     remain (telemetry, diagnostics, payload events) a lost packet is repaired after the next
     heartbeat, so a loss delays them by tens of milliseconds, not seconds. The control streams
-    are best effort in realtime mode (quad_control/ros/interface.py) and never wait for a repair.
+    are best effort in realtime mode (quad_common/ros/interface.py) and never wait for a repair.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>

@@ -9,7 +9,7 @@ is a drop-in for the parameter file and the launcher.
 
 from __future__ import annotations
 
-from quad_control.ros.runtime import main_for
+from quad_common.ros.runtime import main_for
 from quad_sim_node.core.mujoco_plant import MujocoPlant
 from quad_sim_node.node import QuadSimNode
 

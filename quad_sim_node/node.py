@@ -13,7 +13,7 @@ takes ``wrench_cmd``. Two modes (docs/interfaces.md, "Time"):
   the timer skipped is integrated at the next one (the wrench held), so odometry stamped t is the
   state at t.
 
-``wrench_cmd`` is validated (quad_control.core.validate: finite, thrust in range, torques bounded,
+``wrench_cmd`` is validated (quad_common.validate: finite, thrust in range, torques bounded,
 frame ``base_link``, stamps not going backwards); a bad one is rejected, counted and reported and
 the last good command kept. ``payload/command`` (std_msgs/Float64, kg: + pick up, - release)
 changes the payload at the next physics step unless the total mass would be <= 0, below the empty
@@ -32,11 +32,9 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
 
-from quad_control import scenario as scenario_mod
-from quad_control.core.frames import quaternion_from_euler, world_to_body
-from quad_control.core.validate import check_wrench, payload_change_error
-from quad_control.ros import diagnostics, interface
-from quad_control.ros.convert import (
+from quad_common.frames import quaternion_from_euler, world_to_body
+from quad_common.ros import diagnostics, interface
+from quad_common.ros.convert import (
     OdometryWriter,
     StampedWriter,
     clock_cdr,
@@ -45,11 +43,13 @@ from quad_control.ros.convert import (
     read_frame_ids,
     read_wrench,
 )
-from quad_control.ros.guard import InputGuard
-from quad_control.ros.loss import StreamLoss
-from quad_control.ros.params import declare_simple
-from quad_control.ros.runtime import NodeExit, main_for, publish_if_heard
-from quad_sim_node.core import plant
+from quad_common.ros.guard import InputGuard
+from quad_common.ros.loss import StreamLoss
+from quad_common.ros.params import declare_simple
+from quad_common.ros.runtime import NodeExit, main_for, publish_if_heard
+from quad_common.timegrid import snap_period_ns
+from quad_common.validate import check_wrench, payload_change_error
+from quad_sim_node.core import plant, world
 from quad_sim_node.core.sensors import SensorModel
 
 
@@ -86,17 +86,16 @@ class QuadSimNode(Node):
             self, "applied_every_tick", False,
             doc="publish wrench_applied at every odometry tick (for an ESO fed the applied "
                 "torque), not only on outer ticks")
-        sc = scenario_mod.load(path)
+        sc = world.load(path)
         self.sc = sc
         self.veh = sc.vehicle
         r = sc.rates
-        self.h_ns = 1_000_000_000 // r.physics_hz
-        self.h_s = 1.0 / r.physics_hz
-        self.div_in = r.physics_hz // r.inner_hz
-        self.inner_ns = self.h_ns * self.div_in
-        self.outer_ns = 1_000_000_000 // r.outer_hz
-        self.clock_ns = max(self.inner_ns, int(round(1e9 / clock_hz)) // self.inner_ns
-                            * self.inner_ns)
+        self.h_ns = r.physics_ns
+        self.h_s = r.physics_s
+        self.div_in = r.inner_div
+        self.inner_ns = r.inner_ns
+        self.outer_ns = r.outer_ns
+        self.clock_ns = snap_period_ns(clock_hz, self.inner_ns)
         self.duration_ns = int(round((dur or sc.duration_s) * 1e9))
         self.events = [(int(round(e.t_s * r.physics_hz)), e) for e in sc.events]
         self.ev_i = 0
@@ -117,7 +116,7 @@ class QuadSimNode(Node):
         self.rejected = 0
         self.saturated_steps = 0
         self.t0_wall = time.monotonic()
-        # realtime: the stamp grid, and the wrench_cmd answers missed (quad_control.ros.loss)
+        # realtime: the stamp grid, and the wrench_cmd answers missed (quad_common.ros.loss)
         self.rt_t0_ns = None
         self.rt_tick = None
         self.skipped_ticks = 0
@@ -150,7 +149,7 @@ class QuadSimNode(Node):
         self.pub_event = self.create_publisher(String, q.PAYLOAD_EVENT, q.EVENT_QOS)
         self.diag = diagnostics.Diagnostics(self, collect=self._diagnostics)
         # --- subscriptions
-        # raw: messages in and out are CDR bytes (quad_control.ros.convert, "CDR fast path")
+        # raw: messages in and out are CDR bytes (quad_common.ros.convert, "CDR fast path")
         self.create_subscription(WrenchStamped, q.WRENCH_CMD, self.on_wrench, cq,
                                  raw=True)
         # reliable, volatile: any reliable publisher (``ros2 topic pub`` too) matches
@@ -409,7 +408,7 @@ class QuadSimNode(Node):
                 for k in range(last + 1, n):  # no odometry for these: no answer is missing
                     self.wrench_loss.excuse(self.rt_t0_ns + k * self.inner_ns)
         self.rt_tick = n
-        if self.rt_prev_now is not None and self.rt_ticks >= 500:  # after the first second
+        if self.rt_prev_now is not None and self.rt_ticks >= self.sc.rates.inner_hz:  # after 1 s
             self.max_tick_gap_s = max(self.max_tick_gap_s, (now_ns - self.rt_prev_now) * 1e-9)
         self.rt_prev_now = now_ns
         self.rt_ticks += 1
@@ -432,7 +431,7 @@ class QuadSimNode(Node):
                 self._advance()
             self.slipped_ticks += max(0, n - self.MAX_CATCH_UP_TICKS)
         self._publish_tick(stamp)
-        if self.rt_ticks % 500 == 0:
+        if self.rt_ticks % self.sc.rates.inner_hz == 0:  # once a second
             self.diag.set(diagnostics.OK, "running" if self.started else "waiting for wrench_cmd",
                           sim_time_s=self.k * self.h_s, rejected_wrench=self.rejected,
                           saturated_ticks=self.saturated_steps, skipped_ticks=self.skipped_ticks,

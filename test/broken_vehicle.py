@@ -14,9 +14,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from quad_control.ros import interface  # noqa: E402
-from quad_control.ros.convert import OdometryWriter  # noqa: E402
-from quad_control.ros.runtime import main_for  # noqa: E402
+from quad_common.ros import interface  # noqa: E402
+from quad_common.ros.convert import OdometryWriter  # noqa: E402
+from quad_common.ros.runtime import main_for  # noqa: E402
 from quad_sim_node.core import plant  # noqa: E402
 from quad_sim_node.node import QuadSimNode  # noqa: E402
 

@@ -1,4 +1,4 @@
-"""Tests of quad_control.bag: rosbag2 (Jazzy) MCAP bags written and read without rosbag2.
+"""Tests of quad_sitl.bag: rosbag2 (Jazzy) MCAP bags written and read without rosbag2.
 
 Bags are written from real ROS 2 messages serialized by rclpy and read back by three
 independent readers: ``rosbags`` (rosbag2 folder reader), ``mcap`` + ``mcap_ros2`` (the MCAP
@@ -37,7 +37,7 @@ from trajectory_msgs.msg import (  # noqa: E402
     MultiDOFJointTrajectoryPoint,
 )
 
-from quad_control.bag import (  # noqa: E402
+from quad_sitl.bag import (  # noqa: E402
     BagError,
     BagReader,
     BagTruncatedWarning,
@@ -862,7 +862,7 @@ import os, signal, sys
 sys.path.insert(0, {repo!r})
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64
-from quad_control.bag import BagWriter
+from quad_sitl.bag import BagWriter
 bag = BagWriter({path!r}, flush_interval_s={interval!r}, chunk_size=1 << 20,
                 compression={compression!r})
 bag.create_topic("/thrust", "std_msgs/msg/Float64")

@@ -3,7 +3,7 @@
 The recording tests run the node graph for a few seconds (marked ``graph``); the others use the
 committed reference bag (bags/reference/paper-35s, bags/README.md) or small bags written here.
 The writer itself is tested against independent readers in test_bag.py; here the recorded bags are
-also read with the MCAP reference reader (``mcap``), independently of quad_control.bag.
+also read with the MCAP reference reader (``mcap``), independently of quad_sitl.bag.
 """
 
 from __future__ import annotations
@@ -25,10 +25,10 @@ import yaml
 pytest.importorskip("rclpy")
 pytest.importorskip("mcap")
 
-from quad_control import cli  # noqa: E402
-from quad_control.bag import BagReader, BagWriter  # noqa: E402
-from quad_control.testing import child_pids as _children  # noqa: E402
-from quad_control.testing import private_domain_id  # noqa: E402
+from quad_sitl import cli  # noqa: E402
+from quad_sitl.bag import BagReader, BagWriter  # noqa: E402
+from quad_sitl.testing import child_pids as _children  # noqa: E402
+from quad_sitl.testing import private_domain_id  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 REF = REPO / "bags" / "reference" / "paper-35s"
@@ -44,7 +44,7 @@ def _env(**extra):
 
 
 def _sitl(*args, env=None, timeout=240):
-    return subprocess.run([sys.executable, "-m", "quad_control", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "quad_sitl", *map(str, args)],
                           capture_output=True, text=True, timeout=timeout, cwd=REPO,
                           env=env or _env())
 
@@ -114,7 +114,7 @@ def _end_children(pids, timeout_s=15.0):
 
 @pytest.fixture(scope="module")
 def ref_source():
-    from quad_control.bagtools import BagSource
+    from quad_sitl.bagtools import BagSource
 
     return BagSource(REF)
 
@@ -129,10 +129,10 @@ def test_recorder_log_times_and_counted_drops(tmp_path):
     from rclpy.serialization import serialize_message
     from std_msgs.msg import Float64
 
-    from quad_control.bag import BagError
-    from quad_control.bagtools import report
-    from quad_control.bagtools.record import Recorder, select_topics
-    from quad_control.bagtools.source import BagSource
+    from quad_sitl.bag import BagError
+    from quad_sitl.bagtools import report
+    from quad_sitl.bagtools.record import Recorder, select_topics
+    from quad_sitl.bagtools.source import BagSource
 
     topics = select_topics("/quad", ["odom", "mass_estimate", "/diagnostics"])
     assert [t[0] for t in topics] == ["/quad/odom", "/quad/mass_estimate", "/diagnostics"]
@@ -171,8 +171,8 @@ def test_a_realtime_recording_offers_the_realtime_qos(tmp_path):
     reliable."""
     from rclpy.qos import ReliabilityPolicy
 
-    from quad_control.bag.qos import qos_to_rclpy
-    from quad_control.bagtools.record import Recorder, select_topics
+    from quad_sitl.bag.qos import qos_to_rclpy
+    from quad_sitl.bagtools.record import Recorder, select_topics
 
     for mode, odom_rel, depth in (("realtime", ReliabilityPolicy.BEST_EFFORT, 1),
                                   ("lockstep", ReliabilityPolicy.RELIABLE, 5000)):
@@ -213,7 +213,7 @@ def test_lockstep_run_records_exactly_what_was_published(tmp_path):
     assert _metadata_counts(bag) == {**expected, "/diagnostics": diag}
     reader = BagReader(bag)
     assert not reader.truncated and reader.metadata["custom_data"]["quad_sitl.dropped"] == "{}"
-    from quad_control.bagtools import BagSource
+    from quad_sitl.bagtools import BagSource
 
     periods = {"/clock": 50_000_000, "/quad/odom": 2_000_000, "/quad/wrench_cmd": 2_000_000}
     for name, count, uniq, period, gaps, dups in BagSource(bag).completeness():
@@ -228,7 +228,7 @@ def test_lockstep_run_records_exactly_what_was_published(tmp_path):
 @pytest.mark.graph
 def test_sigint_finalises_the_bag(tmp_path):
     bag = tmp_path / "interrupted"
-    p = subprocess.Popen([sys.executable, "-m", "quad_control", "run", "paper", "--duration",
+    p = subprocess.Popen([sys.executable, "-m", "quad_sitl", "run", "paper", "--duration",
                           "120", "--record", str(bag), "--no-report", "--quiet"], cwd=REPO,
                          env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -256,7 +256,7 @@ def test_sigkill_of_the_recorder_leaves_a_bag_reported_as_truncated(tmp_path):
     killed process leaves no shared-memory files behind.)"""
     bag = tmp_path / "killed"
     env = _env(FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
-    p = subprocess.Popen([sys.executable, "-m", "quad_control", "run", "paper", "--duration",
+    p = subprocess.Popen([sys.executable, "-m", "quad_sitl", "run", "paper", "--duration",
                           "120", "--record", str(bag), "--no-report", "--quiet"], cwd=REPO,
                          env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     kids = []
@@ -284,7 +284,7 @@ def test_sigkill_of_the_recorder_leaves_a_bag_reported_as_truncated(tmp_path):
 def test_a_crashing_node_does_not_corrupt_the_bag(tmp_path):
     bag = tmp_path / "crash"
     env = _env(FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
-    p = subprocess.Popen([sys.executable, "-m", "quad_control", "run", "paper", "--duration",
+    p = subprocess.Popen([sys.executable, "-m", "quad_sitl", "run", "paper", "--duration",
                           "120", "--record", str(bag), "--no-report", "--quiet"], cwd=REPO,
                          env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -320,8 +320,8 @@ def test_play_clock_drives_a_sim_time_subscriber_at_the_recorded_rate():
     from std_msgs.msg import String
     from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-    from quad_control.ros import interface
-    from quad_control.ros.runtime import make_executor, spin
+    from quad_common.ros import interface
+    from quad_common.ros.runtime import make_executor, spin
 
     env = _env()
     ctx = rclpy.context.Context()
@@ -347,7 +347,7 @@ def test_play_clock_drives_a_sim_time_subscriber_at_the_recorded_rate():
     th.start()
     qos = None
     try:
-        p = subprocess.Popen([sys.executable, "-m", "quad_control", "play", str(REF), "--clock",
+        p = subprocess.Popen([sys.executable, "-m", "quad_sitl", "play", str(REF), "--clock",
                               "100", "--rate", "2", "--start-offset", "29", "--delay", "0.5",
                               "--wait-for-subscribers", "60",
                               "--topics", "/quad/reference", "/quad/payload/event", "--quiet"],
@@ -384,7 +384,7 @@ def test_replay_check_reproduces_the_reference_bag(capsys):
 
 
 def test_replay_check_with_a_changed_gain_fails_with_a_readable_diff(ref_source):
-    from quad_control.bagtools import replay
+    from quad_sitl.bagtools import replay
 
     sc = ref_source.scenario()
     asmc_p, adrc_p = replay.apply_overrides(sc.asmc, sc.adrc, ["adrc.omega_c_rad_s[0]=19"])
@@ -415,8 +415,8 @@ def test_replay_check_of_a_realistic_recording(tmp_path, capsys):
     replay feeds them from the bag, in-process and through the node processes (it used to
     ignore them, and --nodes then waited 10 s for every step). A bag without them is refused
     with a message naming the topic."""
-    from quad_control import scenario as scenario_mod
-    from quad_control.bagtools import BagSource
+    from quad_sitl import scenario as scenario_mod
+    from quad_sitl.bagtools import BagSource
 
     sc = scenario_mod.load("realistic")
     assert sc.adrc.use_applied_torque and sc.feedforward_payload  # what this test is about
@@ -483,8 +483,8 @@ def test_report_of_a_bag_written_by_another_tool(tmp_path, ref_source):
     run's duration is not known here) reports the same results."""
     rosbag2 = pytest.importorskip("rosbags.rosbag2")
     typesys = pytest.importorskip("rosbags.typesys")
-    from quad_control.bagtools import report
-    from quad_control.ros.convert import peek_stamp_ns
+    from quad_common.ros.convert import peek_stamp_ns
+    from quad_sitl.bagtools import report
 
     store = typesys.get_typestore(typesys.Stores.ROS2_JAZZY)
     path = tmp_path / "foreign"

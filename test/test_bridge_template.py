@@ -4,8 +4,8 @@ import math
 
 import numpy as np
 
-from quad_control.core.frames import body_to_world, quaternion_from_euler
-from quad_control.nodes import bridge_template as bt
+from quad_common.frames import body_to_world, quaternion_from_euler
+from quad_sim_node import bridge_template as bt
 
 
 def _mat(q):

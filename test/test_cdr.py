@@ -1,4 +1,4 @@
-"""The CDR fast path of quad_control.ros.convert against rclpy's own (de)serialization."""
+"""The CDR fast path of quad_common.ros.convert against rclpy's own (de)serialization."""
 
 import random
 
@@ -23,8 +23,8 @@ from trajectory_msgs.msg import (  # noqa: E402
     MultiDOFJointTrajectoryPoint,
 )
 
-from quad_control.core.frames import quaternion_from_euler  # noqa: E402
-from quad_control.ros import convert as cv  # noqa: E402
+from quad_common.frames import quaternion_from_euler  # noqa: E402
+from quad_common.ros import convert as cv  # noqa: E402
 
 ser, deser = rclpy_ser.serialize_message, rclpy_ser.deserialize_message
 FRAMES = ["", "w", "map", "world", "base_link", "quad/base_link_long"]

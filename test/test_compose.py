@@ -1,16 +1,16 @@
-"""The four nodes composed in one process (quad_control.launch.compose) fly like the graph."""
+"""The four nodes composed in one process (quad_sitl.launch.compose) fly like the graph."""
 
 import numpy as np
 import pytest
 
-from quad_control import scenario, sim
-from quad_control.testing import private_domain_id
+from quad_sitl import scenario, sim
+from quad_sitl.testing import private_domain_id
 
 pytestmark = pytest.mark.graph
 
 
 def test_composed_run_matches_the_in_process_run():
-    from quad_control.launch.compose import run_composed
+    from quad_sitl.launch.compose import run_composed
 
     res = run_composed("paper", duration_s=12.0, domain_id=private_domain_id())
     assert res.exit_code == 0, res.reason
@@ -33,14 +33,14 @@ def test_run_compose_from_the_cli_writes_the_same_json_keys(tmp_path):
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(private_domain_id()))
     out = tmp_path / "c.json"
-    r = subprocess.run([sys.executable, "-m", "quad_control.cli", "run", "paper", "--compose",
+    r = subprocess.run([sys.executable, "-m", "quad_sitl.cli", "run", "paper", "--compose",
                         "--duration", "3", "--quiet", "--json", str(out)],
                        capture_output=True, text=True, timeout=300, env=env)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "composed graph max" in r.stdout
     assert set(json.loads(out.read_text())) == {"scenario", "steady_state", "mass_events",
                                                  "peaks", "real_time_factor"}
-    r = subprocess.run([sys.executable, "-m", "quad_control.cli", "run", "paper", "--compose",
+    r = subprocess.run([sys.executable, "-m", "quad_sitl.cli", "run", "paper", "--compose",
                         "--mode", "realtime"], capture_output=True, text=True, timeout=60,
                        env=env)
     assert r.returncode == 2 and "--compose runs lockstep only" in r.stderr

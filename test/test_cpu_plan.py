@@ -1,10 +1,10 @@
-"""quad_control.launch.graph.cpu_plan: which CPUs a lockstep graph's processes get (no ROS)."""
+"""quad_sitl.launch.graph.cpu_plan: which CPUs a lockstep graph's processes get (no ROS)."""
 
 import os
 
 import pytest
 
-from quad_control.launch import graph
+from quad_sitl.launch import graph
 
 CPUS = sorted(os.sched_getaffinity(0))
 many = pytest.mark.skipif(len(CPUS) < 2, reason="needs 2 CPUs or more")

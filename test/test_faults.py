@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quad_control.ros import interface
-from quad_control.testing import child_pids as _children
-from quad_control.testing import launched_graph, private_domain_id
+from quad_common.ros import interface
+from quad_sitl.testing import child_pids as _children
+from quad_sitl.testing import launched_graph, private_domain_id
 
 pytestmark = pytest.mark.graph
 
@@ -92,7 +92,7 @@ def recent(g, name, n=3000):
     """The last ``n`` messages of a topic (relative name), decoded: [(recv_ns, msg)]."""
     from rclpy.serialization import deserialize_message
 
-    from quad_control.bag.reader import get_message_class
+    from quad_sitl.bag.reader import get_message_class
 
     full = g.topic(name)
     cls = get_message_class(g.monitor.types[full])
@@ -103,7 +103,7 @@ def recent(g, name, n=3000):
 def graph(tmp_path_factory):
     """The paper scenario without its payload events (the tests make their own), long enough
     never to end on its own: the last test ends it."""
-    from quad_control import scenario
+    from quad_sitl import scenario
 
     sc = tmp_path_factory.mktemp("faults") / "paper_no_events.yaml"
     sc.write_text(f"base: {scenario.resolve('paper')}\npayload: {{initial_kg: 3.0, events: []}}\n")
@@ -407,8 +407,8 @@ def test_a_hung_node_is_named_and_the_launcher_exits_non_zero(graph):
 def test_sigkilled_node_stops_the_graph_and_the_bag_keeps_everything_before(tmp_path):
     import argparse
 
-    from quad_control.bagtools import BagSource
-    from quad_control.launch import run as run_mod
+    from quad_sitl.bagtools import BagSource
+    from quad_sitl.launch import run as run_mod
 
     bag = tmp_path / "killed-node"
     runner = run_mod.Runner("paper", duration_s=60.0, domain_id=private_domain_id())
@@ -430,7 +430,7 @@ def test_sigkilled_node_stops_the_graph_and_the_bag_keeps_everything_before(tmp_
         in res.reason
     assert res.exit_codes["trajectory_node"] == -9
     assert all(c is not None for c in res.exit_codes.values())
-    from quad_control.bag.reader import BagReader
+    from quad_sitl.bag.reader import BagReader
 
     assert not BagReader(bag).truncated
     src = BagSource(bag)
@@ -449,7 +449,7 @@ def test_sigterm_to_the_launcher_stops_everything_with_exit_0(tmp_path):
     bag = tmp_path / "terminated"
     env = dict(os.environ, ROS_DOMAIN_ID=str(private_domain_id()),
                PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    p = subprocess.Popen([sys.executable, "-m", "quad_control", "run", "paper", "--duration",
+    p = subprocess.Popen([sys.executable, "-m", "quad_sitl", "run", "paper", "--duration",
                           "60", "--record", str(bag), "--no-report", "--quiet",
                           "--domain-id", env["ROS_DOMAIN_ID"]], cwd=REPO, env=env,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -477,7 +477,7 @@ def test_sigterm_to_the_launcher_stops_everything_with_exit_0(tmp_path):
     assert took < 15.0  # the issue's figure is 2 s; generous here (a loaded CI machine)
     assert len(kids) == 4 and not [k for k in kids if Path(f"/proc/{k}").exists()
                                    and _state(k) != "Z"]
-    from quad_control.bag.reader import BagReader
+    from quad_sitl.bag.reader import BagReader
 
     reader = BagReader(bag)
     assert not reader.truncated

@@ -11,10 +11,9 @@ import threading
 import numpy as np
 import pytest
 
-from quad_control import scenario, sim
-from quad_control.core import metrics
-from quad_control.ros import interface
-from quad_control.testing import launched_graph, private_domain_id, run_scenario
+from quad_common.ros import interface
+from quad_sitl import metrics, scenario, sim
+from quad_sitl.testing import launched_graph, private_domain_id, run_scenario
 
 pytestmark = pytest.mark.graph
 
@@ -70,7 +69,7 @@ def test_rates_are_as_configured_in_sim_time(paper_graph, name, rate_hz):
 
 
 def test_odom_outer_is_odom_at_the_outer_ticks(paper_graph):
-    from quad_control.ros.convert import peek_stamp_ns
+    from quad_common.ros.convert import peek_stamp_ns
 
     msgs = paper_graph.monitor.msgs
     odom = {peek_stamp_ns(b): bytes(b) for _, b in msgs["/quad/odom"]}

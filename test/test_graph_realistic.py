@@ -12,9 +12,8 @@ bit for bit.
 import numpy as np
 import pytest
 
-from quad_control import scenario, sim
-from quad_control.core import metrics
-from quad_control.testing import run_scenario
+from quad_sitl import metrics, scenario, sim
+from quad_sitl.testing import run_scenario
 
 pytestmark = pytest.mark.graph
 

@@ -6,14 +6,14 @@ import math
 import numpy as np
 import pytest
 
-from quad_control import scenario
-from quad_control import vehicle_check as vc
-from quad_control.core.frames import quaternion_from_euler, world_to_body
-from quad_control.core.params import ParamError
-from quad_control.launch import vehicles
+from quad_common.frames import quaternion_from_euler, world_to_body
+from quad_common.params import ParamError
 from quad_sim_node.core import plant
 from quad_sim_node.core.disturbances import Disturbances, Term
 from quad_sim_node.core.mujoco_plant import MujocoPlant, principal_inertia
+from quad_sitl import scenario
+from quad_sitl import vehicle_check as vc
+from quad_sitl.launch import vehicles
 
 mujoco = pytest.importorskip("mujoco")
 

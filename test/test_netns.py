@@ -1,7 +1,7 @@
 """Realtime mode across two hosts: the vehicle on one, the controllers on the other, a lossy link.
 
 ``test_two_hosts_realtime`` (marked ``graph``; needs root) makes two network namespaces joined by
-a veth pair (quad_control.launch.twohost), runs ``quad-sitl run --mode realtime --nodes vehicle``
+a veth pair (quad_sitl.launch.twohost), runs ``quad-sitl run --mode realtime --nodes vehicle``
 in one and ``--nodes controllers`` in the other (each with its own listener), and flies the first
 15 s of the paper scenario twice: without loss, and with 2 % random packet loss each way (an
 iptables ``statistic`` rule on each side's INPUT; netem is not in this kernel). Discovery crosses
@@ -42,9 +42,9 @@ import json
 
 import pytest
 
-from quad_control.launch import graph, realtime_stats, twohost
-from quad_control.ros import interface
-from quad_control.ros.loss import StreamLoss
+from quad_common.ros import interface
+from quad_common.ros.loss import StreamLoss
+from quad_sitl.launch import graph, realtime_stats, twohost
 
 DURATION_S = 15.0
 LOSS = 0.02
@@ -57,7 +57,7 @@ def test_two_hosts_realtime(loss, tmp_path):
     why = twohost.unavailable()
     if why:
         pytest.skip(f"two network namespaces cannot be made here: {why}")
-    from quad_control.testing import private_domain_id
+    from quad_sitl.testing import private_domain_id
 
     with twohost.TwoHosts(loss=loss) as hosts:
         r = twohost.fly_split(hosts, private_domain_id(), duration_s=DURATION_S,
@@ -171,7 +171,7 @@ def test_fastdds_profile_is_udp_only(tmp_path):
 
 
 def test_run_nodes_bad_value_exits_2(capsys):
-    from quad_control import cli
+    from quad_sitl import cli
 
     assert cli.main(["run", "paper", "--mode", "realtime", "--nodes", "adrc_attitude_node,nope",
                      "--duration", "1"]) == 2

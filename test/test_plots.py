@@ -1,8 +1,8 @@
-"""The overview figure (quad_control.plots): what a user opens after ``quad-sitl sim --plot``."""
+"""The overview figure (quad_sitl.plots): what a user opens after ``quad-sitl sim --plot``."""
 
 import pytest
 
-from quad_control import plots, scenario, sim
+from quad_sitl import plots, scenario, sim
 
 
 @pytest.fixture(scope="module")

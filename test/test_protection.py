@@ -5,9 +5,9 @@ import math
 
 import pytest
 
-from quad_control import scenario, sim
 from quad_control.core import adrc, asmc
 from quad_control.core.trajectory import Reference
+from quad_sitl import scenario, sim
 
 REF = Reference((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
 

@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from quad_control import scenario
-from quad_control.core.params import ParamError
+from quad_common.params import ParamError
 from quad_sim_node.core import plant, vehicle
 from quad_sim_node.core.disturbances import Disturbances, Wind, WindParams
 from quad_sim_node.core.sensors import SensorModel, SensorParams
+from quad_sitl import scenario
 
 NO_DIST = Disturbances()
 

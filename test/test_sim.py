@@ -9,8 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quad_control import scenario, sim
-from quad_control.core import metrics
+from quad_sitl import metrics, scenario, sim
 
 ROOT = Path(__file__).resolve().parents[1]
 CORE_DIRS = [ROOT / "quad_control" / "core", ROOT / "quad_sim_node" / "core"]
@@ -92,7 +91,7 @@ def test_printed_gains_miss_the_paper_table_in_x_and_y():
 
 def test_cli_sim_writes_json_trace_and_plot(tmp_path):
     js, csv, png = tmp_path / "r.json", tmp_path / "t.csv", tmp_path / "p.png"
-    r = subprocess.run([sys.executable, "-m", "quad_control", "sim", "paper", "--duration", "20",
+    r = subprocess.run([sys.executable, "-m", "quad_sitl", "sim", "paper", "--duration", "20",
                         "--quiet", "--json", str(js), "--trace", str(csv), "--plot", str(png)],
                        capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert r.returncode == 0, r.stderr
@@ -112,7 +111,7 @@ def test_cli_sim_writes_json_trace_and_plot(tmp_path):
 
 
 def test_sweep_ranks_a_grid_over_a_scenario_with_payload_events():
-    from quad_control import sweep
+    from quad_sitl import sweep
 
     sc = scenario.load("paper", overrides={
         "payload": {"events": [{"t_s": 3.0, "delta_kg": -1.0}]},

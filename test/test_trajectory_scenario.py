@@ -7,9 +7,9 @@ import sys
 import numpy as np
 import pytest
 
-from quad_control import scenario
-from quad_control.core import metrics, trajectory
-from quad_control.core.params import ParamError
+from quad_common.params import ParamError
+from quad_control.core import trajectory
+from quad_sitl import metrics, scenario
 
 TRAJS = [
     trajectory.Helix(),
@@ -88,13 +88,13 @@ def test_bad_scenario_values_raise_the_documented_error(override, match):
 def test_cli_bad_scenario_is_one_line_and_exit_2(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("base: %s\nasmc: {k: [1, 2, -3]}\n" % scenario.resolve("paper"))
-    r = subprocess.run([sys.executable, "-m", "quad_control", "sim", str(bad), "--quiet"],
+    r = subprocess.run([sys.executable, "-m", "quad_sitl", "sim", str(bad), "--quiet"],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2
     assert r.stderr.strip().splitlines() == [
         "quad-sitl: error: asmc.k[2]: -3 is out of range [0.0, 1000.0] 1/s"]
     bad.write_text("asmc: [unclosed\n")
-    r = subprocess.run([sys.executable, "-m", "quad_control", "sim", str(bad), "--quiet"],
+    r = subprocess.run([sys.executable, "-m", "quad_sitl", "sim", str(bad), "--quiet"],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "not valid YAML" in r.stderr and len(r.stderr.splitlines()) == 1
 

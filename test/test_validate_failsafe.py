@@ -4,8 +4,8 @@ import math
 
 import pytest
 
+from quad_common import validate as v
 from quad_control.core import failsafe as fs
-from quad_control.core import validate as v
 
 P = v.ValidationParams()
 GOOD_ODOM = ((1.0, -2.0, 3.0), (1.0, 0.0, 0.0, 0.0), (0.1, 0.2, 0.3), (0.01, 0.02, 0.03))
@@ -155,9 +155,9 @@ def test_validation_and_failsafe_limits_are_validated_ros_parameters(name, value
     import rclpy
     from rclpy.parameter import Parameter
 
-    from quad_control.core.params import ParamError
+    from quad_common.params import ParamError
     from quad_control.nodes.adrc_attitude_node import AdrcAttitudeNode
-    from quad_control.testing import private_domain_id
+    from quad_sitl.testing import private_domain_id
 
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, domain_id=private_domain_id())

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from quad_control.testing import check_vehicle, private_domain_id, vehicle_check  # noqa: F401
+from quad_sitl.testing import check_vehicle, private_domain_id, vehicle_check  # noqa: F401
 
 pytestmark = pytest.mark.graph
 
@@ -69,17 +69,17 @@ def test_thrust_sign_flip_fails_the_response_items():
 def test_cli_exit_codes_and_report():
     """quad-sitl vehicle + quad-sitl check-vehicle as a user runs them: exit 0 and PASS lines;
     against an empty domain: exit 1 with a FAIL naming odometry."""
-    from quad_control import vehicle_check as vc
+    from quad_sitl import vehicle_check as vc
 
     domain = private_domain_id()
     g = vc.vehicle_alone_graph("sim", "check", domain_id=domain)
     with g:
-        out = subprocess.run([sys.executable, "-m", "quad_control.cli", "check-vehicle",
+        out = subprocess.run([sys.executable, "-m", "quad_sitl.cli", "check-vehicle",
                               "--domain-id", str(domain)], capture_output=True, text=True,
                              timeout=180)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "check-vehicle: PASS" in out.stdout and "FAIL" not in out.stdout
-    empty = subprocess.run([sys.executable, "-m", "quad_control.cli", "check-vehicle",
+    empty = subprocess.run([sys.executable, "-m", "quad_sitl.cli", "check-vehicle",
                             "--domain-id", str(private_domain_id()), "--timeout", "3"],
                            capture_output=True, text=True, timeout=60)
     assert empty.returncode == 1
@@ -95,8 +95,8 @@ def test_paper_scenario_on_the_mujoco_vehicle():
     6.5e-5 m in position over the 120 s (bound 2 mm)."""
     import numpy as np
 
-    from quad_control import scenario, sim
-    from quad_control.testing import run_scenario
+    from quad_sitl import scenario, sim
+    from quad_sitl.testing import run_scenario
 
     res = run_scenario("paper", vehicle="mujoco")
     assert res.exit_code == 0, res.reason

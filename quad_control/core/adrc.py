@@ -48,8 +48,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from quad_control.core.ops import ops_for, wrap_angle
-from quad_control.core.params import spec
+from quad_common.ops import ops_for, wrap_angle
+from quad_common.params import spec
 
 Vec3 = tuple[float, float, float]
 

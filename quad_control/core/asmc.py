@@ -47,8 +47,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from quad_control.core.ops import ops_for
-from quad_control.core.params import spec
+from quad_common.ops import ops_for
+from quad_common.params import spec
 
 Vec3 = tuple[float, float, float]
 

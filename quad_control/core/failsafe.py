@@ -25,7 +25,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-from quad_control.core.params import spec
+from quad_common.params import spec
 
 NOMINAL, HOLD, DESCEND = "nominal", "hold", "descend"
 STATES = (NOMINAL, HOLD, DESCEND)

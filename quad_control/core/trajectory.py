@@ -11,19 +11,12 @@ first: Z leaves the ground at t = 0, X and Y follow from ``lateral_start_s`` (5 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
-Vec3 = tuple[float, float, float]
-
-
-@dataclass(frozen=True)
-class Reference:
-    pos_m: Vec3
-    vel_m_s: Vec3
-    acc_m_s2: Vec3
-    yaw_rad: float = 0.0
-    yaw_rate_rad_s: float = 0.0
+from quad_common.params import ParamError
+from quad_common.reference import Reference, Vec3
 
 
 def quintic(p0, v0, a0, p1, v1, a1, duration_s):
@@ -191,3 +184,36 @@ class FigureEight(_Joined):
 
 
 TRAJECTORIES = {"helix": Helix, "hover": Hover, "waypoints": Waypoints, "figure_eight": FigureEight}
+
+
+def from_spec(data, where: str = "trajectory") -> Trajectory:
+    """The trajectory of a scenario's ``trajectory`` section (``{type: helix, ...fields}``);
+    ParamError naming a bad key or value."""
+    if data is None:
+        data = {"type": "helix"}
+    if not isinstance(data, dict) or "type" not in data:
+        raise ParamError(f"{where}.type: missing (one of {sorted(TRAJECTORIES)})")
+    kind = data["type"]
+    if kind not in TRAJECTORIES:
+        raise ParamError(f"{where}.type: {kind!r} is not one of {sorted(TRAJECTORIES)}")
+    rest = {k: v for k, v in data.items() if k != "type"}
+    cls = TRAJECTORIES[kind]
+    if cls is Waypoints and "points" in rest:
+        pts = []
+        for i, p in enumerate(rest.pop("points")):
+            ev = p if isinstance(p, dict) else {}
+            unknown = set(ev) - {"t_s", "position_m", "yaw_rad"}
+            if unknown or "t_s" not in ev or "position_m" not in ev:
+                raise ParamError(f"{where}.points[{i}]: needs t_s, position_m (and yaw_rad)")
+            pts.append((float(ev["t_s"]), tuple(float(x) for x in ev["position_m"]),
+                        float(ev.get("yaw_rad", 0.0))))
+        rest["points"] = tuple(sorted(pts))
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for k, v in rest.items():
+        if k not in fields:
+            raise ParamError(f"{where}.{k}: unknown key (allowed: type, {', '.join(fields)})")
+        if isinstance(v, list) and k != "points":
+            rest[k] = tuple(float(x) for x in v)
+        elif isinstance(v, bool) or (k != "points" and not isinstance(v, (int, float, tuple))):
+            raise ParamError(f"{where}.{k}: {v!r} is not a number")
+    return cls(**rest)

@@ -10,7 +10,7 @@ lockstep: the answer to odometry stamped t uses the setpoint stamped at the late
 <= t (t minus t mod 1/setpoint_rate_hz); if it is not in yet, the step waits for it.
 realtime: every odometry message is answered at once with the latest setpoint.
 
-Every message is validated first (quad_control.core.validate; ``validation.*`` parameters): a bad
+Every message is validated first (quad_common.validate; ``validation.*`` parameters): a bad
 one is rejected, counted and reported, and the last good state kept. Failsafe
 (quad_control.core.failsafe; ``failsafe.*`` parameters), once armed by a first nominal step:
 in lockstep, a step whose setpoint has not come within ``failsafe.lockstep_wait_s`` of wall time
@@ -36,15 +36,9 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from quad_control.core import adrc, failsafe
-from quad_control.core.frames import body_to_world
-from quad_control.core.validate import (
-    check_mass,
-    check_quaternion,
-    check_thrust,
-)
-from quad_control.ros import diagnostics, interface
-from quad_control.ros.convert import (
+from quad_common.frames import body_to_world
+from quad_common.ros import diagnostics, interface
+from quad_common.ros.convert import (
     StampedWriter,
     all_finite,
     quaternion_euler_wxyz,
@@ -55,10 +49,17 @@ from quad_control.ros.convert import (
     read_vector3,
     read_wrench,
 )
-from quad_control.ros.guard import InputGuard, RealTimePacer, steady_timer, wall_s
-from quad_control.ros.loss import StreamLoss
-from quad_control.ros.params import declare_dataclass, declare_simple, validating_callback
-from quad_control.ros.runtime import main_for, publish_if_heard
+from quad_common.ros.guard import InputGuard, RealTimePacer, steady_timer, wall_s
+from quad_common.ros.loss import StreamLoss
+from quad_common.ros.params import declare_dataclass, declare_simple, validating_callback
+from quad_common.ros.runtime import main_for, publish_if_heard
+from quad_common.timegrid import period_ns
+from quad_common.validate import (
+    check_mass,
+    check_quaternion,
+    check_thrust,
+)
+from quad_control.core import adrc, failsafe
 
 
 class AdrcAttitudeNode(Node):
@@ -74,11 +75,13 @@ class AdrcAttitudeNode(Node):
                               "inner-loop rate = odometry rate")
         sp_rate = declare_simple(self, "setpoint_rate_hz", 100.0, 0.1, 100000.0, "Hz",
                                  "rate of the ASMC setpoints")
+        self.gravity_m_s2 = declare_simple(self, "gravity_m_s2", 9.81, 0.0, 30.0, "m/s^2",
+                                           "g, for the failsafe's hover thrust")
         self.dt_s = 1.0 / rate
-        self.period_ns = int(round(1e9 / rate))
-        self.sp_period_ns = int(round(1e9 / sp_rate))
+        self.period_ns = period_ns(rate, "rate_hz")
+        self.sp_period_ns = period_ns(sp_rate, "setpoint_rate_hz")
         self.ctl = adrc.Adrc(self.params, self.dt_s)
-        self.guard = InputGuard(self, failsafe=True)
+        self.guard = InputGuard(self, failsafe=failsafe.FailsafeParams)
         self.fs = failsafe.FailsafeState()
         self.fs_steps = 0
         self.wait_since = None  # wall time the pending step began to wait for its setpoint
@@ -94,7 +97,7 @@ class AdrcAttitudeNode(Node):
         self.pub_eso = self.create_publisher(Vector3Stamped, q.ESO_DISTURBANCE, q.TELEMETRY_QOS)
         self.pub_rate = self.create_publisher(Vector3Stamped, q.RATE_SETPOINT, q.TELEMETRY_QOS)
         self.diag = diagnostics.Diagnostics(self, collect=self._diagnostics)
-        # raw: messages in and out are CDR bytes (quad_control.ros.convert, "CDR fast path")
+        # raw: messages in and out are CDR bytes (quad_common.ros.convert, "CDR fast path")
         self.create_subscription(Odometry, q.ODOM, self.on_odom, cq, raw=True)
         self.create_subscription(Float64, q.MASS_ESTIMATE, self.on_mass, q.TELEMETRY_QOS,
                                  raw=True)
@@ -125,7 +128,7 @@ class AdrcAttitudeNode(Node):
             self.create_timer(self.sp_period_ns * 1e-9, self.on_odom_watchdog)
         self.diag.set(diagnostics.OK, "waiting for odom and setpoints")
         # odometry messages missed (stamp gaps) and the age of the last, on /diagnostics
-        self.odom_loss = StreamLoss("odom", int(round(1e9 / rate)))
+        self.odom_loss = StreamLoss("odom", self.period_ns)
         # the setpoints come from the same host: their largest arrival gap is this node's (or
         # the ASMC's) own stall, which tells a scheduling stall from a network one
         self.sp_arrivals = StreamLoss("setpoint", self.sp_period_ns, warmup=100)
@@ -300,7 +303,8 @@ class AdrcAttitudeNode(Node):
         self.fs = failsafe.update(prev, now * 1e-9, False, "odometry stale", fp)
         if self.fs.mode != prev.mode:
             self._log_transition(prev, now)
-        _, _, _, thrust = failsafe.command(self.fs, self._failsafe_mass(), 0.0, None, fp)
+        _, _, _, thrust = failsafe.command(self.fs, self._failsafe_mass(), 0.0, None, fp,
+                                           self.gravity_m_s2)
         self.fs_steps += 1
         self.last_wrench = self.w_wrench.pack(now, 0.0, 0.0, float(thrust), 0.0, 0.0, 0.0)
         self.pub_wrench.publish(self.last_wrench)
@@ -309,7 +313,7 @@ class AdrcAttitudeNode(Node):
         if self.m_hat_kg is not None:
             return self.m_hat_kg
         thrust = self.latest_sp[2] if self.latest_sp is not None else 0.0
-        return max(thrust / 9.81, 1e-3)
+        return max(thrust / self.gravity_m_s2, 1e-3)
 
     def _log_transition(self, prev, t_ns):
         log = self.get_logger()
@@ -332,7 +336,7 @@ class AdrcAttitudeNode(Node):
             vz = float(body_to_world(eta_last, lin)[2])
             yaw = sp[1][2] if sp is not None else 0.0
             roll, pitch, yaw, thrust = failsafe.command(self.fs, self._failsafe_mass(), yaw, vz,
-                                                        self.guard.failsafe)
+                                                        self.guard.failsafe, self.gravity_m_s2)
             self.fs_steps += 1
             sp = (t_ns, (roll, pitch, yaw), thrust)
         self._step(t_ns, eta, sp)

@@ -10,7 +10,7 @@ lockstep: computes when the odometry stamped at an outer tick (a multiple of 1/r
 reference stamped at that same time are both in; a re-sent odometry gets the same answer again.
 realtime: a timer at ``rate_hz`` computes from the latest odometry and reference.
 
-Every message is validated first (quad_control.core.validate; ``validation.*`` parameters): a bad
+Every message is validated first (quad_common.validate; ``validation.*`` parameters): a bad
 one is rejected, counted and reported, and the last good state kept. Failsafe
 (quad_control.core.failsafe; ``failsafe.*`` parameters): in lockstep, once armed, a step whose
 reference has not come within ``failsafe.lockstep_wait_s`` of wall time goes on without it; in
@@ -36,11 +36,9 @@ from rclpy.node import Node
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from quad_control.core import asmc, failsafe
-from quad_control.core.frames import quaternion_from_euler
-from quad_control.core.validate import check_reference
-from quad_control.ros import diagnostics, interface
-from quad_control.ros.convert import (
+from quad_common.frames import quaternion_from_euler
+from quad_common.ros import diagnostics, interface
+from quad_common.ros.convert import (
     StampedWriter,
     all_finite,
     float64_cdr,
@@ -50,9 +48,12 @@ from quad_control.ros.convert import (
     read_odometry,
     read_reference,
 )
-from quad_control.ros.guard import InputGuard, RealTimePacer, steady_timer, wall_s
-from quad_control.ros.params import declare_dataclass, declare_simple, validating_callback
-from quad_control.ros.runtime import main_for, publish_if_heard
+from quad_common.ros.guard import InputGuard, RealTimePacer, steady_timer, wall_s
+from quad_common.ros.params import declare_dataclass, declare_simple, validating_callback
+from quad_common.ros.runtime import main_for, publish_if_heard
+from quad_common.timegrid import period_ns
+from quad_common.validate import check_reference
+from quad_control.core import asmc, failsafe
 
 
 class AsmcPositionNode(Node):
@@ -68,10 +69,10 @@ class AsmcPositionNode(Node):
         self.feedforward = declare_simple(self, "feedforward_payload", False,
                                           doc="step m_hat by the mass change reported on "
                                               "payload/inertia (a known payload event)")
-        self.period_ns = int(round(1e9 / rate))
+        self.period_ns = period_ns(rate, "rate_hz")
         self.dt_s = self.period_ns * 1e-9
         self.state = asmc.initial_state(self.params)
-        self.guard = InputGuard(self, failsafe=True)
+        self.guard = InputGuard(self, failsafe=failsafe.FailsafeParams)
         self.fs = failsafe.FailsafeState()
         self.fs_steps = 0
         self.wait_since = None  # wall time the pending step began to wait for its reference
@@ -92,7 +93,7 @@ class AsmcPositionNode(Node):
                                                q.TELEMETRY_QOS)
         self.pub_err = self.create_publisher(Vector3Stamped, q.TRACKING_ERROR, q.TELEMETRY_QOS)
         self.diag = diagnostics.Diagnostics(self, collect=self._diagnostics)
-        # raw: messages in and out are CDR bytes (quad_control.ros.convert, "CDR fast path");
+        # raw: messages in and out are CDR bytes (quad_common.ros.convert, "CDR fast path");
         # the odometry stamp is peeked first, and only outer-tick odometry is decoded
         self.create_subscription(Odometry, q.ODOM, self.on_odom_raw, cq, raw=True)
         self.create_subscription(MultiDOFJointTrajectory, q.REFERENCE, self.on_reference,

@@ -19,14 +19,16 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from quad_control import scenario as scenario_mod
-from quad_control.core.frames import quaternion_from_euler
-from quad_control.core.validate import check_stamp
-from quad_control.ros import diagnostics, interface
-from quad_control.ros.convert import ReferenceWriter, read_clock
-from quad_control.ros.guard import InputGuard
-from quad_control.ros.params import declare_simple
-from quad_control.ros.runtime import main_for
+from quad_common import scenario_file
+from quad_common.frames import quaternion_from_euler
+from quad_common.ros import diagnostics, interface
+from quad_common.ros.convert import ReferenceWriter, read_clock
+from quad_common.ros.guard import InputGuard
+from quad_common.ros.params import declare_simple
+from quad_common.ros.runtime import main_for
+from quad_common.timegrid import period_ns
+from quad_common.validate import check_stamp
+from quad_control.core.trajectory import from_spec
 
 
 class TrajectoryNode(Node):
@@ -38,11 +40,12 @@ class TrajectoryNode(Node):
         path = declare_simple(self, "scenario", "paper", doc="scenario whose trajectory to fly")
         self.mode = declare_simple(self, "mode", "lockstep", doc="time mode",
                                    choices=("lockstep", "realtime"))
-        sc = scenario_mod.load(path)
-        rate = declare_simple(self, "rate_hz", float(sc.rates.outer_hz), 0.1, 10000.0, "Hz",
+        data, _ = scenario_file.load_mapping(path)
+        rates = scenario_file.rates(data)
+        rate = declare_simple(self, "rate_hz", float(rates.outer_hz), 0.1, 10000.0, "Hz",
                               "reference rate (= the ASMC rate)")
-        self.traj = sc.trajectory
-        self.period_ns = int(round(1e9 / rate))
+        self.traj = from_spec(data.get("trajectory"))
+        self.period_ns = period_ns(rate, "rate_hz")
         lead = declare_simple(self, "lead_s", 0.2, 0.0, 60.0, "s",
                               "lockstep: publish references this far ahead of /clock")
         self.lead_ns = int(round(lead * 1e9))
@@ -52,7 +55,7 @@ class TrajectoryNode(Node):
         self.t_start_ns = None  # realtime: the trajectory's t = 0
         self.pub = self.create_publisher(MultiDOFJointTrajectory, interface.REFERENCE,
                                          interface.control_qos(self.mode))
-        # published as CDR bytes (quad_control.ros.convert, "CDR fast path")
+        # published as CDR bytes (quad_common.ros.convert, "CDR fast path")
         self.writer = ReferenceWriter(interface.WORLD_FRAME, interface.BODY_FRAME)
         self.guard = InputGuard(self)
         self.rate = diagnostics.RateMeter()

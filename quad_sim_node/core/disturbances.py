@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from quad_control.core.params import spec
+from quad_common.params import spec
 
 Vec3 = tuple[float, float, float]
 

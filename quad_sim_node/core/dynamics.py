@@ -25,7 +25,7 @@ offsets small against the arm length.)
 
 from __future__ import annotations
 
-from quad_control.core.ops import SCALAR, ops_for
+from quad_common.ops import SCALAR, ops_for
 
 
 def rotation_matrix(eta, xp=SCALAR):

@@ -39,7 +39,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from quad_control.core.frames import euler_from_quaternion, quaternion_from_euler
+from quad_common.frames import euler_from_quaternion, quaternion_from_euler
 from quad_sim_node.core import dynamics, plant
 from quad_sim_node.core.disturbances import Disturbances
 from quad_sim_node.core.vehicle import VehicleParams, rotor_speed_net

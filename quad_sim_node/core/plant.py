@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from quad_control.core.ops import ops_for
+from quad_common.ops import ops_for
 from quad_sim_node.core import dynamics
 from quad_sim_node.core.disturbances import Disturbances
 from quad_sim_node.core.vehicle import VehicleParams, allocate, mix, rotor_speed_net, unmix

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quad_control.core.params import spec
+from quad_common.params import spec
 
 Vec3 = tuple[float, float, float]
 

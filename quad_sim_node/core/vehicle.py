@@ -20,8 +20,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from quad_control.core.ops import ops_for
-from quad_control.core.params import spec
+from quad_common.ops import ops_for
+from quad_common.params import spec
 
 ACTUATOR_MODELS = ("ideal", "rotors")
 

@@ -1,0 +1,114 @@
+"""The Jazzy node main() skeleton shared by every node of the stack.
+
+``rclpy.init()`` (returns None on Jazzy), build the node, spin it on the EventsExecutor from
+rclpy.experimental (about 2x faster than SingleThreadedExecutor here; the latter is the fallback),
+leave on Ctrl-C / SIGTERM / external shutdown, destroy the node, ``try_shutdown``. A bad parameter
+(:class:`ParamError`) prints one line naming it and exits 2; a node that must stop (a lockstep step
+timeout, say) raises :class:`NodeExit` with its exit code.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+from quad_common.params import ParamError
+
+
+class NodeExit(Exception):
+    """Raised inside a callback to end the node with ``code`` after logging ``message``."""
+
+    def __init__(self, code: int, message: str):
+        super().__init__(message)
+        self.code = code
+
+
+def publish_if_heard(pub, data):
+    """Publish ``data`` (a message or CDR bytes) on a *volatile telemetry* topic only if a
+    subscriber is matched. For a volatile writer that is the same thing (a reader that matches
+    later never gets what was published before), and the matched-reader count costs ~1 us where
+    a publication costs 12-40 us on the lockstep critical path (docs/performance.md)."""
+    if pub.get_subscription_count():
+        pub.publish(data)
+
+
+def make_executor(context=None):
+    """The EventsExecutor (default), or SingleThreadedExecutor with QUAD_EXECUTOR=single.
+
+    Measured here: a process-to-process Odometry/Wrench round trip takes ~440 us with the
+    EventsExecutor and ~960 us with the SingleThreadedExecutor. The EventsExecutor's ``spin()``
+    hangs in these wheels (timers never fire); :func:`spin` therefore loops on ``spin_once``.
+    """
+    if os.environ.get("QUAD_EXECUTOR", "events") == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+
+            return EventsExecutor(context=context)
+        except Exception:  # noqa: BLE001 - older rclpy: use the standard one
+            pass
+    return SingleThreadedExecutor(context=context)
+
+
+def spin(executor, context, stop=None):
+    """Spin until the context shuts down (or ``stop()`` is true), via ``spin_once``."""
+    while context.ok() and not (stop is not None and stop()):
+        try:
+            executor.spin_once(timeout_sec=0.1)
+        except RuntimeError:
+            # the EventsExecutor of these wheels can raise "Unable to convert call argument
+            # '0' to Python object" for a timer event that races the context's shutdown
+            # (seen once on SIGINT, with steady-clock timers): a stop, not a failure
+            deadline = time.monotonic() + 0.5  # the shutdown may still be on its way
+            while context.ok() and time.monotonic() < deadline:
+                time.sleep(0.01)
+            if context.ok():
+                raise
+            break
+
+
+def run(node_cls, args=None, name=None) -> int:
+    """Build and spin one node; return the process exit code."""
+    os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    rclpy.init(args=args)
+    label = name or getattr(node_cls, "NODE_NAME", node_cls.__name__)
+    try:
+        node = node_cls()
+    except ParamError as exc:
+        print(f"{label}: error: parameter {exc}", file=sys.stderr, flush=True)
+        rclpy.try_shutdown()
+        return 2
+    code = 0
+    executor = make_executor()
+    executor.add_node(node)
+    try:
+        spin(executor, node.context)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except NodeExit as exc:
+        print(f"{label}: {exc}", file=sys.stderr, flush=True)
+        code = exc.code
+    finally:
+        try:
+            node.on_shutdown()
+        except AttributeError:
+            pass
+        try:
+            executor.shutdown()
+        except Exception:  # noqa: BLE001
+            pass
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def main_for(node_cls):
+    """A console-script entry point for ``node_cls``."""
+
+    def main(args=None):
+        sys.exit(run(node_cls, args))
+
+    return main

@@ -1,5 +1,0 @@
-import sys
-
-from quad_control.cli import main
-
-sys.exit(main())

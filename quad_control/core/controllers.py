@@ -1,0 +1,118 @@
+"""The controller seam: position and attitude controllers as plug-ins, registered by name.
+
+A **position controller** turns the reference (quad_common.reference.Reference: position,
+velocity, acceleration, yaw; world ENU) and the measured position and velocity (world, m and m/s)
+into a collective thrust and a desired attitude for the attitude loop. An **attitude
+controller** turns that desired attitude and the measured attitude (Euler angles, rad) and body
+rates (FLU, rad/s) into body torques (N m). Each is a ROS-free core module with a frozen
+``Params`` dataclass (fields declared with ``quad_common.params.spec``), an explicit state and a
+pure step, on floats or on (N,) arrays alike (quad_common.ops); this module only adapts them to
+one shape each, so that the tick protocol (quad_control.core.loops), the nodes, the in-process
+runner and replay are written once for every controller.
+
+Adding a controller = a core module + one entry in :data:`POSITION` or :data:`ATTITUDE`; the
+nodes, the launcher and the scenario's ``controller:`` section pick it up by name.
+
+Position law (:class:`PositionLaw`)::
+
+    state = law.initial_state(params)
+    out, state = law.step(state, ref, pos_w_m, vel_w_m_s, dt_s, params)
+    # out.thrust_n (T_d, N), out.roll_rad / pitch_rad / yaw_rad (phi_d, theta_d, psi_d),
+    # out.saturated; law.telemetry(out, state_used) -> the vectors its node publishes
+
+Attitude law (:class:`AttitudeLaw`)::
+
+    ctl = law.make(params, dt_s)              # gains derived once for the loop period
+    state = ctl.initial_state(eta_rad, omega_b_rad_s)
+    out, state = ctl.step(state, eta_d_rad, eta_rad, omega_b_rad_s, applied_tau_nm)
+    # out.tau_nm (N m, body), out.saturated; applied_tau_nm: the mean torque the vehicle
+    # applied over the last period (None: the controller's own last command)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from quad_control.core import adrc, asmc
+
+
+@dataclass(frozen=True)
+class PositionLaw:
+    """A position controller behind the seam (module docstring)."""
+
+    name: str
+    params_cls: type
+    initial_state: Callable  #: (params) -> state
+    step: Callable  #: (state, ref, pos_w_m, vel_w_m_s, dt_s, params) -> (out, state)
+    mass_estimate_kg: Callable  #: (state) -> the mass the law assumes (kg), for telemetry
+    #: (state, delta_kg, params) -> state: a known payload change fed forward; None: not taken
+    feedforward_mass_change: Callable | None = None
+    #: (out, state_used) -> (sliding surface, force-disturbance estimate, tracking error): the
+    #: vectors of its telemetry topics (zeros where the law has no such quantity)
+    telemetry: Callable | None = None
+    doc: str = ""
+
+
+@dataclass(frozen=True)
+class AttitudeLaw:
+    """An attitude controller behind the seam (module docstring)."""
+
+    name: str
+    params_cls: type
+    make: Callable  #: (params, dt_s) -> a stepper with initial_state(eta, omega) and step(...)
+    #: (params) -> whether the law's estimator wants the applied torque (``wrench_applied``)
+    uses_applied_torque: Callable = lambda params: False
+    doc: str = ""
+
+
+def _asmc_telemetry(out, used):
+    return out.s, used.delta_hat_n, out.error_m
+
+
+class _AdrcStepper:
+    """asmc/adrc adapter: the ADRC reads the Euler angles only (its ESO estimates the rates)."""
+
+    def __init__(self, params, dt_s):
+        self.core = adrc.Adrc(params, dt_s)
+        self.params = params
+
+    def initial_state(self, eta_rad, omega_b_rad_s=None):
+        return adrc.initial_state(eta_rad)
+
+    def step(self, state, eta_d_rad, eta_rad, omega_b_rad_s=None, applied_tau_nm=None):
+        return self.core.step(state, eta_d_rad, eta_rad, applied_tau_nm)
+
+
+POSITION: dict[str, PositionLaw] = {
+    "asmc": PositionLaw(
+        "asmc", asmc.AsmcParams, asmc.initial_state, asmc.step,
+        mass_estimate_kg=lambda st: st.mass_hat_kg,
+        feedforward_mass_change=asmc.feedforward_mass_change, telemetry=_asmc_telemetry,
+        doc="adaptive sliding-mode control with online mass estimate (the paper's outer loop)"),
+}
+
+ATTITUDE: dict[str, AttitudeLaw] = {
+    "adrc": AttitudeLaw(
+        "adrc", adrc.AdrcParams, _AdrcStepper,
+        uses_applied_torque=lambda p: bool(p.use_applied_torque),
+        doc="ESO + tracking differentiator + PD per Euler axis (the paper's inner loop)"),
+}
+
+
+def position_law(name: str) -> PositionLaw:
+    """The registered position controller ``name``; ValueError naming the choices."""
+    try:
+        return POSITION[name]
+    except KeyError:
+        raise ValueError(f"position controller {name!r} is not one of {sorted(POSITION)}") \
+            from None
+
+
+def attitude_law(name: str) -> AttitudeLaw:
+    """The registered attitude controller ``name``; ValueError naming the choices."""
+    try:
+        return ATTITUDE[name]
+    except KeyError:
+        raise ValueError(f"attitude controller {name!r} is not one of {sorted(ATTITUDE)}") \
+            from None

@@ -1,0 +1,563 @@
+"""``quad-sitl run``: the paper scenario (or any) through the four-process graph.
+
+Starts the graph (quad_sitl.launch.graph), listens to every topic (quad_sitl.launch.monitor),
+shows progress (sim time, real-time factor), stops everything when the scenario ends or on
+Ctrl-C / SIGTERM (exit 0), and when a node dies stops the rest and exits 1 naming the node and the
+tail of its output. A node that hangs (alive but not responding: no /diagnostics report for
+``hang_timeout_s`` of wall time, or, in lockstep, simulation time stuck that long -- the step
+timeout) is named, killed (SIGKILL: it cannot handle a signal) and handled the same way. Ends with
+the results table and ``--json`` computed from what the topics carried, with the same keys as
+``quad-sitl sim`` -- except after a stop by SIGINT/SIGTERM, which ends at once (nodes stopped in
+under a second, bag finalised; ``quad-sitl report BAG`` builds the table from the bag).
+
+``--record [DIR]`` also writes every message the listener receives to a rosbag2 MCAP bag folder
+(quad_sitl.bagtools.record; default ``bags/<scenario>-<YYYYmmdd-HHMMSS>``), finalises it however
+the run ends, and writes the bag's report into ``DIR/report`` (docs/bags.md).
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+import rclpy
+from rclpy.signals import SignalHandlerOptions
+
+from quad_common.ros import interface
+from quad_common.ros.runtime import make_executor, spin
+from quad_sitl import metrics
+from quad_sitl import scenario as scenario_mod
+from quad_sitl.launch import graph as graph_mod
+from quad_sitl.launch import monitor as monitor_mod
+from quad_sitl.launch import realtime_stats
+
+
+@dataclass
+class RunResult:
+    exit_code: int
+    reason: str
+    results: dict | None = None
+    data: dict | None = None
+    wall_s: float = 0.0
+    sim_s: float = 0.0
+    exit_codes: dict = field(default_factory=dict)
+    counts: dict = field(default_factory=dict)
+    workdir: str = ""
+    event_times: list = field(default_factory=list)
+    monitor: object = None  #: the listener, with every message received (``decoded(topic)``)
+    realtime: dict | None = None  #: realtime mode: quad_sitl.launch.realtime_stats.compute
+    fault_wall: float | None = None  #: time.monotonic() when a dead or hung node was noticed
+
+    @property
+    def real_time_factor(self):
+        return self.sim_s / self.wall_s if self.wall_s > 0 else 0.0
+
+
+#: stamped topics the results table is built from (their last tick must be in before stopping)
+_RESULT_TOPICS = (interface.GROUND_TRUTH, interface.REFERENCE, interface.ATTITUDE_SETPOINT,
+                  interface.THRUST_SETPOINT, interface.WRENCH_APPLIED, interface.INERTIA_ESTIMATE,
+                  interface.PAYLOAD_INERTIA, interface.ESO_DISTURBANCE,
+                  interface.SLIDING_SURFACE, interface.FORCE_DISTURBANCE_ESTIMATE)
+
+
+def fill_results(res: RunResult, mon, namespace: str, sc, end_ns: int):
+    """``res.data``, ``res.event_times`` and ``res.results`` (the table of ``quad-sitl sim``)
+    from what the listener ``mon`` heard up to ``res.sim_s`` (lockstep runs)."""
+    outer_ns = sc.rates.outer_ns
+    data, _missing = monitor_mod.build_trace(mon, namespace, outer_ns,
+                                             min(end_ns, int(res.sim_s * 1e9) + 1))
+    evs = [t for t in monitor_mod.event_times(mon, namespace, [e.t_s for e in sc.events])
+           if t < res.sim_s]
+    mp = sc.metrics
+    if len(data["t_s"]):
+        res.results = metrics.compute(data, evs, steady_start_s=mp.steady_start_s,
+                                      exclude_after_event_s=mp.exclude_after_event_s,
+                                      settle_band=mp.settle_band,
+                                      real_time_factor=res.real_time_factor)
+    res.data, res.event_times = data, evs
+
+
+class GraphDied(RuntimeError):
+    """A node of the graph exited while a caller was waiting on it."""
+
+
+class Runner:
+    """One run of a scenario through the node graph; ``run()`` returns a :class:`RunResult`.
+
+    The pieces (``graph``, ``monitor``) are attributes so that tests and tools can reach them.
+    """
+
+    def __init__(self, scenario_name=None, *, namespace="/quad", domain_id=None,
+                 mode="lockstep", duration_s=None, workdir=None, progress=None,
+                 step_timeout_s=10.0, start_timeout_s=60.0, sink=None, vehicle=None,
+                 listen_all=None, nodes="all", hang_timeout_s=5.0, node_params=None,
+                 plots=False):
+        """``listen_all``: the listener also takes the 500 Hz streams (odom, wrench_cmd); default:
+        only when recording (``sink``) and in realtime (its stream-gap table needs them). Off,
+        the results are the same (they come from ``ground_truth/odom`` and ``wrench_applied``)
+        and the graph runs faster. ``plots``: a results-only listener also takes what only the
+        plots use (interface.PLOT_ONLY: sliding surface, disturbance estimates); without it those
+        trace columns are NaN."""
+        self.plots = bool(plots)
+        self.listen_all = True if listen_all is None and mode != "lockstep" else listen_all
+        self.scenario_path = str(scenario_mod.resolve(scenario_name).resolve())
+        self.sc = scenario_mod.load(self.scenario_path)
+        self.namespace = "/" + namespace.strip("/")
+        self.mode = mode
+        self.duration_s = float(duration_s or self.sc.duration_s)
+        self.progress = progress
+        self.start_timeout_s = start_timeout_s
+        from quad_sitl.launch import vehicles
+
+        if vehicle is None or isinstance(vehicle, str):  # a --vehicle name (None: our sim)
+            vehicle = vehicles.resolve(vehicle)
+        #: vehicle-side topics not waited for at start (a bridge may not publish them)
+        self.vehicle_optional = tuple(interface.resolve(self.namespace, n)
+                                      for n in vehicles.optional_topics(vehicle))
+        if self.vehicle_optional and self.listen_all is None:
+            self.listen_all = True  # no ground_truth/odom from a bridge: results from odom
+        # listeners on odom: ASMC, ADRC (and the monitor when it records, not waited for); on
+        # /clock: trajectory_node's own subscription, the monitor's (its gate, subscribed last:
+        # Monitor.open_gate) and the sim-time TimeSource of each of the three controller nodes
+        specs = graph_mod.node_specs(self.sc, self.scenario_path, mode, self.duration_s,
+                                     expected_odom_subscribers=2,
+                                     expected_clock_subscribers=5 if mode == "lockstep" else 0,
+                                     step_timeout_s=step_timeout_s, vehicle=vehicle)
+        # --nodes: this host's part of the graph; the listener still hears every topic
+        self.nodes = nodes
+        specs = graph_mod.select_nodes(specs, nodes)
+        for spec in specs:  # per-node parameter overrides, e.g. {"adrc_attitude_node": {...}}
+            spec.params.update((node_params or {}).get(spec.name, {}))
+        self.hang_timeout_s = float(hang_timeout_s)
+        self.graph = graph_mod.Graph(specs, namespace=self.namespace, domain_id=domain_id,
+                                     workdir=workdir)
+        self.sink = sink
+        #: called with the final sim time (ns) instead of the fixed 0.2 s wait for the last
+        #: telemetry when set (``--record``: until the recorder has every topic's final tick)
+        self.settle = None
+        self.monitor = None
+        self._stop = threading.Event()
+        self._stop_reason = None
+
+    def request_stop(self, reason="stopped"):
+        self._stop_reason = reason
+        self._stop.set()
+
+    def __enter__(self):
+        """Bring up the listener (private rclpy context) and the graph."""
+        self._ctx = rclpy.context.Context()
+        rclpy.init(context=self._ctx, domain_id=self.graph.domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.monitor = monitor_mod.Monitor(self.namespace, topics=interface.topics(self.mode),
+                                           sink=self.sink, context=self._ctx,
+                                           high_rate=self.listen_all, plots=self.plots)
+        self._executor = make_executor(context=self._ctx)
+        self._executor.add_node(self.monitor)
+        self._done = threading.Event()
+        self._calls = queue.SimpleQueue()  # run in the spinning thread between spin_once calls
+        # The listener must keep up with the real-time-priority nodes (graph.RT_NODES): its
+        # spinning thread (only that thread) gets their real-time priority (below it, it starves
+        # while they ping-pong on both cores).
+        # (not when the graph is pinned: then nothing runs real-time, graph.Graph.start)
+        prio = graph_mod.rt_priority(graph_mod.RT_NODES[0]) \
+            if self.mode == "lockstep" and not self.graph.will_pin() else 0
+        self._spinner = threading.Thread(target=_spin, args=(self._executor, self._ctx,
+                                                             self._done, self._calls, prio),
+                                         daemon=True)
+        self._spinner.start()
+        self.graph.start()
+        self._t_start = time.monotonic()
+        # The listener must hear every publisher before the simulator starts (volatile topics:
+        # what is published before a match is lost to that reader).
+        optional = (interface.DIAGNOSTICS,) + ((interface.CLOCK,) if self.mode != "lockstep"
+                                                else ()) + self.vehicle_optional
+        ok = self.wait_until(lambda: not self.monitor.unmatched(optional), self.start_timeout_s)
+        if not ok:
+            missing = ", ".join(self.monitor.unmatched(optional))  # before the listener goes
+            self.__exit__(None, None, None)
+            raise GraphDied(f"publishers not matched after {self.start_timeout_s:g} s: "
+                            f"{missing}")
+        self._calls.put(self.monitor.open_gate)
+        if self.mode == "realtime":
+            # realtime: the flight's duration counts from here, when every topic is matched
+            # (discovery across a lossy link can take seconds; docs/interfaces.md)
+            self._t_start = time.monotonic()
+        return self
+
+    def __exit__(self, *exc):
+        """Stop every process by PID, then the listener."""
+        self.graph.stop()
+        self._done.set()
+        self._spinner.join(timeout=2.0)
+        self.monitor.destroy_node()
+        rclpy.try_shutdown(context=self._ctx)
+
+    def wait_until(self, predicate, timeout_s: float, poll_s: float = 0.02) -> bool:
+        """Poll ``predicate()`` until true (True) or ``timeout_s`` passes (False); raises
+        GraphDied if a node exits meanwhile."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            dead = self.graph.dead()
+            if dead:
+                p, rc = dead[0]
+                raise GraphDied(f"node {p.spec.name} exited with code {rc}:\n{p.tail()}")
+            if predicate():
+                return True
+            time.sleep(poll_s)
+        return False
+
+    def run(self) -> RunResult:
+        """Fly the scenario to its end (or a stop request, or a node's death)."""
+        with self:
+            return self._watch()
+
+    def _watch(self) -> RunResult:
+        mon, g = self.monitor, self.graph
+        end_ns = int(round(self.duration_s * 1e9))
+        t_start = self._t_start
+        last_prog = 0.0
+        reason, code = "finished", 0
+        fault_wall = None
+        while True:
+            time.sleep(0.02)
+            dead = g.dead()
+            if dead:
+                fault_wall = time.monotonic()
+                p, rc = dead[0]
+                reason = (f"node {p.spec.name} (pid {p.pid}) exited with code {rc}; "
+                          f"its last output:\n{p.tail()}")
+                code = 1
+                break
+            hung = self._hung()
+            if hung:
+                fault_wall = time.monotonic()
+                reason, code = hung, 1
+                break
+            if self._stop.is_set():
+                reason, code = self._stop_reason or "stopped", 0
+                break
+            if mon.clock_ns >= end_ns and self.mode == "lockstep":
+                break
+            if self.mode == "realtime" and time.monotonic() - t_start >= self.duration_s:
+                break
+            if (self.mode == "lockstep" and mon.first_clock_wall is None
+                    and time.monotonic() - t_start > self.start_timeout_s):
+                reason, code = f"no /clock after {self.start_timeout_s:g} s: graph did not start", 1
+                break
+            now = time.monotonic()
+            if self.progress is not None and now - last_prog > 0.5:
+                last_prog = now
+                self.progress(max(mon.clock_ns, 0) * 1e-9, self._wall(t_start))
+        sim_s = max(mon.clock_ns, 0) * 1e-9 if self.mode == "lockstep" else self.duration_s
+        wall = self._wall(t_start)
+        if self.progress is not None:
+            self.progress(sim_s, wall)
+        if self.settle is not None and code == 0 and not self._stop.is_set():
+            self.settle(mon.clock_ns)
+        elif code == 0 and self.mode == "lockstep" and not self._stop.is_set():
+            self._settle_listener(mon.clock_ns)
+        else:
+            time.sleep(0.2)  # let the last telemetry in
+        codes = g.stop()
+        if code == 0:
+            bad = {n: c for n, c in codes.items() if c not in (0, None)}
+            if bad:
+                code, reason = 1, f"nodes exited with non-zero codes: {bad}"
+        res = RunResult(code, reason, wall_s=wall, sim_s=sim_s, exit_codes=codes,
+                        counts=dict(mon.counts), workdir=str(g.workdir), monitor=mon,
+                        fault_wall=fault_wall)
+        # an intended stop (SIGINT/SIGTERM) ends at once: the results table of a partial flight
+        # takes seconds to build (all messages decoded) and ``quad-sitl report BAG`` has it
+        if self.mode == "lockstep" and sim_s > 0 and not self._stop.is_set():
+            fill_results(res, mon, self.namespace, self.sc, end_ns)
+        elif self.mode == "realtime":
+            res.realtime = realtime_stats.compute(mon, self.namespace)
+        return res
+
+    def _hung(self):
+        """The reason a node counts as hung (and that node SIGKILLed), else None.
+
+        A node is hung when its /diagnostics heartbeat (1 Hz, wall clock) has been silent for
+        ``hang_timeout_s``, or, in lockstep, when simulation time has not advanced for that long
+        (the step timeout) -- then the hung node is the one whose heartbeat is oldest, or the
+        one the kernel reports stopped."""
+        mon, now = self.monitor, time.monotonic()
+        if mon is None or mon.first_clock_wall is None:
+            return None  # not started yet: the start timeouts apply
+        stalled = (self.mode == "lockstep" and mon.clock_wall is not None
+                   and now - mon.clock_wall > self.hang_timeout_s)
+        procs = []
+        for p in self.graph.procs:
+            beat = mon.heartbeats.get(p.spec.name)
+            procs.append((now - (beat[0] if beat else mon.first_clock_wall), p,
+                          _proc_state(p.pid)))
+        # a runnable process (R) while the graph still advances is most likely starved of CPU by
+        # a loaded machine, not hung: it gets twice the time (seen: a normal-priority node
+        # silent 5.2 s beside other graphs' real-time nodes, load average 11)
+        suspects = [s for s in procs if s[0] > self.hang_timeout_s
+                    * (2.0 if s[2] == "R" and not stalled else 1.0)]
+        if stalled and not suspects:
+            suspects = [s for s in procs if s[2] == "T"]
+        if not suspects and not stalled:
+            return None
+        if not suspects:
+            return (f"lockstep step timeout: simulation time stuck at "
+                    f"t={mon.clock_ns * 1e-9:.3f} s for {now - mon.clock_wall:.1f} s, and every "
+                    "node still reports on /diagnostics (no node identified as hung)")
+        age, p, state = max(suspects, key=lambda s: (s[2] == "T", s[0]))
+        what = (f"lockstep step timeout: simulation time stuck at t={mon.clock_ns * 1e-9:.3f} s "
+                f"for {now - mon.clock_wall:.1f} s; " if stalled else "")
+        kstate = {"T": "stopped", "t": "stopped (traced)", "D": "in uninterruptible sleep",
+                  "R": "running", "S": "sleeping"}.get(state, state or "unknown")
+        try:
+            os.kill(p.pid, signal.SIGKILL)  # it cannot act on SIGINT/SIGTERM
+        except ProcessLookupError:
+            pass
+        return (f"{what}node {p.spec.name} (pid {p.pid}) is not responding (hung): no "
+                f"/diagnostics report for {age:.1f} s, process {kstate}; killed. "
+                f"Its last output:\n{p.tail()}")
+
+    def _settle_listener(self, end_ns, timeout_s=30.0):
+        """Wait until the listener holds the last outer tick of every topic the results use
+        (it may lag the graph on a loaded machine); warn if it does not come."""
+        from quad_common.ros.convert import peek_stamp_ns
+
+        outer_ns = self.sc.rates.outer_ns
+        last = end_ns - outer_ns if end_ns % outer_ns == 0 else end_ns - end_ns % outer_ns
+        swap = {interface.GROUND_TRUTH: interface.ODOM, interface.WRENCH_APPLIED:
+                interface.WRENCH_CMD} if self.monitor.high_rate else {}  # a bridge has these
+        topics = [swap.get(n, n) for n in _RESULT_TOPICS]
+        heard = self.monitor.subscribed()  # a results-only listener leaves out the plot topics
+        names = [n for n in (interface.resolve(self.namespace, t) for t in topics) if n in heard]
+
+        def have_all():
+            for n in names:
+                msgs = self.monitor.msgs.get(n)
+                if not msgs or peek_stamp_ns(msgs[-1][1]) < last:
+                    return False
+            return True
+
+        if not self.wait_until(have_all, timeout_s):
+            print(f"quad-sitl run: warning: the listener did not receive every topic's last "
+                  f"tick (t={last * 1e-9:.2f} s) within {timeout_s:g} s", file=sys.stderr)
+
+    def _wall(self, t_start):
+        mon = self.monitor
+        if self.mode == "lockstep" and mon.first_clock_wall is not None:
+            return (mon.clock_wall or time.monotonic()) - mon.first_clock_wall
+        return time.monotonic() - t_start
+
+
+def _proc_state(pid) -> str:
+    """The kernel's one-letter state of a process (R, S, D, T, Z...), '' if unknown."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return ""
+
+
+def _spin(executor, ctx, done, calls, rt_priority=0):
+    if rt_priority > 0:
+        graph_mod.set_realtime(rt_priority)  # this thread only (Linux schedules threads)
+
+    def stop():
+        while not calls.empty():
+            calls.get()()
+        return done.is_set()
+
+    try:
+        spin(executor, ctx, stop=stop)
+    except Exception:  # noqa: BLE001 - context shut down at the end of the run
+        pass
+
+
+def install_signal_handlers(runner: Runner):
+    def handler(signum, _frame):
+        runner.request_stop(f"stopped by {signal.Signals(signum).name}")
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+
+
+def main_run(args) -> int:
+    from quad_sitl.cli import _progress_printer, write_outputs
+
+    domain = args.domain_id
+    if domain is None and os.environ.get("ROS_DOMAIN_ID"):
+        domain = int(os.environ["ROS_DOMAIN_ID"])
+    if getattr(args, "compose", False):
+        return _main_composed(args, domain)
+    try:
+        runner = Runner(args.scenario, namespace=args.namespace, domain_id=domain,
+                        mode=args.mode, duration_s=args.duration, workdir=args.workdir,
+                        vehicle=getattr(args, "vehicle", None),
+                        nodes=getattr(args, "nodes", "all"),
+                        plots=bool(getattr(args, "plot", None)))
+    except ValueError as exc:
+        print(f"quad-sitl: error: {exc}", file=sys.stderr)
+        return 2
+    recorder = _make_recorder(runner, args)
+    dur = runner.duration_s
+    print(f"quad-sitl run: {runner.sc.name}, {args.mode}, vehicle "
+          f"{getattr(args, 'vehicle', None) or 'sim'}, namespace {runner.namespace}, "
+          f"ROS_DOMAIN_ID={runner.graph.domain_id}, logs in {runner.graph.workdir}",
+          flush=True)
+    if recorder is not None:
+        print(f"recording to {recorder.path}", flush=True)
+    runner.progress = None if args.quiet else _progress_printer(dur, label="graph")
+    install_signal_handlers(runner)
+    res = None
+    try:
+        res = runner.run()
+    finally:
+        if recorder is not None:
+            stats = _close_recorder(recorder, runner, res)
+    print("messages received: " + ", ".join(
+        f"{t.rsplit('/', 1)[-1] if t.count('/') < 3 else t}={n}"
+        for t, n in sorted(res.counts.items())), flush=True)
+    if recorder is not None:
+        _print_record_summary(stats, res, recorder.missing_final_tick)
+    if res.exit_code != 0:
+        print(f"quad-sitl run: {res.reason}", file=sys.stderr)
+        return res.exit_code
+    print(f"{res.reason}: {res.sim_s:.1f} s simulated in {res.wall_s:.1f} s "
+          f"({res.real_time_factor:.1f}x real time); node exit codes {res.exit_codes}")
+    if res.results is None and runner._stop.is_set():
+        print("results: not computed for a stopped run" + (
+            f" (quad-sitl report {recorder.path} computes them from the bag)"
+            if recorder is not None else ""))
+    if res.results is not None:
+        write_outputs(res.results, res.data, runner.sc, args, "node graph")
+    if res.realtime is not None:
+        _write_realtime(res.realtime, runner, args)
+    if recorder is not None and not getattr(args, "no_report", False):
+        _report_bag(recorder.path, args.mode)
+    return 0
+
+
+def _main_composed(args, domain) -> int:
+    """``quad-sitl run --compose``: quad_sitl.launch.compose, same outputs as the graph."""
+    from quad_sitl.cli import _progress_printer, write_outputs
+    from quad_sitl.launch.compose import run_composed
+
+    if args.mode != "lockstep" or args.record is not None:
+        print("quad-sitl run: error: --compose runs lockstep only, without --record",
+              file=sys.stderr)
+        return 2
+    sc = scenario_mod.load(scenario_mod.resolve(args.scenario))
+    dur = float(args.duration or sc.duration_s)
+    print(f"quad-sitl run: {sc.name}, lockstep, composed in one process, namespace "
+          f"{args.namespace}", flush=True)
+    res = run_composed(args.scenario, duration_s=dur, namespace=args.namespace,
+                       domain_id=domain, progress=None if args.quiet else
+                       _progress_printer(dur, label="composed"))
+    if res.exit_code != 0:
+        print(f"quad-sitl run: {res.reason}", file=sys.stderr)
+        return res.exit_code
+    print(f"{res.reason}: {res.sim_s:.1f} s simulated in {res.wall_s:.1f} s "
+          f"({res.real_time_factor:.1f}x real time); node exit codes {res.exit_codes}")
+    if res.results is None:
+        return 1
+    write_outputs(res.results, res.data, sc, args, "composed graph")
+    return 0
+
+
+def _write_realtime(rt: dict, runner: Runner, args):
+    """The realtime table on stdout, and ``--json`` (no lockstep table in realtime mode)."""
+    print(realtime_stats.format_table(rt, f"{runner.sc.name}, realtime, nodes {runner.nodes}"))
+    if getattr(args, "json", None):
+        import json
+
+        with open(args.json, "w") as f:
+            json.dump({"scenario": runner.sc.name, "mode": "realtime", "nodes": runner.nodes,
+                       **rt}, f, indent=2, allow_nan=True)
+        print(f"wrote {args.json}")
+
+
+# -- --record ----------------------------------------------------------------------------------
+def _make_recorder(runner: Runner, args):
+    """The bag recorder for ``--record [DIR]`` (None without it); its sink goes to the monitor."""
+    record = getattr(args, "record", None)
+    if record is None:
+        return None
+    import json
+    from pathlib import Path
+
+    from quad_sitl.bagtools import record as rec
+
+    path = Path(record) if record else rec.default_bag_path(runner.sc.name)
+    names = [n for item in (getattr(args, "record_topics", None) or [])
+             for n in item.split(",") if n.strip()]
+    topics = rec.select_topics(runner.namespace, [n.strip() for n in names], runner.mode)
+    info = {"quad_sitl.scenario": runner.sc.name,
+            "quad_sitl.scenario_config": json.dumps(runner.sc.raw, sort_keys=True),
+            "quad_sitl.namespace": runner.namespace,
+            "quad_sitl.duration_s": repr(runner.duration_s)}
+    recorder = rec.Recorder(path, topics, mode=runner.mode, custom_data=info)
+    runner.sink = recorder.sink
+    if runner.mode == "lockstep":
+        outer_ns = runner.sc.rates.outer_ns
+        recorder.final_slack_ns = outer_ns
+        runner.settle = lambda end_ns: recorder.wait_final_tick(end_ns - end_ns % outer_ns)
+    return recorder
+
+
+def _close_recorder(recorder, runner: Runner, res):
+    """Finish the bag (also after an exception or a node's death); returns RecordStats."""
+    summary = {}
+    if res is not None:
+        summary = {"quad_sitl.end": res.reason.splitlines()[0] if res.reason else "",
+                   "quad_sitl.exit_code": res.exit_code, "quad_sitl.wall_s": f"{res.wall_s:.6f}",
+                   "quad_sitl.sim_s": f"{res.sim_s:.6f}",
+                   "quad_sitl.real_time_factor": f"{res.real_time_factor:.6f}"}
+    else:
+        summary = {"quad_sitl.end": "launcher error", "quad_sitl.exit_code": 1}
+    if recorder.missing_final_tick:
+        import json
+
+        summary["quad_sitl.missing_final_tick_s"] = json.dumps(recorder.missing_final_tick,
+                                                               sort_keys=True)
+    return recorder.close(summary)
+
+
+def _print_record_summary(stats, res, missing_final_tick=None):
+    """One line for the bag; the recorder's losses (never silent)."""
+    n_topics = sum(1 for v in stats.counts.values() if v)
+    print(f"recorded {stats.total} messages on {n_topics} topics to {stats.path} "
+          f"(bag finalised)", flush=True)
+    if stats.dropped:
+        print("quad-sitl run: warning: the recorder could not keep up and DROPPED "
+              f"{stats.total_dropped} messages: " + ", ".join(
+                  f"{t}={n}" for t, n in sorted(stats.dropped.items())), file=sys.stderr)
+    if missing_final_tick:
+        print("quad-sitl run: warning: the nodes were stopped before these topics reached the "
+              "final tick (the bag ends early by): " + ", ".join(
+                  f"{t}={s:.3f} s" for t, s in sorted(missing_final_tick.items())),
+              file=sys.stderr)
+    short = {t: res.counts.get(t, 0) - stats.counts.get(t, 0) - stats.dropped.get(t, 0)
+             for t in stats.counts}
+    short = {t: n for t, n in short.items() if n}
+    if short:
+        print("quad-sitl run: warning: bag and listener counts differ: " + ", ".join(
+            f"{t}={n:+d}" for t, n in sorted(short.items())), file=sys.stderr)
+
+
+def _report_bag(path, mode):
+    """``quad-sitl report`` of the new bag into ``<bag>/report``."""
+    if mode != "lockstep":
+        print("report: not produced for a realtime bag (its stamps are not on one tick grid; "
+              "docs/bags.md)")
+        return
+    from quad_sitl.bag import BagError
+    from quad_sitl.bagtools import report
+
+    try:
+        report.run_report(path, None, quiet_table=True)
+    except BagError as exc:
+        print(f"quad-sitl run: report: {exc}", file=sys.stderr)

@@ -1,0 +1,88 @@
+"""Which process is the vehicle: ``--vehicle NAME`` of the launcher.
+
+``NAME`` is, in this order:
+
+1. a built-in vehicle: ``sim`` (our RK4 plant, ``quad_sim_node.node``, the default), ``mujoco``
+   (the same node with MuJoCo physics, ``quad_sim_node.mujoco_node``) or ``template`` (the
+   minimal bridge of docs/interfaces.md, ``quad_sim_node.bridge_template``; realtime);
+2. an entry point of the group ``quad_control.vehicles`` of any installed distribution, e.g. in
+   your setup.py ``entry_points={"quad_control.vehicles": ["px4 = my_bridge.node:main"]}``; the
+   process runs ``main()`` of that module (``module:function``) or the module itself
+   (``module``);
+3. a path to an executable (or a ``.py`` file, run with this Python), or a command on ``PATH``.
+
+Whatever it is, it is started as the node ``quad_sim_node`` of the vehicle namespace with the
+launcher's usual arguments (``--ros-args -r __ns:=NS -r __node:=quad_sim_node --params-file
+params.yaml``), and must keep the vehicle-bridge contract (docs/interfaces.md, "Vehicle bridge").
+The parameters it is given (scenario, mode, duration_s, expected subscribers, step_timeout_s) are
+those of our sim node; a bridge may ignore them.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+
+from quad_common.params import ParamError
+from quad_sitl.launch.graph import SIM_MODULES, NodeSpec
+
+#: the node name every vehicle process gets (parameter file key, log file name, RT priority)
+VEHICLE_NODE = "quad_sim_node"
+ENTRY_POINT_GROUP = "quad_control.vehicles"
+BUILTIN = {
+    "sim": "quad_sim_node.node",
+    "mujoco": "quad_sim_node.mujoco_node",
+    "template": "quad_sim_node.bridge_template",  # the minimal bridge (realtime only)
+}
+#: vehicles that publish every vehicle-side topic of the contract (the simulators); for any
+#: other vehicle the launcher does not wait for the optional ones (:data:`OPTIONAL_TOPICS`)
+FULL = SIM_MODULES
+#: vehicle-side topics a bridge may leave out (docs/interfaces.md, "Vehicle bridge")
+OPTIONAL_TOPICS = ("/clock", "ground_truth/odom", "wrench_applied", "payload/mass",
+                   "payload/inertia", "payload/event")
+
+
+def optional_topics(spec: NodeSpec) -> tuple:
+    """The vehicle-side topics the launcher must not wait for with this vehicle."""
+    return () if spec.module in FULL and spec.argv is None else OPTIONAL_TOPICS
+
+
+def _entry_points():
+    from importlib.metadata import entry_points
+
+    try:
+        return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+    except Exception:  # noqa: BLE001 - a broken distribution must not stop the launcher
+        return {}
+
+
+def known() -> list[str]:
+    """Names ``--vehicle`` accepts besides paths: the built-ins and the registered ones."""
+    return sorted(set(BUILTIN) | set(_entry_points()))
+
+
+def resolve(name: str | None) -> NodeSpec:
+    """The :class:`NodeSpec` of the vehicle ``name`` (None: ``sim``); ParamError if unknown."""
+    name = (name or "sim").strip()
+    if name in BUILTIN:
+        return NodeSpec(VEHICLE_NODE, BUILTIN[name])
+    eps = _entry_points()
+    if name in eps:
+        value = eps[name].value
+        module, _, attr = value.partition(":")
+        module, attr = module.strip(), attr.strip()
+        if not attr:
+            return NodeSpec(VEHICLE_NODE, module)
+        code = f"import sys; from {module} import {attr} as m; sys.exit(m())"
+        return NodeSpec(VEHICLE_NODE, module, argv=[sys.executable, "-c", code])
+    path = name if os.sep in name else shutil.which(name)
+    if path and os.path.isfile(path):
+        path = os.path.abspath(path)
+        if path.endswith(".py"):
+            return NodeSpec(VEHICLE_NODE, "", argv=[sys.executable, path])
+        if os.access(path, os.X_OK):
+            return NodeSpec(VEHICLE_NODE, "", argv=[path])
+        raise ParamError(f"--vehicle {name}: {path} is not executable")
+    raise ParamError(f"--vehicle {name}: not a known vehicle ({', '.join(known())}), an entry "
+                     f"point of '{ENTRY_POINT_GROUP}', nor an executable file")

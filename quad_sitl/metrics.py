@@ -1,0 +1,143 @@
+"""Tracking metrics, the same for every tool (``sim``, ``run``, ``report``).
+
+Steady-state windows: t >= ``steady_start_s`` minus the ``exclude_after_event_s`` seconds after
+each payload event (the paper's "excluding the transient moments of mass change"). On them:
+per-axis max and RMS position error (m), max attitude error (deg, |eta - eta_d| per axis, yaw
+wrapped). Per event: the largest position error in the excluded window (the transient), and the
+mass-estimate settling time — the time after the event from which |m_hat - m| stays within
+``settle_band`` * m until the next event (or the end).
+
+Inputs are plain arrays at one sample rate: ``t`` (T,), and (T,) or (T, N) signals.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+AXES = ("x", "y", "z")
+ATT_AXES = ("roll", "pitch", "yaw")
+
+
+def steady_mask(t, event_times, steady_start_s=15.0, exclude_after_event_s=5.0):
+    m = t >= steady_start_s
+    for te in event_times:
+        m &= ~((t >= te) & (t < te + exclude_after_event_s))
+    return m
+
+
+def _wrap(a):
+    return np.arctan2(np.sin(a), np.cos(a))
+
+
+def _max(x, mask):
+    return np.max(np.abs(x[mask]), axis=0) if mask.any() else np.full(x.shape[1:], np.nan)
+
+
+def _rms(x, mask):
+    return np.sqrt(np.mean(x[mask] ** 2, axis=0)) if mask.any() else np.full(x.shape[1:], np.nan)
+
+
+def _f(v):
+    v = np.asarray(v)
+    return float(v) if v.ndim == 0 else v.tolist()
+
+
+def compute(data: dict, event_times, *, steady_start_s=15.0, exclude_after_event_s=5.0,
+            settle_band=0.05, real_time_factor=None) -> dict:
+    """The results as a JSON-ready dict (floats, or lists for a batch).
+
+    ``data`` has the trace columns of :mod:`quad_sitl.sim` (t_s, x_m, x_ref_m, ..., roll_rad,
+    roll_ref_rad, ..., mass_kg, mass_est_kg, thrust_n, tau_*_nm).
+    """
+    t = np.asarray(data["t_s"])
+    mask = steady_mask(t, event_times, steady_start_s, exclude_after_event_s)
+    pos_err = {a: np.asarray(data[f"{a}_m"]) - np.asarray(data[f"{a}_ref_m"]) for a in AXES}
+    att_err = {a: _wrap(np.asarray(data[f"{a}_rad"]) - np.asarray(data[f"{a}_ref_rad"]))
+               for a in ATT_AXES}
+    att_max = {a: np.degrees(_max(att_err[a], mask)) for a in ATT_AXES}
+    out = {
+        "steady_state": {
+            "window": {"start_s": steady_start_s, "exclude_after_event_s": exclude_after_event_s,
+                       "samples": int(mask.sum())},
+            "max_abs_error_m": {a: _f(_max(pos_err[a], mask)) for a in AXES},
+            "rms_error_m": {a: _f(_rms(pos_err[a], mask)) for a in AXES},
+            "max_attitude_error_deg": _f(np.max(np.stack([att_max[a] for a in ATT_AXES]), axis=0)),
+            "max_attitude_error_deg_axis": {a: _f(att_max[a]) for a in ATT_AXES},
+        },
+        "mass_events": [],
+        "peaks": {
+            "thrust_n": _f(np.max(np.asarray(data["thrust_n"]), axis=0)),
+            **{f"tau_{a}_nm": _f(np.max(np.abs(np.asarray(data[f"tau_{a}_nm"])), axis=0))
+               for a in AXES},
+        },
+    }
+    m = np.asarray(data["mass_kg"])
+    mh = np.asarray(data["mass_est_kg"])
+    ends = list(event_times[1:]) + [math.inf]
+    for te, t_next in zip(event_times, ends):
+        win = (t >= te) & (t < te + exclude_after_event_s)
+        seg = (t >= te) & (t < t_next)
+        transient = {a: _f(_max(pos_err[a], win)) for a in AXES}
+        ok = np.abs(mh - m) <= settle_band * np.abs(m)
+        settle = _settle_time(t[seg], ok[seg], te)
+        i_after = np.searchsorted(t, te)
+        out["mass_events"].append({
+            "t_s": float(te),
+            "mass_before_kg": _f(m[max(i_after - 1, 0)]),
+            "mass_after_kg": _f(m[min(i_after, len(m) - 1)]),
+            "settle_s": _f(settle),
+            "transient_max_abs_error_m": transient,
+            "max_mass_error_after_kg": _f(_max(mh - m, seg)),
+        })
+    if real_time_factor is not None:
+        out["real_time_factor"] = float(real_time_factor)
+    return out
+
+
+def _settle_time(t, ok, t0):
+    """Time after t0 from which ``ok`` holds to the end of the segment (NaN if never)."""
+    if t.size == 0:
+        return np.nan
+    ok = np.asarray(ok)
+    # index of the last False along axis 0; settled from the sample after it
+    bad = ~ok
+    any_bad = bad.any(axis=0)
+    last_bad = bad.shape[0] - 1 - np.argmax(bad[::-1], axis=0)
+    idx = np.where(any_bad, last_bad + 1, 0)
+    never = idx >= t.shape[0]
+    settle = t[np.minimum(idx, t.shape[0] - 1)] - t0
+    return np.where(never, np.nan, settle)
+
+
+PAPER_TABLE = {"x": 0.08, "y": 0.08, "z": 0.05, "attitude_deg": 0.5}
+
+
+def format_table(results: dict, title: str = "results") -> str:
+    """The results table beside the paper's (max steady-state error)."""
+    ss = results["steady_state"]
+    mx, rms = ss["max_abs_error_m"], ss["rms_error_m"]
+    lines = [
+        f"{'':28s}{'X error':>12s}{'Y error':>12s}{'Z error':>12s}{'Attitude':>12s}",
+        f"{'paper (max steady-state)':28s}{'< 0.08 m':>12s}{'< 0.08 m':>12s}"
+        f"{'< 0.05 m':>12s}{'< 0.5 deg':>12s}",
+        f"{title + ' max':28s}" + "".join(f"{mx[a]:>10.5f} m" for a in AXES)
+        + f"{ss['max_attitude_error_deg']:>8.3f} deg",
+        f"{title + ' rms':28s}" + "".join(f"{rms[a]:>10.5f} m" for a in AXES),
+    ]
+    if results["mass_events"]:
+        lines.append("")
+        lines.append(f"{'mass event':28s}{'m before':>10s}{'m after':>10s}{'settle':>10s}"
+                     f"{'|e|max X':>10s}{'Y':>8s}{'Z':>8s}   (first 5 s)")
+        for ev in results["mass_events"]:
+            tr = ev["transient_max_abs_error_m"]
+            st = ev["settle_s"]
+            st_txt = "never" if st is None or (isinstance(st, float) and math.isnan(st)) \
+                else f"{st:.2f} s"
+            lines.append(f"{'t = %.1f s' % ev['t_s']:28s}{ev['mass_before_kg']:>8.3f}kg"
+                         f"{ev['mass_after_kg']:>8.3f}kg{st_txt:>10s}{tr['x']:>10.4f}"
+                         f"{tr['y']:>8.4f}{tr['z']:>8.4f}")
+    if "real_time_factor" in results:
+        lines.append(f"\nreal-time factor: {results['real_time_factor']:.1f}x")
+    return "\n".join(lines)

@@ -1,0 +1,106 @@
+"""Gain sweeps: a grid of ASMC/ADRC parameters flown as one vectorised (batched) simulation.
+
+Grid keys name a Params field, ``asmc.gamma2`` or ``adrc.omega_c_rad_s``; for a vector field the
+value applies to every component unless components are named: ``asmc.lambda_[0,1]`` (x and y).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import re
+
+import numpy as np
+
+from quad_common.params import ParamError, check_value
+from quad_sitl import metrics, sim
+
+_KEY = re.compile(r"^(asmc|adrc)\.([a-z_0-9]+)(?:\[([0-9, ]+)\])?$")
+
+DEFAULT_GRID = (
+    ("asmc.lambda_[0,1]", (1.0, 2.0, 3.0, 4.0)),
+    ("asmc.k[0,1]", (2.0, 4.0, 6.0, 8.0)),
+    ("asmc.gamma1", (2.0, 5.0, 10.0, 20.0)),
+    ("asmc.gamma2", (0.25, 0.5, 1.0, 2.0)),
+)
+
+
+def parse_grid_item(text: str):
+    """'asmc.k[0,1]=2,4,6' -> ('asmc.k[0,1]', (2.0, 4.0, 6.0))."""
+    if "=" not in text:
+        raise ParamError(f"--grid {text!r}: expected KEY=V1,V2,...")
+    key, vals = text.split("=", 1)
+    try:
+        values = tuple(float(v) for v in vals.split(",") if v.strip())
+    except ValueError:
+        raise ParamError(f"--grid {text!r}: values must be numbers") from None
+    if not values:
+        raise ParamError(f"--grid {text!r}: no values")
+    return key.strip(), values
+
+
+def _apply(params_by_section, key, column):
+    m = _KEY.match(key)
+    if not m:
+        raise ParamError(f"--grid {key!r}: expected asmc.FIELD or adrc.FIELD[comps]")
+    section, name, comps = m.groups()
+    p = params_by_section[section]
+    fields = {f.name: f for f in dataclasses.fields(p)}
+    if name not in fields:
+        raise ParamError(f"--grid {section}.{name}: unknown key (allowed: {', '.join(fields)})")
+    f = fields[name]
+    current = getattr(p, name)
+    for v in (column.min(), column.max()):
+        check_value(f"{section}.{name}", float(v) if not isinstance(current, tuple) else
+                    tuple(float(v) for _ in current), current, f.metadata)
+    if isinstance(current, tuple):
+        idx = range(len(current)) if comps is None else [int(c) for c in comps.split(",")]
+        new = list(current)
+        for i in idx:
+            new[i] = column
+        value = tuple(new)
+    else:
+        value = column
+    params_by_section[section] = dataclasses.replace(p, **{name: value})
+
+
+def run_grid(scenario, grid, duration_s=None, progress=None):
+    """Fly every combination of ``grid`` [(key, values), ...] at once; return (combos, results)."""
+    keys = [k for k, _ in grid]
+    combos = list(itertools.product(*[v for _, v in grid]))
+    n = len(combos)
+    cols = np.asarray(combos, dtype=float).reshape(n, len(keys))
+    params = {"asmc": scenario.asmc, "adrc": scenario.adrc}
+    for j, key in enumerate(keys):
+        _apply(params, key, cols[:, j].copy())
+    tr = sim.run(scenario, asmc_params=params["asmc"], adrc_params=params["adrc"], batch=n,
+                 duration_s=duration_s, progress=progress)
+    mp = scenario.metrics
+    res = metrics.compute(tr.data, [e.t_s for e in scenario.events],
+                          steady_start_s=mp.steady_start_s,
+                          exclude_after_event_s=mp.exclude_after_event_s,
+                          settle_band=mp.settle_band)
+    return keys, combos, res, tr
+
+
+def ranked_rows(keys, combos, res):
+    ss = res["steady_state"]
+    rows = []
+    for i, combo in enumerate(combos):
+        ex, ey, ez = (ss["max_abs_error_m"][a][i] for a in "xyz")
+        att = ss["max_attitude_error_deg"][i]
+        worst = max(ex, ey, ez)
+        if not np.isfinite(worst):
+            worst = float("inf")
+        rows.append((worst, att, ex, ey, ez, combo))
+    rows.sort(key=lambda r: (r[0], r[1]))
+    return rows
+
+
+def format_ranked(keys, rows, top=15):
+    head = "".join(f"{k:>20s}" for k in keys)
+    lines = [f"{'rank':>4s}{head}{'X max':>10s}{'Y max':>10s}{'Z max':>10s}{'att deg':>9s}"]
+    for r, (_worst, att, ex, ey, ez, combo) in enumerate(rows[:top], 1):
+        vals = "".join(f"{v:>20g}" for v in combo)
+        lines.append(f"{r:>4d}{vals}{ex:>10.4f}{ey:>10.4f}{ez:>10.4f}{att:>9.3f}")
+    return "\n".join(lines)
