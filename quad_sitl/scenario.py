@@ -14,7 +14,8 @@ Layout (every section optional except ``trajectory``; see config/scenarios/paper
     disturbances: {force: [term, ...], torque: [term, ...], wind: {...WindParams fields...}}
     sensors: {...SensorParams fields...}       # odometry noise, bias, delay (default: ideal)
     trajectory: {type: helix, ...fields of the trajectory class...}
-    asmc: {...AsmcParams fields...}
+    controller: {position: asmc, attitude: adrc}   # quad_control.core.controllers names
+    asmc: {...AsmcParams fields...}            # each law's gains in its own section
     adrc: {...AdrcParams fields...}
     metrics: {...MetricsParams fields...}
 """
@@ -29,6 +30,7 @@ from quad_common.scenario_file import config_dir, resolve
 from quad_common.timegrid import Rates
 from quad_control.core.adrc import AdrcParams
 from quad_control.core.asmc import AsmcParams
+from quad_control.core.controllers import ATTITUDE, POSITION, attitude_law, position_law
 from quad_control.core.trajectory import Helix, Trajectory, from_spec
 from quad_sim_node.core import world as world_mod
 from quad_sim_node.core.disturbances import Disturbances, WindParams
@@ -42,6 +44,17 @@ class MetricsParams:
     steady_start_s: float = spec(15.0, 0.0, 1e6, "s", "steady-state windows start here")
     exclude_after_event_s: float = spec(5.0, 0.0, 1e3, "s", "transient excluded after each event")
     settle_band: float = spec(0.05, 1e-4, 1.0, "", "mass estimate settled within this fraction")
+
+
+@dataclass(frozen=True)
+class Controllers:
+    """Which registered position and attitude controllers fly (``controller:`` section)."""
+
+    position: str = "asmc"
+    attitude: str = "adrc"
+
+    def __str__(self):
+        return f"{self.position}/{self.attitude}"
 
 
 @dataclass(frozen=True)
@@ -64,6 +77,25 @@ class Scenario:
     sensors: SensorParams = field(default_factory=SensorParams)
     wind: WindParams = field(default_factory=WindParams)
     raw: dict = field(default_factory=dict, compare=False, repr=False)
+    controller: Controllers = field(default_factory=Controllers)
+    #: the Params of every other registered law, by its section name (asmc, adrc: fields above)
+    gains: dict = field(default_factory=dict, compare=False)
+
+    def params_for(self, section: str):
+        """The Params of the law whose scenario section is ``section``."""
+        if section == "asmc":
+            return self.asmc
+        if section == "adrc":
+            return self.adrc
+        return self.gains[section]
+
+    @property
+    def position_params(self):
+        return self.params_for(position_law(self.controller.position).key)
+
+    @property
+    def attitude_params(self):
+        return self.params_for(attitude_law(self.controller.attitude).key)
 
     def total_mass_at(self, t_s: float) -> float:
         m = self.vehicle.mass_kg + self.payload.initial_kg
@@ -74,7 +106,35 @@ class Scenario:
 
 
 _TOP_KEYS = ("name", "description", "duration_s", "rates", "vehicle", "payload", "disturbances",
-             "trajectory", "asmc", "adrc", "metrics", "feedforward_payload", "sensors", "base")
+             "trajectory", "controller", "asmc", "adrc", "metrics", "feedforward_payload",
+             "sensors", "base")
+
+
+def _law_sections() -> dict:
+    """Scenario section -> Params class of every registered law but the paper's two."""
+    out = {}
+    for law in (*POSITION.values(), *ATTITUDE.values()):
+        if law.key not in ("asmc", "adrc"):
+            out[law.key] = law.params_cls
+    return out
+
+
+def parse_controllers(value, where: str = "controller") -> Controllers:
+    """``{position: NAME, attitude: NAME}`` or ``"POSITION[/ATTITUDE]"`` -> Controllers."""
+    if value is None:
+        return Controllers()
+    if isinstance(value, str):
+        pos, _, att = value.partition("/")
+        value = {"position": pos, **({"attitude": att} if att else {})}
+    if not isinstance(value, dict) or set(value) - {"position", "attitude"}:
+        raise ParamError(f"{where}: expected {{position: NAME, attitude: NAME}} or "
+                         "'POSITION/ATTITUDE'")
+    c = Controllers(**{k: str(v) for k, v in value.items()})
+    if c.position not in POSITION:
+        raise ParamError(f"{where}.position: {c.position!r} is not one of {sorted(POSITION)}")
+    if c.attitude not in ATTITUDE:
+        raise ParamError(f"{where}.attitude: {c.attitude!r} is not one of {sorted(ATTITUDE)}")
+    return c
 
 
 def load(name_or_path=None, overrides: dict | None = None) -> Scenario:
@@ -85,26 +145,35 @@ def load(name_or_path=None, overrides: dict | None = None) -> Scenario:
 
 def from_dict(data: dict, source: str = "<dict>") -> Scenario:
     """Validate a scenario given as a mapping (the YAML's content)."""
-    unknown = sorted(set(data) - set(_TOP_KEYS))
+    sections = _law_sections()
+    allowed = (*_TOP_KEYS, *sections)
+    unknown = sorted(set(data) - set(allowed))
     if unknown:
-        raise ParamError(f"{unknown[0]}: unknown key (allowed: {', '.join(_TOP_KEYS[:-1])})")
+        raise ParamError(f"{unknown[0]}: unknown key (allowed: "
+                         f"{', '.join(k for k in allowed if k != 'base')})")
     world = world_mod.from_dict(data, source)
     traj_spec = data.get("trajectory") or {"type": "helix"}
     trajectory = from_spec(dict(traj_spec))
     asmc_p = from_mapping(AsmcParams, data.get("asmc"), "asmc")
     adrc_p = from_mapping(AdrcParams, data.get("adrc"), "adrc")
     metrics = from_mapping(MetricsParams, data.get("metrics"), "metrics")
+    controller = parse_controllers(data.get("controller"))
+    gains = {key: from_mapping(cls, data.get(key), key) for key, cls in sections.items()}
     ff = data.get("feedforward_payload", False)
     if not isinstance(ff, bool):
         raise ParamError(f"feedforward_payload: {ff!r} is not a boolean")
+    if ff and position_law(controller.position).feedforward_mass_change is None:
+        raise ParamError(f"feedforward_payload: the {controller.position} position controller "
+                         "takes no payload feed-forward (set it false)")
     return Scenario(
         name=world.name, description=str(data.get("description", "")),
         duration_s=world.duration_s, rates=world.rates, vehicle=world.vehicle,
         payload=world.payload, events=world.events, disturbances=world.disturbances,
         trajectory=trajectory, trajectory_spec=dict(traj_spec), asmc=asmc_p, adrc=adrc_p,
         metrics=metrics, source=source, feedforward_payload=ff, sensors=world.sensors,
-        wind=world.wind, raw=data)
+        wind=world.wind, raw=data, controller=controller, gains=gains)
 
 
-__all__ = ["Scenario", "Rates", "PayloadEvent", "PayloadParams", "MetricsParams", "load",
-           "from_dict", "resolve", "config_dir", "ParamError", "Helix"]
+__all__ = ["Scenario", "Controllers", "parse_controllers", "Rates", "PayloadEvent",
+           "PayloadParams", "MetricsParams", "load", "from_dict", "resolve", "config_dir",
+           "ParamError", "Helix"]

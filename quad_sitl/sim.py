@@ -3,11 +3,15 @@
 Per physics tick k (t = k / physics_hz), in this order — the node graph's lockstep protocol
 reproduces exactly the same order (docs/interfaces.md):
 
-1. payload events due at t are applied to the plant (and fed forward to the ASMC if enabled);
-2. on an outer tick, the ASMC computes (T_d, phi_d, theta_d) from the state at t and the reference
-   at t;
-3. on an inner tick, the ADRC computes tau from the attitude at t and the latest setpoint;
+1. payload events due at t are applied to the plant;
+2. on an outer tick, the position controller (the ASMC by default) computes (T_d, phi_d, theta_d)
+   from the state at t and the reference at t, after the payload feed-forward if enabled;
+3. on an inner tick, the attitude controller (the ADRC by default) computes tau from the attitude
+   at t and the latest setpoint;
 4. the plant integrates one RK4 step from t to t + 1/physics_hz with (T_d, tau) held.
+
+Steps 2 and 3 are the loops' protocol of quad_control.core.loops, the same functions the nodes
+call; the controllers are the scenario's (``controller:``, quad_control.core.controllers).
 
 The controllers see the odometry through the scenario's sensor model (noise, bias, delay;
 :mod:`quad_sim_node.core.sensors`), drawn once per inner tick as the simulator node publishes it;
@@ -22,13 +26,13 @@ for one vehicle.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from quad_control.core import adrc as adrc_core
-from quad_control.core import asmc as asmc_core
+from quad_control.core import controllers, loops
 from quad_sim_node.core import plant as plant_core
 from quad_sim_node.core.sensors import SensorModel
 from quad_sitl.scenario import Scenario
@@ -76,13 +80,22 @@ def _batched(value, n):
     return np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
 
 
-def run(scenario: Scenario, *, asmc_params=None, adrc_params=None, batch: int = 0,
+def _batched_state(state, n):
+    """A controller state (a dataclass of floats and 3-tuples) with every number as (N,)."""
+    return dataclasses.replace(state, **{
+        f.name: _batched(getattr(state, f.name), n) for f in dataclasses.fields(state)})
+
+
+def run(scenario: Scenario, *, position_params=None, attitude_params=None, batch: int = 0,
         duration_s: float | None = None, progress=None) -> Trace:
-    """Fly ``scenario``; optional Params override those of the scenario (arrays for a batch)."""
+    """Fly ``scenario``; optional Params override those of the scenario's controllers (arrays
+    for a batch)."""
     sc = scenario
     veh = sc.vehicle
-    ap = asmc_params or sc.asmc
-    dp = adrc_params or sc.adrc
+    pos_law = controllers.position_law(sc.controller.position)
+    att_law = controllers.attitude_law(sc.controller.attitude)
+    ap = position_params or sc.position_params
+    dp = attitude_params or sc.attitude_params
     rates = sc.rates
     h = 1.0 / rates.physics_hz
     h_ns = 1_000_000_000 // rates.physics_hz  # times as integer ns, like the stamps of the graph
@@ -96,11 +109,11 @@ def run(scenario: Scenario, *, asmc_params=None, adrc_params=None, batch: int = 
         x0 = _batched((0.0,) * 12, batch)
         pay0 = _batched(pay0, batch)
     ps = plant_core.initial_state(veh, pay0, sc.payload.offset_b_m, x0=x0)
-    a_state = asmc_core.initial_state(ap)
+    outer = loops.outer_initial(pos_law, ap)
     if batch:
-        a_state = asmc_core.AsmcState(_batched(a_state.mass_hat_kg, batch),
-                                      _batched(a_state.delta_hat_n, batch))
-    inner = adrc_core.Adrc(dp, 1.0 / rates.inner_hz)
+        outer = dataclasses.replace(outer, law=_batched_state(outer.law, batch))
+    outer_dt_s = rates.outer_ns * 1e-9  # as the node: its period in integer ns
+    inner = loops.InnerLoop(att_law, dp, 1.0 / rates.inner_hz)
     d_state = None  # from the first odometry, as the node does
     event_steps = [(int(round(ev.t_s * rates.physics_hz)), ev) for ev in sc.events]
     ev_i = 0
@@ -113,7 +126,7 @@ def run(scenario: Scenario, *, asmc_params=None, adrc_params=None, batch: int = 
     eso_d = (0.0, 0.0, 0.0)
     sensor = SensorModel(sc.sensors, rates.physics_hz)
     sensor.push(ps.x)
-    use_applied = bool(dp.use_applied_torque)
+    use_applied = inner.uses_applied
     applied_tau = None  # mean applied torque over the last inner period (None before the first)
     acc = [0.0, 0.0, 0.0]
     t_wall = time.perf_counter()
@@ -123,8 +136,6 @@ def run(scenario: Scenario, *, asmc_params=None, adrc_params=None, batch: int = 
         while ev_i < len(event_steps) and event_steps[ev_i][0] <= k:
             ev = event_steps[ev_i][1]
             ps = plant_core.change_payload(ps, veh, ev.delta_kg, ev.offset_b_m)
-            if sc.feedforward_payload:
-                a_state = asmc_core.feedforward_mass_change(a_state, ev.delta_kg, ap)
             events.append((t, ev.delta_kg))
             ev_i += 1
         x = ps.x
@@ -132,21 +143,21 @@ def run(scenario: Scenario, *, asmc_params=None, adrc_params=None, batch: int = 
             xm = sensor.measure()  # the odometry of this tick
         if k % div_out == 0:
             ref = traj.sample(t)
-            sp, a_next = asmc_core.step(a_state, ref, xm[0:3], xm[3:6], 1.0 / rates.outer_hz, ap)
-            a_state_now = a_state
-            a_state = a_next
+            if sc.feedforward_payload:  # the vehicle's report of its total mass at t
+                outer = loops.outer_feedforward(pos_law, ap, outer, veh.mass_kg + ps.payload_kg)
+            sp, used, outer = loops.outer_step(pos_law, ap, outer, ref, xm[0:3], xm[3:6],
+                                               outer_dt_s)
+            s_tel, delta_tel = controllers.position_telemetry(pos_law, sp, used)
         if k % div_in == 0:
-            if d_state is None:
-                d_state = adrc_core.initial_state(xm[6:9])
             out, d_state = inner.step(d_state, (sp.roll_rad, sp.pitch_rad, sp.yaw_rad), xm[6:9],
-                                      applied_tau if use_applied else None)
+                                      xm[9:12], applied_tau)
             tau = out.tau_nm
-            eso_d = out.disturbance_rad_s2
+            eso_d = controllers.attitude_telemetry(att_law, out)[0]
         if k % div_out == 0:
             rows.append((
                 t, x[0], x[1], x[2], *ref.pos_m, x[6], x[7], x[8], sp.roll_rad, sp.pitch_rad,
-                sp.yaw_rad, veh.mass_kg + ps.payload_kg, a_state_now.mass_hat_kg, sp.thrust_n,
-                *tau, x[3], x[4], x[5], *sp.s, *a_state_now.delta_hat_n, *eso_d,
+                sp.yaw_rad, veh.mass_kg + ps.payload_kg, pos_law.mass_estimate_kg(used),
+                sp.thrust_n, *tau, x[3], x[4], x[5], *s_tel, *delta_tel, *eso_d,
             ))
             if progress is not None and k % report_every == 0:
                 progress(t, time.perf_counter() - t_wall)

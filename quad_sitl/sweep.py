@@ -73,7 +73,7 @@ def run_grid(scenario, grid, duration_s=None, progress=None):
     params = {"asmc": scenario.asmc, "adrc": scenario.adrc}
     for j, key in enumerate(keys):
         _apply(params, key, cols[:, j].copy())
-    tr = sim.run(scenario, asmc_params=params["asmc"], adrc_params=params["adrc"], batch=n,
+    tr = sim.run(scenario, position_params=params["asmc"], attitude_params=params["adrc"], batch=n,
                  duration_s=duration_s, progress=progress)
     mp = scenario.metrics
     res = metrics.compute(tr.data, [e.t_s for e in scenario.events],

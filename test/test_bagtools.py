@@ -8,6 +8,7 @@ also read with the MCAP reference reader (``mcap``), independently of quad_sitl.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import re
@@ -388,7 +389,7 @@ def test_replay_check_with_a_changed_gain_fails_with_a_readable_diff(ref_source)
 
     sc = ref_source.scenario()
     asmc_p, adrc_p = replay.apply_overrides(sc.asmc, sc.adrc, ["adrc.omega_c_rad_s[0]=19"])
-    rep = replay.replay_cores(ref_source, asmc_p, adrc_p, 100, 500)
+    rep = replay.replay_cores(ref_source, dataclasses.replace(sc, asmc=asmc_p, adrc=adrc_p))
     diffs = {d.topic: d for d in replay.compare(ref_source, rep, 1e-9)}
     assert diffs["/quad/attitude_setpoint"].ok  # the outer loop does not see the inner gain
     w = diffs["/quad/wrench_cmd"]

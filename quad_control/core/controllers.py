@@ -18,7 +18,7 @@ Position law (:class:`PositionLaw`)::
     state = law.initial_state(params)
     out, state = law.step(state, ref, pos_w_m, vel_w_m_s, dt_s, params)
     # out.thrust_n (T_d, N), out.roll_rad / pitch_rad / yaw_rad (phi_d, theta_d, psi_d),
-    # out.saturated; law.telemetry(out, state_used) -> the vectors its node publishes
+    # out.saturated; law.telemetry(out, state) -> (sliding surface, force-disturbance estimate)
 
 Attitude law (:class:`AttitudeLaw`)::
 
@@ -48,10 +48,17 @@ class PositionLaw:
     mass_estimate_kg: Callable  #: (state) -> the mass the law assumes (kg), for telemetry
     #: (state, delta_kg, params) -> state: a known payload change fed forward; None: not taken
     feedforward_mass_change: Callable | None = None
-    #: (out, state_used) -> (sliding surface, force-disturbance estimate, tracking error): the
-    #: vectors of its telemetry topics (zeros where the law has no such quantity)
+    #: (out, state_used) -> (sliding surface, force-disturbance estimate): the vectors of its
+    #: telemetry topics (None: the law has no such quantities)
     telemetry: Callable | None = None
+    #: (params) -> g (m/s^2), for the failsafe's hover thrust
+    gravity_m_s2: Callable = lambda params: params.gravity_m_s2
+    section: str = ""  #: the scenario section holding its Params (default: the name)
     doc: str = ""
+
+    @property
+    def key(self) -> str:
+        return self.section or self.name
 
 
 @dataclass(frozen=True)
@@ -63,11 +70,19 @@ class AttitudeLaw:
     make: Callable  #: (params, dt_s) -> a stepper with initial_state(eta, omega) and step(...)
     #: (params) -> whether the law's estimator wants the applied torque (``wrench_applied``)
     uses_applied_torque: Callable = lambda params: False
+    #: (out) -> (disturbance estimate (rad/s^2), Euler-rate setpoint (rad/s)): the vectors of
+    #: its telemetry topics (None: the law has no such quantities)
+    telemetry: Callable | None = None
+    section: str = ""  #: the scenario section holding its Params (default: the name)
     doc: str = ""
+
+    @property
+    def key(self) -> str:
+        return self.section or self.name
 
 
 def _asmc_telemetry(out, used):
-    return out.s, used.delta_hat_n, out.error_m
+    return out.s, used.delta_hat_n
 
 
 class _AdrcStepper:
@@ -96,8 +111,23 @@ ATTITUDE: dict[str, AttitudeLaw] = {
     "adrc": AttitudeLaw(
         "adrc", adrc.AdrcParams, _AdrcStepper,
         uses_applied_torque=lambda p: bool(p.use_applied_torque),
+        telemetry=lambda out: (out.disturbance_rad_s2, out.eta_d_dot_rad_s),
         doc="ESO + tracking differentiator + PD per Euler axis (the paper's inner loop)"),
 }
+
+
+ZERO3 = (0.0, 0.0, 0.0)
+
+
+def position_telemetry(law: PositionLaw, out, used):
+    """(sliding surface, force-disturbance estimate) of a step from the state it used; zeros
+    for a law without them."""
+    return law.telemetry(out, used) if law.telemetry is not None else (ZERO3, ZERO3)
+
+
+def attitude_telemetry(law: AttitudeLaw, out):
+    """(disturbance estimate, Euler-rate setpoint) of a step; zeros for a law without them."""
+    return law.telemetry(out) if law.telemetry is not None else (ZERO3, ZERO3)
 
 
 def position_law(name: str) -> PositionLaw:

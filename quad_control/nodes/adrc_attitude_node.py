@@ -1,9 +1,16 @@
-"""adrc_attitude_node: the inner loop (ESO + TD + PD per Euler axis) as a ROS 2 node.
+"""adrc_attitude_node: the inner loop as a ROS 2 node; by default the ADRC (ESO + TD + PD per
+Euler axis), any registered attitude controller with ``controller``
+(quad_control.core.controllers).
+
+The per-tick rules (the setpoint of the latest outer tick, the applied torque of the period
+ending at t, the state started from the first attitude) are quad_control.core.loops', shared
+with the in-process runner and replay-check; this node decodes, joins, steps and encodes.
 
 Takes ``odom`` (each message is one inner-loop step) and ``attitude_setpoint`` +
 ``thrust_setpoint``; publishes ``wrench_cmd`` (body frame: force.z = T_d, torque = tau) stamped
-like the odometry it answers, and the ESO disturbance estimates. Parameters: the fields of
-:class:`quad_control.core.adrc.AdrcParams` plus ``rate_hz`` (the ESO's discretisation rate,
+like the odometry it answers, and the ESO disturbance estimates. Parameters: ``controller``
+(default ``adrc``), the fields of that law's Params (:class:`quad_control.core.adrc.AdrcParams`)
+plus ``rate_hz`` (the ESO's discretisation rate,
 equal to the odometry rate), ``setpoint_rate_hz`` and ``mode``.
 
 lockstep: the answer to odometry stamped t uses the setpoint stamped at the latest outer tick
@@ -59,7 +66,7 @@ from quad_common.validate import (
     check_quaternion,
     check_thrust,
 )
-from quad_control.core import adrc, failsafe
+from quad_control.core import controllers, failsafe, loops
 
 
 class AdrcAttitudeNode(Node):
@@ -68,7 +75,10 @@ class AdrcAttitudeNode(Node):
     def __init__(self, **node_kwargs):
         # node_kwargs (context, namespace, parameter_overrides): composition in one process
         super().__init__(self.NODE_NAME, **node_kwargs)
-        self.params = declare_dataclass(self, adrc.AdrcParams)
+        name = declare_simple(self, "controller", "adrc", doc="attitude controller",
+                              choices=tuple(controllers.ATTITUDE))
+        self.law = controllers.attitude_law(name)
+        self.params = declare_dataclass(self, self.law.params_cls)
         self.mode = declare_simple(self, "mode", "lockstep", doc="time mode",
                                    choices=("lockstep", "realtime"))
         rate = declare_simple(self, "rate_hz", 500.0, 1.0, 100000.0, "Hz",
@@ -80,7 +90,7 @@ class AdrcAttitudeNode(Node):
         self.dt_s = 1.0 / rate
         self.period_ns = period_ns(rate, "rate_hz")
         self.sp_period_ns = period_ns(sp_rate, "setpoint_rate_hz")
-        self.ctl = adrc.Adrc(self.params, self.dt_s)
+        self.loop = loops.InnerLoop(self.law, self.params, self.dt_s)
         self.guard = InputGuard(self, failsafe=failsafe.FailsafeParams)
         self.fs = failsafe.FailsafeState()
         self.fs_steps = 0
@@ -90,7 +100,7 @@ class AdrcAttitudeNode(Node):
         self.odom_fields = None  # (quat, linear) of the pending odometry (failsafe v_z)
         self.rate = diagnostics.RateMeter()
         self.pacer = RealTimePacer()
-        validating_callback(self, adrc.AdrcParams, "", lambda: self.params, self._set_params)
+        validating_callback(self, self.law.params_cls, "", lambda: self.params, self._set_params)
         q = interface
         cq = q.control_qos(self.mode)  # lockstep: reliable, deep; realtime: best effort, 1
         self.pub_wrench = self.create_publisher(WrenchStamped, q.WRENCH_CMD, cq)
@@ -105,15 +115,17 @@ class AdrcAttitudeNode(Node):
                                  cq, raw=True)
         self.create_subscription(Vector3Stamped, q.THRUST_SETPOINT, self.on_thrust,
                                  cq, raw=True)
-        if self.params.use_applied_torque:
+        if self.loop.uses_applied:
             self.create_subscription(WrenchStamped, q.WRENCH_APPLIED, self.on_applied,
                                      q.TELEMETRY_QOS, raw=True)
-        self.applied = {}  # stamp_ns -> applied torque (N m), with use_applied_torque
+        # by stamp: attitude setpoint (roll, pitch, yaw), thrust (N), applied torque (N m)
+        self.join = loops.StampJoin("attitude", "thrust", "applied")
         self.latest_applied = None
-        self.att = {}  # stamp_ns -> (roll, pitch, yaw)
-        self.thr = {}  # stamp_ns -> thrust N
         self.latest_sp = None  # (t_ns, eta_d, thrust)
-        self.state = None
+        self.state = None  # the law's state; None until the first step
+        self.step_applied = None  # the applied torque the pending step uses
+        self.last_wrench_vals = None  # (T, tau) of the last good answer
+        self.last_eso = (0.0, 0.0, 0.0)
         self.pending = None
         self.last_t_ns = None
         self.rejected = 0
@@ -140,7 +152,7 @@ class AdrcAttitudeNode(Node):
 
     def _set_params(self, p):
         self.params = p
-        self.ctl = adrc.Adrc(p, self.dt_s)
+        self.loop = loops.InnerLoop(self.law, p, self.dt_s)
 
     def _reject(self, what, why):
         self.rejected += 1
@@ -160,7 +172,7 @@ class AdrcAttitudeNode(Node):
         except (struct.error, ValueError, UnicodeDecodeError) as exc:
             return self._reject(q.ATTITUDE_SETPOINT, str(exc))
         self.guard.accepted(q.ATTITUDE_SETPOINT, t_ns)
-        self.att[t_ns] = eta_d
+        self.join.put("attitude", t_ns, eta_d)
         self.sp_arrivals.update(t_ns)
         self._setpoint_in(t_ns)
 
@@ -176,7 +188,7 @@ class AdrcAttitudeNode(Node):
         if bad:
             return self._reject(q.THRUST_SETPOINT, bad)
         self.guard.accepted(q.THRUST_SETPOINT, t_ns)
-        self.thr[t_ns] = vec[2]
+        self.join.put("thrust", t_ns, vec[2])
         self._setpoint_in(t_ns)
 
     def on_mass(self, data: bytes):
@@ -190,12 +202,12 @@ class AdrcAttitudeNode(Node):
         self.m_hat_kg = m
 
     def _setpoint_in(self, t_ns):
-        if t_ns in self.att and t_ns in self.thr:
+        join = self.join
+        if not join.missing(t_ns, ("attitude", "thrust")):
             if self.latest_sp is None or t_ns >= self.latest_sp[0]:
-                self.latest_sp = (t_ns, self.att[t_ns], self.thr[t_ns])
-            for d in (self.att, self.thr):
-                for k in [k for k in d if k < t_ns]:
-                    del d[k]
+                self.latest_sp = (t_ns, join.get("attitude", t_ns), join.get("thrust", t_ns))
+            join.prune("attitude", t_ns)
+            join.prune("thrust", t_ns)
             if self.pending is not None:
                 self._try_step()
 
@@ -209,7 +221,7 @@ class AdrcAttitudeNode(Node):
         self.latest_applied = tuple(tq)
         if self.mode != "lockstep":
             return
-        self.applied[t_ns] = tuple(tq)
+        self.join.put("applied", t_ns, tuple(tq))
         if self.pending is not None and self.pending[0] == t_ns:
             self._try_step()
 
@@ -231,20 +243,21 @@ class AdrcAttitudeNode(Node):
         self.guard.accepted(q.ODOM, t_ns)
         self.latest_odom_ns = t_ns
         self.odom_fields = (eta, lin)
-        self.pending = (t_ns, eta)
+        self.pending = (t_ns, eta, tuple(ang))
         self._try_step()
 
     # ---------------------------------------------------------------- step
     def _try_step(self):
-        t_ns, eta = self.pending
+        t_ns, eta, omega = self.pending
         healthy, cause = True, ""
+        join = self.join
         if self.mode == "lockstep":
-            need = t_ns - t_ns % self.sp_period_ns
+            need = loops.setpoint_tick(t_ns, self.sp_period_ns)
             sp = self.latest_sp
             if sp is None or sp[0] != need:
                 live = sp is not None and sp[0] >= need - self.sp_period_ns
-                if need in self.att and need in self.thr:
-                    sp = (need, self.att[need], self.thr[need])
+                if not join.missing(need, ("attitude", "thrust")):
+                    sp = (need, join.get("attitude", need), join.get("thrust", need))
                 elif self.fs.active and not live:
                     # in the failsafe, wait only for a stream that is back (it had the last
                     # outer tick): that is how it recovers; a silent one is not waited for
@@ -261,20 +274,19 @@ class AdrcAttitudeNode(Node):
             if age_s > self.guard.failsafe.setpoint_timeout_s:
                 healthy, cause = False, f"setpoints {age_s:.3f} s old"
         applied = None
-        if self.params.use_applied_torque and self.state is not None:
+        if self.loop.needs_applied(self.state):
             if self.mode == "lockstep":
-                prev = t_ns - self.period_ns  # wrench_applied stamped t - h: over [t - h, t]
-                applied = self.applied.get(prev)
+                prev = loops.applied_tick(t_ns, self.period_ns)
+                applied = join.get("applied", prev)
                 if applied is None:
                     return  # wait for the torque applied over the period that ends at t
-                for k in [k for k in self.applied if k < prev]:
-                    del self.applied[k]
+                join.prune("applied", prev)
             else:
                 applied = self.latest_applied
         self.step_applied = applied
         self.pending = None
         self.wait_since = None
-        self._control(t_ns, eta, sp, healthy, cause)
+        self._control(t_ns, eta, omega, sp, healthy, cause)
 
     def on_wait_check(self):
         """lockstep, steady clock: a step that has waited too long for its setpoint goes on in
@@ -282,12 +294,12 @@ class AdrcAttitudeNode(Node):
         waited = self.guard.lockstep_overdue(self.pending, self.wait_since, self.fs)
         if waited is None:
             return
-        t_ns, eta = self.pending
-        need = t_ns - t_ns % self.sp_period_ns
+        t_ns, eta, omega = self.pending
+        need = loops.setpoint_tick(t_ns, self.sp_period_ns)
         self.pending = None
         self.wait_since = None
-        self.step_applied = self.latest_applied if self.params.use_applied_torque else None
-        self._control(t_ns, eta, self.latest_sp, False,
+        self.step_applied = self.latest_applied if self.loop.uses_applied else None
+        self._control(t_ns, eta, omega, self.latest_sp, False,
                       f"setpoints silent: none stamped t={need * 1e-9:.3f} s after "
                       f"{waited:.2f} s (wall)")
 
@@ -322,7 +334,7 @@ class AdrcAttitudeNode(Node):
         else:
             log.warn(f"failsafe {prev.mode} -> {self.fs.mode} at t={t_ns * 1e-9:.3f} s")
 
-    def _control(self, t_ns, eta, sp, healthy, cause):
+    def _control(self, t_ns, eta, omega, sp, healthy, cause):
         prev = self.fs
         self.fs = failsafe.update(prev, t_ns * 1e-9, healthy, cause, self.guard.failsafe)
         if self.fs.mode != prev.mode:
@@ -339,17 +351,15 @@ class AdrcAttitudeNode(Node):
                                                         self.guard.failsafe, self.gravity_m_s2)
             self.fs_steps += 1
             sp = (t_ns, (roll, pitch, yaw), thrust)
-        self._step(t_ns, eta, sp)
+        self._step(t_ns, eta, omega, sp)
 
-    def _step(self, t_ns, eta, sp):
-        if self.state is None:
-            self.state = adrc.initial_state(eta)
-        out, new = self.ctl.step(self.state, sp[1], eta, self.step_applied)
+    def _step(self, t_ns, eta, omega, sp):
+        out, new = self.loop.step(self.state, sp[1], eta, omega, self.step_applied)
         tau = out.tau_nm
         if not all_finite(float(sp[2]), *(float(v) for v in tau)):
             # never publish a non-finite command: keep the last good state and answer again
             self._reject("wrench_cmd (own output)", "not finite: the last good wrench is sent")
-            vals = getattr(self, "last_wrench_vals", None)
+            vals = self.last_wrench_vals
             if vals is not None:
                 self.last_t_ns = t_ns
                 self.last_wrench = self.w_wrench.pack(t_ns, 0.0, 0.0, *vals)
@@ -363,20 +373,20 @@ class AdrcAttitudeNode(Node):
         self.last_wrench_vals = (float(sp[2]), float(tau[0]), float(tau[1]), float(tau[2]))
         self.last_wrench = self.w_wrench.pack(t_ns, 0.0, 0.0, *self.last_wrench_vals)
         self.pub_wrench.publish(self.last_wrench)  # first: the simulator waits for it
+        d, r = controllers.attitude_telemetry(self.law, out)
         if t_ns % self.sp_period_ns == 0:
-            d, r = out.disturbance_rad_s2, out.eta_d_dot_rad_s
             publish_if_heard(self.pub_eso, self.w_vec.pack(t_ns, float(d[0]), float(d[1]),
                                                            float(d[2])))
             publish_if_heard(self.pub_rate, self.w_vec.pack(t_ns, float(r[0]), float(r[1]),
                                                             float(r[2])))
-        self.last_eso = out.disturbance_rad_s2
+        self.last_eso = d
 
     def _diagnostics(self):
         """/diagnostics, 1 Hz (wall): rates, data ages, counters, ESO state, failsafe state."""
         lockstep = self.mode == "lockstep"
         now = (self.latest_odom_ns or 0) if lockstep else self.get_clock().now().nanoseconds
         age = lambda t: (now - t) * 1e-9 if t is not None else -1.0  # noqa: E731
-        eso = getattr(self, "last_eso", (0.0, 0.0, 0.0))
+        eso = self.last_eso
         v = {"steps": self.steps, "failsafe_steps": self.fs_steps,
              "saturated_steps": self.saturated,
              "odom_age_s": age(self.latest_odom_ns),

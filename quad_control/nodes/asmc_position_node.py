@@ -1,10 +1,15 @@
-"""asmc_position_node: the outer loop (ASMC with online mass estimate) as a ROS 2 node.
+"""asmc_position_node: the outer loop as a ROS 2 node; by default the ASMC with online mass
+estimate, any registered position controller with ``controller`` (quad_control.core.controllers).
+
+The per-tick rules (inputs joined by stamp, the payload feed-forward, the step, what the
+telemetry reports) are quad_control.core.loops', shared with the in-process runner and
+replay-check; this node decodes, joins, steps and encodes.
 
 Takes ``odom`` (in lockstep with our vehicles the launcher remaps it to ``odom_outer``, the same
 odometry at the outer ticks only) and ``reference``; publishes ``attitude_setpoint`` +
 ``thrust_setpoint`` (same stamp), ``mass_estimate`` / ``inertia_estimate`` and telemetry (sliding
-surface, Delta_1_hat, tracking error). Parameters: the fields of
-:class:`quad_control.core.asmc.AsmcParams` plus ``rate_hz`` and ``mode``.
+surface, Delta_1_hat, tracking error). Parameters: ``controller`` (default ``asmc``), the fields
+of that law's Params (:class:`quad_control.core.asmc.AsmcParams`) plus ``rate_hz`` and ``mode``.
 
 lockstep: computes when the odometry stamped at an outer tick (a multiple of 1/rate_hz) and the
 reference stamped at that same time are both in; a re-sent odometry gets the same answer again.
@@ -22,8 +27,8 @@ valid inputs again; m_hat and Delta_1_hat are frozen meanwhile.
 ``feedforward_payload``: a cargo drone knows what its gripper holds. The node then takes the
 vehicle's report of its total mass (``payload/inertia``, ``inertia.m``) and, on each outer tick,
 steps m_hat by the change since the previous tick before it computes
-(:func:`quad_control.core.asmc.feedforward_mass_change`), as the in-process loop does at a payload
-event. lockstep: the tick waits for ``payload/inertia`` stamped t; realtime: the latest is used.
+(quad_control.core.loops.outer_feedforward), as the in-process loop does. lockstep: the tick
+waits for ``payload/inertia`` stamped t; realtime: the latest is used.
 """
 
 from __future__ import annotations
@@ -37,6 +42,7 @@ from std_msgs.msg import Float64
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from quad_common.frames import quaternion_from_euler
+from quad_common.params import ParamError
 from quad_common.ros import diagnostics, interface
 from quad_common.ros.convert import (
     StampedWriter,
@@ -53,7 +59,7 @@ from quad_common.ros.params import declare_dataclass, declare_simple, validating
 from quad_common.ros.runtime import main_for, publish_if_heard
 from quad_common.timegrid import period_ns
 from quad_common.validate import check_reference
-from quad_control.core import asmc, failsafe
+from quad_control.core import controllers, failsafe, loops
 
 
 class AsmcPositionNode(Node):
@@ -62,16 +68,22 @@ class AsmcPositionNode(Node):
     def __init__(self, **node_kwargs):
         # node_kwargs (context, namespace, parameter_overrides): composition in one process
         super().__init__(self.NODE_NAME, **node_kwargs)
-        self.params = declare_dataclass(self, asmc.AsmcParams)
+        name = declare_simple(self, "controller", "asmc", doc="position controller",
+                              choices=tuple(controllers.POSITION))
+        self.law = controllers.position_law(name)
+        self.params = declare_dataclass(self, self.law.params_cls)
         self.mode = declare_simple(self, "mode", "lockstep", doc="time mode",
                                    choices=("lockstep", "realtime"))
         rate = declare_simple(self, "rate_hz", 100.0, 0.1, 10000.0, "Hz", "outer-loop rate")
         self.feedforward = declare_simple(self, "feedforward_payload", False,
                                           doc="step m_hat by the mass change reported on "
                                               "payload/inertia (a known payload event)")
+        if self.feedforward and self.law.feedforward_mass_change is None:
+            raise ParamError(f"feedforward_payload: the {name} position controller takes no "
+                             "payload feed-forward")
         self.period_ns = period_ns(rate, "rate_hz")
         self.dt_s = self.period_ns * 1e-9
-        self.state = asmc.initial_state(self.params)
+        self.outer = loops.outer_initial(self.law, self.params)
         self.guard = InputGuard(self, failsafe=failsafe.FailsafeParams)
         self.fs = failsafe.FailsafeState()
         self.fs_steps = 0
@@ -80,7 +92,7 @@ class AsmcPositionNode(Node):
         self.latest_ref_ns = None
         self.rate = diagnostics.RateMeter()
         self.pacer = RealTimePacer()
-        validating_callback(self, asmc.AsmcParams, "", lambda: self.params, self._set_params)
+        validating_callback(self, self.law.params_cls, "", lambda: self.params, self._set_params)
         q = interface
         cq = q.control_qos(self.mode)  # lockstep: reliable, deep; realtime: best effort, 1
         self.pub_att = self.create_publisher(QuaternionStamped, q.ATTITUDE_SETPOINT, cq)
@@ -101,15 +113,17 @@ class AsmcPositionNode(Node):
         if self.feedforward:
             self.create_subscription(InertiaStamped, q.PAYLOAD_INERTIA, self.on_payload,
                                      q.TELEMETRY_QOS)
-        self.masses = {}  # stamp_ns -> reported total mass (kg), with feedforward_payload
+        # lockstep: references and (feedforward_payload) the reported total mass, by stamp
+        self.join = loops.StampJoin("reference", "payload_mass")
+        self.needs = loops.outer_needs(self.feedforward)
         self.latest_mass = None
-        self.ff_mass = None  # the mass m_hat was last fed forward to
-        self.refs = {}  # stamp_ns -> Reference (lockstep)
         self.latest_ref = None
         self.latest_odom = None
         self.pending = None  # (t_ns, state) waiting for its reference
         self.last_t_ns = None
-        self.last_out = None
+        self.resend = None  # answers a re-sent tick with the last setpoints
+        self.last_error_m = 0.0
+        self.last_delta = (0.0, 0.0, 0.0)  # the force-disturbance estimate after the last step
         self.rejected = 0
         self.saturated = 0
         self.steps = 0
@@ -148,8 +162,8 @@ class AsmcPositionNode(Node):
         self.latest_odom = (t_ns, meas)
         if self.mode != "lockstep" or t_ns % self.period_ns:
             return
-        if t_ns == self.last_t_ns:  # a re-sent tick: answer again, do not step twice
-            return self.resend()
+        if t_ns == self.last_t_ns and self.resend is not None:  # a re-sent tick: answer again,
+            return self.resend()  # do not step twice
         self.pending = (t_ns, meas)
         self._try_step()
 
@@ -174,7 +188,7 @@ class AsmcPositionNode(Node):
         self.latest_ref = ref
         self.latest_ref_ns = t_ns
         if lockstep:
-            self.refs[t_ns] = ref
+            self.join.put("reference", t_ns, ref)
             self._try_step()
 
     def on_payload(self, msg):
@@ -184,36 +198,32 @@ class AsmcPositionNode(Node):
         t_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         self.latest_mass = m
         if self.mode == "lockstep":
-            self.masses[t_ns] = m
+            self.join.put("payload_mass", t_ns, m)
             self._try_step()
 
     def _feed_forward(self, mass):
-        if self.ff_mass is not None and mass != self.ff_mass:
-            self.state = asmc.feedforward_mass_change(self.state, mass - self.ff_mass,
-                                                      self.params)
-        self.ff_mass = mass
+        self.outer = loops.outer_feedforward(self.law, self.params, self.outer, mass)
 
     def _try_step(self):
         if self.pending is None:
             return
         t_ns, meas = self.pending
-        ref = self.refs.get(t_ns)
+        join = self.join
+        ref = join.get("reference", t_ns)
         if ref is None and not self.fs.active:
             if self.wait_since is None:
                 self.wait_since = wall_s()
             return  # wait for it (on_wait_check bounds the wait once the failsafe is armed)
         if self.feedforward:
-            mass = self.masses.get(t_ns)
+            mass = join.get("payload_mass", t_ns)
             if mass is None and not self.fs.active:
                 return  # wait for the vehicle's payload report of this tick
-            for k in [k for k in self.masses if k <= t_ns]:
-                del self.masses[k]
+            join.prune("payload_mass", t_ns + 1)
             if mass is not None:
                 self._feed_forward(mass)
         self.pending = None
         self.wait_since = None
-        for k in [k for k in self.refs if k < t_ns]:
-            del self.refs[k]
+        join.prune("reference", t_ns)
         self._control(t_ns, ref, meas, ref is not None,
                       f"no reference stamped t={t_ns * 1e-9:.3f} s")
 
@@ -270,36 +280,40 @@ class AsmcPositionNode(Node):
     def _failsafe_step(self, t_ns, meas):
         """Level attitude, the last commanded yaw, hover thrust from m_hat, then descend."""
         vz = float(meas[1][2]) if meas is not None else None
+        m_hat = float(self.law.mass_estimate_kg(self.outer.law))
         roll, pitch, yaw, thrust = failsafe.command(
-            self.fs, float(self.state.mass_hat_kg), self.last_yaw, vz, self.guard.failsafe,
-            self.params.gravity_m_s2)
+            self.fs, m_hat, self.last_yaw, vz, self.guard.failsafe,
+            self.law.gravity_m_s2(self.params))
         self.fs_steps += 1
         self.last_t_ns = t_ns
-        self.last_sp = (t_ns, roll, pitch, yaw, thrust)
-        self.resend = lambda: self._publish_setpoints(*self.last_sp)
+        last = (t_ns, roll, pitch, yaw, thrust)
+        self.resend = lambda: self._publish_setpoints(*last)
         self.resend()
-        m_hat = float(self.state.mass_hat_kg)
         publish_if_heard(self.pub_mass, float64_cdr(m_hat))
         publish_if_heard(self.pub_inertia, self.w_inertia.pack(t_ns, m_hat, *(0.0,) * 9))
 
     def _step(self, t_ns, ref, meas):
-        used = self.state
-        out, new = asmc.step(self.state, ref, meas[0], meas[1], self.dt_s, self.params)
+        law = self.law
+        out, used, new = loops.outer_step(law, self.params, self.outer, ref, meas[0], meas[1],
+                                          self.dt_s)
+        s_vec, delta = controllers.position_telemetry(law, out, new.law)
         if not all_finite(out.roll_rad, out.pitch_rad, out.yaw_rad, out.thrust_n,
-                          new.mass_hat_kg, *new.delta_hat_n):
+                          law.mass_estimate_kg(new.law), *delta):
             # never publish a non-finite command: keep the last good state, fail safe
             self.fs = failsafe.update(self.fs, t_ns * 1e-9, False,
                                       "controller output not finite", self.guard.failsafe)
             return self._failsafe_step(t_ns, meas)
-        self.state = new
+        self.outer = new
+        self.last_delta = delta
         self.steps += 1
         self.saturated += bool(out.saturated)
         self.last_yaw = float(out.yaw_rad)
         self.last_t_ns = t_ns
-        self.last_out = (t_ns, out, used)
-        self.resend = lambda: self._publish(*self.last_out)
-        self._publish(t_ns, out, used)
-        self.last_error_m = sum(e * e for e in out.error_m) ** 0.5
+        error = loops.tracking_error(ref, meas[0])
+        last = (t_ns, out, used, error)
+        self.resend = lambda: self._publish(*last)
+        self._publish(*last)
+        self.last_error_m = sum(e * e for e in error) ** 0.5
 
     def _diagnostics(self):
         """/diagnostics, 1 Hz (wall): rates, data ages, counters, m_hat, failsafe state."""
@@ -311,10 +325,9 @@ class AsmcPositionNode(Node):
              "saturated_steps": self.saturated,
              "odom_age_s": age(self.latest_odom[0] if self.latest_odom else None),
              "reference_age_s": age(self.latest_ref_ns),
-             "mass_estimate_kg": float(self.state.mass_hat_kg),
-             "disturbance_estimate_n": str(tuple(round(float(d), 4)
-                                                 for d in self.state.delta_hat_n)),
-             "error_norm_m": getattr(self, "last_error_m", 0.0),
+             "mass_estimate_kg": float(self.law.mass_estimate_kg(self.outer.law)),
+             "disturbance_estimate_n": str(tuple(round(float(d), 4) for d in self.last_delta)),
+             "error_norm_m": self.last_error_m,
              **self.rate.values(self.steps + self.fs_steps, now),
              **self.guard.rejections.values(), **failsafe.values(self.fs, now * 1e-9)}
         if self.fs.active:
@@ -328,15 +341,16 @@ class AsmcPositionNode(Node):
         self.pub_att.publish(self.w_att.pack(t_ns, x, y, z, w))
         self.pub_thr.publish(self.w_thr.pack(t_ns, 0.0, 0.0, float(thrust)))
 
-    def _publish(self, t_ns, out, used):
-        """The setpoints first (the ADRC waits for them), then telemetry."""
+    def _publish(self, t_ns, out, used, error):
+        """The setpoints first (the attitude loop waits for them), then telemetry: the mass
+        estimate and the disturbance estimate of the state the step used."""
         self._publish_setpoints(t_ns, out.roll_rad, out.pitch_rad, out.yaw_rad, out.thrust_n)
-        m_hat = float(used.mass_hat_kg)
+        m_hat = float(self.law.mass_estimate_kg(used))
         publish_if_heard(self.pub_mass, float64_cdr(m_hat))
         publish_if_heard(self.pub_inertia, self.w_inertia.pack(t_ns, m_hat, *(0.0,) * 9))
         vec = self.w_vec
-        for pub, v in ((self.pub_s, out.s), (self.pub_delta, used.delta_hat_n),
-                       (self.pub_err, out.error_m)):
+        s_vec, delta = controllers.position_telemetry(self.law, out, used)
+        for pub, v in ((self.pub_s, s_vec), (self.pub_delta, delta), (self.pub_err, error)):
             publish_if_heard(pub, vec.pack(t_ns, float(v[0]), float(v[1]), float(v[2])))
 
 

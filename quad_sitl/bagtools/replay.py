@@ -1,25 +1,23 @@
 """``quad-sitl replay-check BAG``: the recorded inputs through the controllers, in lockstep, and
 their outputs compared with the recorded ones.
 
-Default (in-process, fast): the controller *cores* -- :func:`quad_control.core.asmc.step` and
-:class:`quad_control.core.adrc.Adrc` -- are called exactly as asmc_position_node and
-adrc_attitude_node call them in lockstep, fed from the bag's decoded messages in stamp order:
+Default (in-process, fast): the recorded messages are decoded from their bytes with the nodes'
+readers (quad_common.ros.convert) and every tick goes through the loops' protocol of
+quad_control.core.loops -- the functions asmc_position_node and adrc_attitude_node call --
+with the scenario's controllers (quad_control.core.controllers):
 
-* ASMC, at every odometry stamped on an outer tick (a multiple of ``1/outer_hz``) whose reference
-  (same stamp) is in the bag: ``odom_to_state`` of the message, ``reference_from_msg`` of the
-  reference, ``dt = period_ns * 1e-9``; the setpoint is the quaternion of (phi_d, theta_d, psi_d)
-  and T_d, the telemetry m_hat and Delta_1_hat *before* the step, s and e;
-* ADRC, at every odometry: eta from its quaternion, eta_d from the quaternion of the ASMC setpoint
-  of the latest outer tick <= t (the replayed one: the two loops are chained as in the graph),
-  ``dt = 1 / inner_hz``, the state started from the first attitude; the wrench is
-  (T_d, tau), the ESO estimates are published on outer ticks.
+* outer loop, at every odometry stamped on an outer tick whose reference (same stamp) is in the
+  bag; with ``feedforward_payload`` the recorded ``payload/inertia`` mass stamped t is fed
+  forward first; the setpoint is the quaternion of (phi_d, theta_d, psi_d) and T_d, the
+  telemetry that of the state the step used;
+* inner loop, at every odometry: the setpoint of the latest outer tick <= t (the replayed one:
+  the two loops are chained as in the graph), the state started from the first attitude, and,
+  for an estimator fed the applied torque (``adrc.use_applied_torque``), the recorded
+  ``wrench_applied`` stamped t - 1/inner_hz. The bag must then hold that topic (a clear error
+  names it otherwise).
 
-Scenarios whose controllers take a vehicle stream besides odometry get it from the bag as well,
-as the nodes do in lockstep: with ``adrc.use_applied_torque`` the ADRC's ESO is fed the torque of
-the recorded ``wrench_applied`` stamped t - 1/inner_hz (the period that ends at t); with
-``feedforward_payload`` the ASMC feeds m_hat forward by the change of the recorded
-``payload/inertia`` mass stamped t, before its step. The bag must then hold that topic (a clear
-error names it otherwise).
+So a rule changed in the loops changes the nodes and this check alike: replay-check tests the
+nodes' logic, not a copy of it.
 
 ``--nodes``: the real asmc_position_node and adrc_attitude_node processes, started with the
 gains of the scenario; the recorded odometry (the recorded bytes) and references are published to
@@ -46,25 +44,26 @@ import dataclasses
 import math
 import os
 import re
+import struct
 import sys
 import threading
 import time
 from dataclasses import dataclass, field
-from types import SimpleNamespace
 
 from quad_common.frames import quaternion_from_euler
 from quad_common.params import ParamError, check_value
 from quad_common.ros import interface
 from quad_common.ros.convert import (
     all_finite,
-    odom_to_state,
+    odometry_state,
     peek_stamp_ns,
-    quaternion_euler,
-    reference_from_msg,
+    quaternion_euler_wxyz,
+    read_odometry,
+    read_reference,
+    read_wrench,
     stamp_to_ns,
 )
-from quad_control.core import adrc as adrc_core
-from quad_control.core import asmc as asmc_core
+from quad_control.core import controllers, loops
 from quad_sitl.bag import BagError
 from quad_sitl.bagtools.source import BagSource
 
@@ -88,12 +87,14 @@ OUTPUTS = {
 INPUTS = (q.ODOM, q.REFERENCE)
 
 
-def vehicle_inputs(adrc_p, feedforward: bool) -> tuple:
-    """The vehicle streams besides odometry that the controllers wait for in lockstep with
-    these gains: ``wrench_applied`` (ADRC ``use_applied_torque``), ``payload/inertia`` (ASMC
-    ``feedforward_payload``)."""
-    return (((q.WRENCH_APPLIED,) if adrc_p.use_applied_torque else ())
-            + ((q.PAYLOAD_INERTIA,) if feedforward else ()))
+def vehicle_inputs(sc) -> tuple:
+    """The vehicle streams besides odometry that the controllers of scenario ``sc`` wait for
+    in lockstep: ``wrench_applied`` (an attitude estimator fed the applied torque, e.g. ADRC
+    ``use_applied_torque``), ``payload/inertia`` (``feedforward_payload``)."""
+    law = controllers.attitude_law(sc.controller.attitude)
+    return (((q.WRENCH_APPLIED,) if law.uses_applied_torque(sc.attitude_params) else ())
+            + ((q.PAYLOAD_INERTIA,) if sc.feedforward_payload else ()))
+
 
 _KEY = re.compile(r"^(asmc|adrc)\.([a-z_0-9]+)(?:\[([0-9, ]+)\])?$")
 
@@ -159,99 +160,101 @@ def _skip(rep, why):
     rep.skipped[why] = rep.skipped.get(why, 0) + 1
 
 
-def replay_cores(src: BagSource, asmc_p, adrc_p, outer_hz: int, inner_hz: int,
-                 feedforward: bool = False) -> Replay:
-    """The controller cores driven by the bag's odometry and references (and the vehicle streams
-    of :func:`vehicle_inputs`; see module doc)."""
+def replay_cores(src: BagSource, sc, position_params=None, attitude_params=None) -> Replay:
+    """The controllers of ``sc`` driven by the bag's odometry and references (and the vehicle
+    streams of :func:`vehicle_inputs`): each message decoded from its recorded bytes as the
+    nodes decode it, each tick through quad_control.core.loops as the nodes step it."""
     rep = Replay()
     out = rep.outputs
-    h_ns = int(round(1e9 / float(inner_hz)))
-    applied = {}  # stamp -> torque applied over [t, t + h] (use_applied_torque)
-    if adrc_p.use_applied_torque:
-        for _, m in src.decoded(src.topic(q.WRENCH_APPLIED)):
-            tq = m.wrench.torque
-            applied.setdefault(stamp_to_ns(m.header.stamp), (tq.x, tq.y, tq.z))
+    pos_law = controllers.position_law(sc.controller.position)
+    att_law = controllers.attitude_law(sc.controller.attitude)
+    ap = position_params or sc.position_params
+    dp = attitude_params or sc.attitude_params
+    rates = sc.rates
+    outer_ns, inner_ns = rates.outer_ns, rates.inner_ns
+    outer_dt_s = outer_ns * 1e-9  # as asmc_position_node: its period in integer ns
+    inner = loops.InnerLoop(att_law, dp, 1.0 / float(rates.inner_hz))  # as adrc_attitude_node
+    applied = {}  # stamp -> torque applied over [t, t + h] (an estimator fed the applied torque)
+    if inner.uses_applied:
+        for data in _by_stamp(src, q.WRENCH_APPLIED).values():
+            t_ns, _, tq = read_wrench(data)
+            applied[t_ns] = tuple(tq)
     masses = {}  # stamp -> the vehicle's total mass report (feedforward_payload)
-    if feedforward:
+    if sc.feedforward_payload:
         for _, m in src.decoded(src.topic(q.PAYLOAD_INERTIA)):
             masses.setdefault(stamp_to_ns(m.header.stamp), m.inertia.m)
-    ff_mass = None
-    period_ns = int(round(1e9 / float(outer_hz)))
-    asmc_dt = period_ns * 1e-9
-    sp_period_ns = int(round(1e9 / float(outer_hz)))
-    ctl = adrc_core.Adrc(adrc_p, 1.0 / float(inner_hz))
     refs = {}
-    for _, m in src.decoded(src.topic(q.REFERENCE)):
+    for _, data in src.raw(src.topic(q.REFERENCE)):
         try:
-            ref = reference_from_msg(m)
-        except ValueError:
+            t_ns, ref = read_reference(data)
+        except (ValueError, struct.error):
             _skip(rep, "reference rejected (as the node would)")
             continue
-        refs[stamp_to_ns(m.header.stamp)] = ref
-    odom = {}
-    for _, m in src.decoded(src.topic(q.ODOM)):
-        odom.setdefault(stamp_to_ns(m.header.stamp), m)
-    a_state = asmc_core.initial_state(asmc_p)
+        refs[t_ns] = ref
+    odom = _by_stamp(src, q.ODOM)
+    o_state = loops.outer_initial(pos_law, ap)
     d_state = None
-    sp = {}  # outer tick -> (eta_d, thrust)
+    sp = {}  # outer tick -> (eta_d, thrust), as the attitude node decodes them
     for t in sorted(odom):
-        m = odom[t]
-        if t % period_ns == 0:
-            try:
-                pos, vel, _, _ = odom_to_state(m)
-            except ValueError:
-                pos = None
+        try:
+            _, pos, quat, lin, ang = read_odometry(odom[t])
+            meas = odometry_state(pos, quat, lin, ang)
+        except (ValueError, struct.error):
+            _skip(rep, "odometry rejected (as the node would)")
+            continue
+        if t % outer_ns == 0:
             ref = refs.get(t)
-            if pos is None or not all_finite(*pos, *vel):
+            if not all_finite(*meas[0], *meas[1]):
                 _skip(rep, "odometry rejected (as the node would)")
             elif ref is None:
                 _skip(rep, "outer tick without its reference in the bag")
-            elif feedforward and t not in masses:
+            elif sc.feedforward_payload and t not in masses:
                 _skip(rep, "outer tick without its payload/inertia in the bag")
             else:
-                if feedforward:  # as asmc_position_node: m_hat follows the reported change
-                    if ff_mass is not None and masses[t] != ff_mass:
-                        a_state = asmc_core.feedforward_mass_change(a_state, masses[t] - ff_mass,
-                                                                    asmc_p)
-                    ff_mass = masses[t]
-                used = a_state
-                o, a_state = asmc_core.step(a_state, ref, pos, vel, asmc_dt, asmc_p)
+                if sc.feedforward_payload:
+                    o_state = loops.outer_feedforward(pos_law, ap, o_state, masses[t])
+                o, used, o_state = loops.outer_step(pos_law, ap, o_state, ref, meas[0], meas[1],
+                                                    outer_dt_s)
                 rep.asmc_steps += 1
-                quat = quaternion_from_euler(o.roll_rad, o.pitch_rad, o.yaw_rad)
-                out[q.ATTITUDE_SETPOINT][t] = tuple(float(v) for v in quat)
+                w, x, y, z = quaternion_from_euler(o.roll_rad, o.pitch_rad, o.yaw_rad)
+                s_vec, delta = controllers.position_telemetry(pos_law, o, used)
+                out[q.ATTITUDE_SETPOINT][t] = (float(w), float(x), float(y), float(z))
                 out[q.THRUST_SETPOINT][t] = (float(o.thrust_n),)
-                out[q.INERTIA_ESTIMATE][t] = (float(used.mass_hat_kg),)
-                out[q.SLIDING_SURFACE][t] = tuple(float(v) for v in o.s)
-                out[q.FORCE_DISTURBANCE_ESTIMATE][t] = tuple(float(v) for v in used.delta_hat_n)
-                out[q.TRACKING_ERROR][t] = tuple(float(v) for v in o.error_m)
-                w, x, y, z = out[q.ATTITUDE_SETPOINT][t]
-                eta_d = quaternion_euler(SimpleNamespace(w=w, x=x, y=y, z=z))
-                sp[t] = (eta_d, float(o.thrust_n))
-        try:
-            eta = quaternion_euler(m.pose.pose.orientation)
-        except ValueError:
-            _skip(rep, "odometry rejected (as the node would)")
-            continue
-        need = t - t % sp_period_ns
+                out[q.INERTIA_ESTIMATE][t] = (float(pos_law.mass_estimate_kg(used)),)
+                out[q.SLIDING_SURFACE][t] = tuple(float(v) for v in s_vec)
+                out[q.FORCE_DISTURBANCE_ESTIMATE][t] = tuple(float(v) for v in delta)
+                out[q.TRACKING_ERROR][t] = tuple(
+                    float(v) for v in loops.tracking_error(ref, meas[0]))
+                sp[t] = (quaternion_euler_wxyz(float(w), float(x), float(y), float(z)),
+                         float(o.thrust_n))
+        need = loops.setpoint_tick(t, outer_ns)
         if need not in sp:
             _skip(rep, "inner tick without the setpoint of its outer tick")
             continue
         eta_d, thrust = sp[need]
         tau_applied = None
-        if adrc_p.use_applied_torque and d_state is not None:
-            tau_applied = applied.get(t - h_ns)  # as adrc_attitude_node: the period ending at t
+        if inner.needs_applied(d_state):
+            tau_applied = applied.get(loops.applied_tick(t, inner_ns))
             if tau_applied is None:
                 _skip(rep, "inner tick without the wrench_applied before it in the bag")
                 continue
-        if d_state is None:
-            d_state = adrc_core.initial_state(eta)
-        o, d_state = ctl.step(d_state, eta_d, eta, tau_applied)
+        o, d_state = inner.step(d_state, eta_d, meas[2], meas[3], tau_applied)
         rep.adrc_steps += 1
         out[q.WRENCH_CMD][t] = (float(thrust), *(float(v) for v in o.tau_nm))
-        if t % sp_period_ns == 0:
-            out[q.ESO_DISTURBANCE][t] = tuple(float(v) for v in o.disturbance_rad_s2)
-            out[q.RATE_SETPOINT][t] = tuple(float(v) for v in o.eta_d_dot_rad_s)
+        if t % outer_ns == 0:
+            d, r = controllers.attitude_telemetry(att_law, o)
+            out[q.ESO_DISTURBANCE][t] = tuple(float(v) for v in d)
+            out[q.RATE_SETPOINT][t] = tuple(float(v) for v in r)
     return rep
+
+
+def _by_stamp(src: BagSource, rel: str) -> dict:
+    """{stamp: CDR bytes} of a topic, the first message of each stamp (a re-sent tick repeats
+    its stamp; the nodes answer it once)."""
+    out = {}
+    for _, data in src.raw(src.topic(rel)):
+        out.setdefault(peek_stamp_ns(data), data)
+    return out
 
 
 # -- replay through the node processes -----------------------------------------------------------
@@ -276,18 +279,15 @@ def replay_nodes(src: BagSource, sc, asmc_p, adrc_p, domain_id=None, step_timeou
         s.remaps = {}  # the bag's odom drives both (no odom_outer here, as with a bridge)
     ns = src.namespace
 
-    def by_stamp(rel):  # {stamp: CDR bytes} of a topic, the first message of each stamp
-        out = {}
-        for _, data in src.raw(src.topic(rel)):
-            out.setdefault(peek_stamp_ns(data), data)
-        return out
+    def by_stamp(rel):
+        return _by_stamp(src, rel)
 
     odom = by_stamp(q.ODOM)
     refs = sorted((peek_stamp_ns(d), d) for _, d in src.raw(src.topic(q.REFERENCE)))
     lead_ns = 200_000_000
-    h_ns = int(round(1e9 / float(sc.rates.inner_hz)))
+    h_ns = sc.rates.inner_ns
     # vehicle stream -> {stamp: bytes}, published before the odometry they go with
-    extra = {rel: by_stamp(rel) for rel in vehicle_inputs(adrc_p, sc.feedforward_payload)}
+    extra = {rel: by_stamp(rel) for rel in vehicle_inputs(sc2)}
     g = graph_mod.Graph(specs, namespace=ns, domain_id=domain_id)
     got = {k: [] for k in OUTPUTS}
     lock = threading.Lock()
@@ -353,7 +353,8 @@ def replay_nodes(src: BagSource, sc, asmc_p, adrc_p, domain_id=None, step_timeou
             if t % 50_000_000 == 0:
                 ns_to_stamp(t, clock.clock)
                 pub_clock.publish(clock)
-            for rel, stamp in ((q.WRENCH_APPLIED, t - h_ns), (q.PAYLOAD_INERTIA, t)):
+            for rel, stamp in ((q.WRENCH_APPLIED, loops.applied_tick(t, h_ns)),
+                               (q.PAYLOAD_INERTIA, t)):
                 if rel in extra and stamp in extra[rel]:
                     pub_extra[rel].publish(extra[rel][stamp])
             sent = t0 = time.monotonic()
@@ -510,7 +511,7 @@ def main_replay_check(args) -> int:
     tol = float(args.tolerance)
     if not (tol >= 0.0):
         raise ParamError(f"--tolerance {args.tolerance!r}: must be >= 0")
-    extra = vehicle_inputs(adrc_p, sc.feedforward_payload)
+    extra = vehicle_inputs(dataclasses.replace(sc, asmc=asmc_p, adrc=adrc_p))
     src.require(extra, f"replay-check with the {sc.name} gains")
     src.load([src.topic(r) for r in (*INPUTS, *extra, *OUTPUTS)])
     t0 = time.perf_counter()
@@ -520,8 +521,7 @@ def main_replay_check(args) -> int:
             domain = int(os.environ["ROS_DOMAIN_ID"])
         rep = replay_nodes(src, sc, asmc_p, adrc_p, domain_id=domain)
     else:
-        rep = replay_cores(src, asmc_p, adrc_p, sc.rates.outer_hz, sc.rates.inner_hz,
-                           feedforward=sc.feedforward_payload)
+        rep = replay_cores(src, dataclasses.replace(sc, asmc=asmc_p, adrc=adrc_p))
     wall = time.perf_counter() - t0
     diffs = compare(src, rep, tol)
     changed = f", with {', '.join(args.set)}" if args.set else ""

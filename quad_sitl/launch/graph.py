@@ -26,6 +26,7 @@ from pathlib import Path
 import yaml
 
 from quad_common.params import to_mapping
+from quad_control.core import controllers
 from quad_sitl import scenario as scenario_mod
 
 
@@ -361,25 +362,31 @@ def node_specs(sc: scenario_mod.Scenario, scenario_path: str, mode: str, duratio
     messages it does not use, on the critical path of every tick (docs/performance.md)."""
     r = sc.rates
     sim_time = mode == "lockstep"
+    pos_law = controllers.position_law(sc.controller.position)
+    att_law = controllers.attitude_law(sc.controller.attitude)
     sim = vehicle or NodeSpec("quad_sim_node", "quad_sim_node.node")
     sim.params = {"scenario": scenario_path, "mode": mode,
                   "duration_s": float(duration_s or 0.0),
                   "expected_odom_subscribers": int(expected_odom_subscribers),
                   "expected_clock_subscribers": int(expected_clock_subscribers),
                   "step_timeout_s": float(step_timeout_s),
-                  "applied_every_tick": bool(sc.adrc.use_applied_torque), **sim.params}
+                  "applied_every_tick": bool(att_law.uses_applied_torque(sc.attitude_params)),
+                  **sim.params}
     traj = NodeSpec("trajectory_node", "quad_control.nodes.trajectory_node",
                     {"scenario": scenario_path, "mode": mode, "rate_hz": float(r.outer_hz),
                      "use_sim_time": sim_time})
     asmc = NodeSpec("asmc_position_node", "quad_control.nodes.asmc_position_node",
-                    {**to_mapping(sc.asmc), "mode": mode, "rate_hz": float(r.outer_hz),
+                    {"controller": pos_law.name, **to_mapping(sc.position_params), "mode": mode,
+                     "rate_hz": float(r.outer_hz),
                      "feedforward_payload": bool(sc.feedforward_payload),
                      "use_sim_time": sim_time})
     if mode == "lockstep" and sim.module in SIM_MODULES and sim.argv is None:
         asmc.remaps = {"odom": "odom_outer"}
     adrc = NodeSpec("adrc_attitude_node", "quad_control.nodes.adrc_attitude_node",
-                    {**to_mapping(sc.adrc), "mode": mode, "rate_hz": float(r.inner_hz),
-                     "setpoint_rate_hz": float(r.outer_hz), "use_sim_time": sim_time})
+                    {"controller": att_law.name, **to_mapping(sc.attitude_params), "mode": mode,
+                     "rate_hz": float(r.inner_hz), "setpoint_rate_hz": float(r.outer_hz),
+                     "gravity_m_s2": float(pos_law.gravity_m_s2(sc.position_params)),
+                     "use_sim_time": sim_time})
     return [sim, traj, asmc, adrc]
 
 
