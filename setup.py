@@ -16,6 +16,8 @@ setup(
         (f"share/{package_name}", ["package.xml"]),
         (f"share/{package_name}/config", glob("config/*.yaml") + glob("config/*.xml")),
         (f"share/{package_name}/config/scenarios", glob("config/scenarios/*.yaml")),
+        # per-node ros__parameters files (python -m quad_sitl.nodeparams writes them)
+        (f"share/{package_name}/config/nodes", glob("config/nodes/*.yaml")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
