@@ -10,7 +10,7 @@ vehicle:
   rotor_inertia_kg_m2: 6.0e-5   # J_r
   arm_length_m: 0.225           # l
   gravity_m_s2: 9.81
-  actuator_model: ideal         # the paper's results need ideal actuators (see README)
+  actuator_model: ideal         # the paper's results need ideal actuators (docs/architecture.md)
   rotor_speed_min_rad_s: 0.0
   rotor_speed_max_rad_s: 1100.0 # 4 b Omega_max^2 = 52 N, about 1.4x the heaviest take-off weight
   max_takeoff_mass_kg: 5.0      # the paper's m_max

@@ -1,5 +1,5 @@
 # The paper's scenario with the controller gains exactly as printed.
-# Kept to measure, not to tune: see README "Why the printed gains miss the paper's table".
+# Kept to measure, not to tune: see docs/printed_gains.md.
 name: paper_printed_gains
 description: >-
   Helix with take-off, sinusoidal force and torque disturbances, 3 kg payload at start,
