@@ -65,15 +65,17 @@ def specs(scenario: str = SCENARIO, mode: str = MODE) -> dict:
 
 
 def node_class(module: str, name: str):
-    """The rclpy Node subclass defined in ``module`` whose NODE_NAME is ``name``."""
+    """The rclpy Node subclass defined in ``module`` whose NODE_NAME is ``name``, else the one
+    Node subclass defined there (a generic node the launcher names)."""
     from rclpy.node import Node
 
     mod = importlib.import_module(module)
-    found = [c for _, c in inspect.getmembers(mod, inspect.isclass)
-             if issubclass(c, Node) and c.__module__ == mod.__name__
-             and getattr(c, "NODE_NAME", None) == name]
+    defined = [c for _, c in inspect.getmembers(mod, inspect.isclass)
+               if issubclass(c, Node) and c.__module__ == mod.__name__]
+    named = [c for c in defined if getattr(c, "NODE_NAME", None) == name]
+    found = named or defined
     if len(found) != 1:
-        raise LookupError(f"{module}: {len(found)} Node classes named {name!r}")
+        raise LookupError(f"{module}: {len(found)} Node classes for {name!r}")
     return found[0]
 
 
