@@ -1,6 +1,6 @@
-"""The in-process closed loop: layering, batch = single, and the paper scenario's figures."""
+"""The in-process closed loop: batch = single, and the paper scenario's figures (the layering:
+test_layering.py)."""
 
-import ast
 import json
 import subprocess
 import sys
@@ -12,29 +12,6 @@ import pytest
 from quad_sitl import metrics, scenario, sim
 
 ROOT = Path(__file__).resolve().parents[1]
-CORE_DIRS = [ROOT / "quad_control" / "core", ROOT / "quad_sim_node" / "core"]
-
-
-def _imports(path):
-    tree = ast.parse(path.read_text())
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            yield from (a.name for a in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module:
-            yield node.module
-
-
-@pytest.mark.parametrize("path", [p for d in CORE_DIRS for p in sorted(d.glob("*.py"))],
-                         ids=lambda p: f"{p.parent.parent.name}/core/{p.name}")
-def test_core_modules_import_no_ros_and_controllers_not_the_simulator(path):
-    mods = set(_imports(path))
-    ros = {m for m in mods if m.split(".")[0] in ("rclpy", "rosidl_runtime_py", "geometry_msgs",
-                                                   "nav_msgs", "std_msgs", "rosgraph_msgs")}
-    assert not ros, f"{path} imports {ros}"
-    if "quad_control" in path.parts:
-        assert not any(m.startswith("quad_sim_node") for m in mods), path
-
-
 def _results(tr, sc):
     return metrics.compute(tr.data, [e.t_s for e in sc.events])
 

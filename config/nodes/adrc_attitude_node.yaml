@@ -26,12 +26,6 @@
     use_applied_torque: false
     # time mode (one of ['lockstep', 'realtime'])
     mode: lockstep
-    # inner-loop rate = odometry rate ([1.0, 100000.0] Hz)
-    rate_hz: 500.0
-    # rate of the ASMC setpoints ([0.1, 100000.0] Hz)
-    setpoint_rate_hz: 100.0
-    # g, for the failsafe's hover thrust ([0.0, 30.0] m/s^2)
-    gravity_m_s2: 9.81
 
     # largest |x|, |y|, |z| accepted ([1.0, 10000000.0] m)
     validation.max_abs_position_m: 1000.0
@@ -64,3 +58,10 @@
     failsafe.descent_thrust_ratio: 0.95
     # consecutive fresh, valid inputs needed to leave the failsafe ([1, 100000])
     failsafe.recover_samples: 5
+
+    # inner-loop rate = odometry rate ([1.0, 100000.0] Hz)
+    rate_hz: 500.0
+    # rate of the ASMC setpoints ([0.1, 100000.0] Hz)
+    setpoint_rate_hz: 100.0
+    # g, for the failsafe's hover thrust ([0.0, 30.0] m/s^2)
+    gravity_m_s2: 9.81

@@ -42,10 +42,6 @@
     event_window_s: 2.0
     # time mode (one of ['lockstep', 'realtime'])
     mode: lockstep
-    # outer-loop rate ([0.1, 10000.0] Hz)
-    rate_hz: 100.0
-    # step m_hat by the mass change reported on payload/inertia (a known payload event)
-    feedforward_payload: false
 
     # largest |x|, |y|, |z| accepted ([1.0, 10000000.0] m)
     validation.max_abs_position_m: 1000.0
@@ -78,3 +74,8 @@
     failsafe.descent_thrust_ratio: 0.95
     # consecutive fresh, valid inputs needed to leave the failsafe ([1, 100000])
     failsafe.recover_samples: 5
+
+    # outer-loop rate ([0.1, 10000.0] Hz)
+    rate_hz: 100.0
+    # step m_hat by the mass change reported on payload/inertia (a known payload event)
+    feedforward_payload: false

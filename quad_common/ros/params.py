@@ -52,6 +52,13 @@ def declare_simple(node, name, default, lo=None, hi=None, unit="", doc="", choic
     return check_value(name, value, default, md)
 
 
+def declare_mode(node) -> str:
+    """The ``mode`` parameter every node has: ``lockstep`` (simulation owns time) or
+    ``realtime`` (the wall clock)."""
+    return declare_simple(node, "mode", "lockstep", doc="time mode",
+                          choices=("lockstep", "realtime"))
+
+
 def validating_callback(node, cls, prefix, get_current, apply):
     """on-set-parameters callback: validate changes to ``cls`` fields, then ``apply(new)``."""
     fields = {prefix + f.name: f for f in dataclasses.fields(cls)}

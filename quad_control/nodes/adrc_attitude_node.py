@@ -40,7 +40,6 @@ import struct
 
 from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from quad_common.frames import body_to_world
@@ -56,9 +55,9 @@ from quad_common.ros.convert import (
     read_vector3,
     read_wrench,
 )
-from quad_common.ros.guard import InputGuard, RealTimePacer, steady_timer, wall_s
+from quad_common.ros.guard import steady_timer, wall_s
 from quad_common.ros.loss import StreamLoss
-from quad_common.ros.params import declare_dataclass, declare_simple, validating_callback
+from quad_common.ros.params import declare_simple
 from quad_common.ros.runtime import main_for, publish_if_heard
 from quad_common.timegrid import period_ns
 from quad_common.validate import (
@@ -67,20 +66,15 @@ from quad_common.validate import (
     check_thrust,
 )
 from quad_control.core import controllers, failsafe, loops
+from quad_control.nodes.base import ControllerNode
 
 
-class AdrcAttitudeNode(Node):
+class AdrcAttitudeNode(ControllerNode):
     NODE_NAME = "adrc_attitude_node"
+    KIND = "attitude"
 
     def __init__(self, **node_kwargs):
-        # node_kwargs (context, namespace, parameter_overrides): composition in one process
-        super().__init__(self.NODE_NAME, **node_kwargs)
-        name = declare_simple(self, "controller", "adrc", doc="attitude controller",
-                              choices=tuple(controllers.ATTITUDE))
-        self.law = controllers.attitude_law(name)
-        self.params = declare_dataclass(self, self.law.params_cls)
-        self.mode = declare_simple(self, "mode", "lockstep", doc="time mode",
-                                   choices=("lockstep", "realtime"))
+        super().__init__(controllers.ATTITUDE, "adrc", **node_kwargs)
         rate = declare_simple(self, "rate_hz", 500.0, 1.0, 100000.0, "Hz",
                               "inner-loop rate = odometry rate")
         sp_rate = declare_simple(self, "setpoint_rate_hz", 100.0, 0.1, 100000.0, "Hz",
@@ -91,16 +85,9 @@ class AdrcAttitudeNode(Node):
         self.period_ns = period_ns(rate, "rate_hz")
         self.sp_period_ns = period_ns(sp_rate, "setpoint_rate_hz")
         self.loop = loops.InnerLoop(self.law, self.params, self.dt_s)
-        self.guard = InputGuard(self, failsafe=failsafe.FailsafeParams)
-        self.fs = failsafe.FailsafeState()
-        self.fs_steps = 0
-        self.wait_since = None  # wall time the pending step began to wait for its setpoint
         self.m_hat_kg = None  # the latest mass_estimate (failsafe hover thrust)
         self.latest_odom_ns = None
         self.odom_fields = None  # (quat, linear) of the pending odometry (failsafe v_z)
-        self.rate = diagnostics.RateMeter()
-        self.pacer = RealTimePacer()
-        validating_callback(self, self.law.params_cls, "", lambda: self.params, self._set_params)
         q = interface
         cq = q.control_qos(self.mode)  # lockstep: reliable, deep; realtime: best effort, 1
         self.pub_wrench = self.create_publisher(WrenchStamped, q.WRENCH_CMD, cq)
@@ -128,9 +115,6 @@ class AdrcAttitudeNode(Node):
         self.last_eso = (0.0, 0.0, 0.0)
         self.pending = None
         self.last_t_ns = None
-        self.rejected = 0
-        self.saturated = 0
-        self.steps = 0
         self.w_wrench = StampedWriter(q.BODY_FRAME, 6)
         self.w_vec = StampedWriter(q.BODY_FRAME, 3)
         self.last_wrench = None  # the bytes of the last answer, for a re-sent tick
@@ -153,10 +137,6 @@ class AdrcAttitudeNode(Node):
     def _set_params(self, p):
         self.params = p
         self.loop = loops.InnerLoop(self.law, p, self.dt_s)
-
-    def _reject(self, what, why):
-        self.rejected += 1
-        self.guard.reject(what, why)
 
     # ---------------------------------------------------------------- inputs
     def on_attitude(self, data: bytes):
@@ -311,10 +291,7 @@ class AdrcAttitudeNode(Node):
         fp = self.guard.failsafe
         if not failsafe.stale(now, self.latest_odom_ns, fp.odom_timeout_s):
             return
-        prev = self.fs
-        self.fs = failsafe.update(prev, now * 1e-9, False, "odometry stale", fp)
-        if self.fs.mode != prev.mode:
-            self._log_transition(prev, now)
+        self._transition(now, False, "odometry stale")
         _, _, _, thrust = failsafe.command(self.fs, self._failsafe_mass(), 0.0, None, fp,
                                            self.gravity_m_s2)
         self.fs_steps += 1
@@ -327,18 +304,8 @@ class AdrcAttitudeNode(Node):
         thrust = self.latest_sp[2] if self.latest_sp is not None else 0.0
         return max(thrust / self.gravity_m_s2, 1e-3)
 
-    def _log_transition(self, prev, t_ns):
-        log = self.get_logger()
-        if self.fs.active and not prev.active:
-            log.error(f"failsafe engaged at t={t_ns * 1e-9:.3f} s: {self.fs.cause}")
-        else:
-            log.warn(f"failsafe {prev.mode} -> {self.fs.mode} at t={t_ns * 1e-9:.3f} s")
-
     def _control(self, t_ns, eta, omega, sp, healthy, cause):
-        prev = self.fs
-        self.fs = failsafe.update(prev, t_ns * 1e-9, healthy, cause, self.guard.failsafe)
-        if self.fs.mode != prev.mode:
-            self._log_transition(prev, t_ns)
+        self._transition(t_ns, healthy, cause)
         if not self.fs.active:
             self.pacer.reset()
         elif self.mode == "lockstep" and t_ns % self.sp_period_ns == 0:

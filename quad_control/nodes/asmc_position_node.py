@@ -37,7 +37,6 @@ import struct
 
 from geometry_msgs.msg import InertiaStamped, QuaternionStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
@@ -54,26 +53,22 @@ from quad_common.ros.convert import (
     read_odometry,
     read_reference,
 )
-from quad_common.ros.guard import InputGuard, RealTimePacer, steady_timer, wall_s
-from quad_common.ros.params import declare_dataclass, declare_simple, validating_callback
+from quad_common.ros.guard import steady_timer, wall_s
+from quad_common.ros.params import declare_simple
 from quad_common.ros.runtime import main_for, publish_if_heard
 from quad_common.timegrid import period_ns
 from quad_common.validate import check_reference
 from quad_control.core import controllers, failsafe, loops
+from quad_control.nodes.base import ControllerNode
 
 
-class AsmcPositionNode(Node):
+class AsmcPositionNode(ControllerNode):
     NODE_NAME = "asmc_position_node"
+    KIND = "position"
 
     def __init__(self, **node_kwargs):
-        # node_kwargs (context, namespace, parameter_overrides): composition in one process
-        super().__init__(self.NODE_NAME, **node_kwargs)
-        name = declare_simple(self, "controller", "asmc", doc="position controller",
-                              choices=tuple(controllers.POSITION))
-        self.law = controllers.position_law(name)
-        self.params = declare_dataclass(self, self.law.params_cls)
-        self.mode = declare_simple(self, "mode", "lockstep", doc="time mode",
-                                   choices=("lockstep", "realtime"))
+        super().__init__(controllers.POSITION, "asmc", **node_kwargs)
+        name = self.law.name
         rate = declare_simple(self, "rate_hz", 100.0, 0.1, 10000.0, "Hz", "outer-loop rate")
         self.feedforward = declare_simple(self, "feedforward_payload", False,
                                           doc="step m_hat by the mass change reported on "
@@ -84,15 +79,8 @@ class AsmcPositionNode(Node):
         self.period_ns = period_ns(rate, "rate_hz")
         self.dt_s = self.period_ns * 1e-9
         self.outer = loops.outer_initial(self.law, self.params)
-        self.guard = InputGuard(self, failsafe=failsafe.FailsafeParams)
-        self.fs = failsafe.FailsafeState()
-        self.fs_steps = 0
-        self.wait_since = None  # wall time the pending step began to wait for its reference
         self.last_yaw = 0.0  # the last commanded yaw: the failsafe holds it
         self.latest_ref_ns = None
-        self.rate = diagnostics.RateMeter()
-        self.pacer = RealTimePacer()
-        validating_callback(self, self.law.params_cls, "", lambda: self.params, self._set_params)
         q = interface
         cq = q.control_qos(self.mode)  # lockstep: reliable, deep; realtime: best effort, 1
         self.pub_att = self.create_publisher(QuaternionStamped, q.ATTITUDE_SETPOINT, cq)
@@ -124,9 +112,6 @@ class AsmcPositionNode(Node):
         self.resend = None  # answers a re-sent tick with the last setpoints
         self.last_error_m = 0.0
         self.last_delta = (0.0, 0.0, 0.0)  # the force-disturbance estimate after the last step
-        self.rejected = 0
-        self.saturated = 0
-        self.steps = 0
         self.w_att = StampedWriter(q.WORLD_FRAME, 4)
         self.w_thr = StampedWriter(q.BODY_FRAME, 3)
         self.w_vec = StampedWriter(q.WORLD_FRAME, 3)
@@ -136,13 +121,6 @@ class AsmcPositionNode(Node):
         else:
             steady_timer(self, 0.02, self.on_wait_check)
         self.diag.set(diagnostics.OK, "waiting for odom and reference")
-
-    def _set_params(self, p):
-        self.params = p
-
-    def _reject(self, what, why):
-        self.rejected += 1
-        self.guard.reject(what, why)
 
     def on_odom_raw(self, data: bytes):
         q = interface
@@ -258,10 +236,7 @@ class AsmcPositionNode(Node):
 
     def _control(self, t_ns, ref, meas, healthy, cause):
         """The failsafe state machine, then the nominal step or the failsafe's setpoints."""
-        prev = self.fs
-        self.fs = failsafe.update(prev, t_ns * 1e-9, healthy, cause, self.guard.failsafe)
-        if self.fs.mode != prev.mode:
-            self._log_transition(prev, t_ns)
+        self._transition(t_ns, healthy, cause)
         if self.fs.active:
             if self.mode == "lockstep":
                 self.pacer.pace(t_ns)
@@ -269,13 +244,6 @@ class AsmcPositionNode(Node):
         else:
             self.pacer.reset()
             self._step(t_ns, ref, meas)
-
-    def _log_transition(self, prev, t_ns):
-        log = self.get_logger()
-        if self.fs.active and not prev.active:
-            log.error(f"failsafe engaged at t={t_ns * 1e-9:.3f} s: {self.fs.cause}")
-        else:
-            log.warn(f"failsafe {prev.mode} -> {self.fs.mode} at t={t_ns * 1e-9:.3f} s")
 
     def _failsafe_step(self, t_ns, meas):
         """Level attitude, the last commanded yaw, hover thrust from m_hat, then descend."""
@@ -300,8 +268,7 @@ class AsmcPositionNode(Node):
         if not all_finite(out.roll_rad, out.pitch_rad, out.yaw_rad, out.thrust_n,
                           law.mass_estimate_kg(new.law), *delta):
             # never publish a non-finite command: keep the last good state, fail safe
-            self.fs = failsafe.update(self.fs, t_ns * 1e-9, False,
-                                      "controller output not finite", self.guard.failsafe)
+            self._transition(t_ns, False, "controller output not finite")
             return self._failsafe_step(t_ns, meas)
         self.outer = new
         self.last_delta = delta

@@ -24,7 +24,7 @@ from quad_common.frames import quaternion_from_euler
 from quad_common.ros import diagnostics, interface
 from quad_common.ros.convert import ReferenceWriter, read_clock
 from quad_common.ros.guard import InputGuard
-from quad_common.ros.params import declare_simple
+from quad_common.ros.params import declare_mode, declare_simple
 from quad_common.ros.runtime import main_for
 from quad_common.timegrid import period_ns
 from quad_common.validate import check_stamp
@@ -38,8 +38,7 @@ class TrajectoryNode(Node):
         # node_kwargs (context, namespace, parameter_overrides): composition in one process
         super().__init__(self.NODE_NAME, **node_kwargs)
         path = declare_simple(self, "scenario", "paper", doc="scenario whose trajectory to fly")
-        self.mode = declare_simple(self, "mode", "lockstep", doc="time mode",
-                                   choices=("lockstep", "realtime"))
+        self.mode = declare_mode(self)
         data, _ = scenario_file.load_mapping(path)
         rates = scenario_file.rates(data)
         rate = declare_simple(self, "rate_hz", float(rates.outer_hz), 0.1, 10000.0, "Hz",
