@@ -33,10 +33,7 @@ from quad_control.core.asmc import AsmcParams
 from quad_control.core.controllers import ATTITUDE, POSITION, attitude_law, position_law
 from quad_control.core.trajectory import Helix, Trajectory, from_spec
 from quad_sim_node.core import world as world_mod
-from quad_sim_node.core.disturbances import Disturbances, WindParams
-from quad_sim_node.core.sensors import SensorParams
-from quad_sim_node.core.vehicle import VehicleParams
-from quad_sim_node.core.world import PayloadEvent, PayloadParams
+from quad_sim_node.core.world import PayloadEvent, PayloadParams, World
 
 
 @dataclass(frozen=True)
@@ -59,27 +56,33 @@ class Controllers:
 
 @dataclass(frozen=True)
 class Scenario:
-    name: str
+    """A whole scenario: the vehicle's part (:class:`quad_sim_node.core.world.World`, its fields
+    read through as attributes: ``vehicle``, ``events``, ``rates`` ...), the trajectory, the
+    controllers and their gains, the metrics' windows."""
+
+    world: World
     description: str
-    duration_s: float
-    rates: Rates
-    vehicle: VehicleParams
-    payload: PayloadParams
-    events: tuple[PayloadEvent, ...]
-    disturbances: Disturbances
     trajectory: Trajectory
     trajectory_spec: dict
     asmc: AsmcParams
     adrc: AdrcParams
     metrics: MetricsParams
-    source: str = ""
     feedforward_payload: bool = False
-    sensors: SensorParams = field(default_factory=SensorParams)
-    wind: WindParams = field(default_factory=WindParams)
     raw: dict = field(default_factory=dict, compare=False, repr=False)
     controller: Controllers = field(default_factory=Controllers)
     #: the Params of every other registered law, by its section name (asmc, adrc: fields above)
     gains: dict = field(default_factory=dict, compare=False)
+
+    name = property(lambda self: self.world.name)
+    duration_s = property(lambda self: self.world.duration_s)
+    rates = property(lambda self: self.world.rates)
+    vehicle = property(lambda self: self.world.vehicle)
+    payload = property(lambda self: self.world.payload)
+    events = property(lambda self: self.world.events)
+    disturbances = property(lambda self: self.world.disturbances)
+    sensors = property(lambda self: self.world.sensors)
+    wind = property(lambda self: self.world.wind)
+    source = property(lambda self: self.world.source)
 
     def params_for(self, section: str):
         """The Params of the law whose scenario section is ``section``."""
@@ -166,12 +169,9 @@ def from_dict(data: dict, source: str = "<dict>") -> Scenario:
         raise ParamError(f"feedforward_payload: the {controller.position} position controller "
                          "takes no payload feed-forward (set it false)")
     return Scenario(
-        name=world.name, description=str(data.get("description", "")),
-        duration_s=world.duration_s, rates=world.rates, vehicle=world.vehicle,
-        payload=world.payload, events=world.events, disturbances=world.disturbances,
-        trajectory=trajectory, trajectory_spec=dict(traj_spec), asmc=asmc_p, adrc=adrc_p,
-        metrics=metrics, source=source, feedforward_payload=ff, sensors=world.sensors,
-        wind=world.wind, raw=data, controller=controller, gains=gains)
+        world=world, description=str(data.get("description", "")), trajectory=trajectory,
+        trajectory_spec=dict(traj_spec), asmc=asmc_p, adrc=adrc_p, metrics=metrics,
+        feedforward_payload=ff, raw=data, controller=controller, gains=gains)
 
 
 __all__ = ["Scenario", "Controllers", "parse_controllers", "Rates", "PayloadEvent",
