@@ -34,7 +34,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from quad_control.core import adrc, asmc
+from quad_control.core import adrc, asmc, indi, pid, se3
 
 
 @dataclass(frozen=True)
@@ -70,6 +70,19 @@ def _asmc_telemetry(out, used):
     return out.s, used.delta_hat_n, out.error_m
 
 
+def _se3_telemetry(out, used):
+    z = 0.0 * out.thrust_n
+    return (z, z, z), out.integral_term_n, out.error_m
+
+
+def _pid_telemetry(out, used):
+    # the velocity integrator as the force it supplies, with the sign of the ASMC's Delta_1_hat
+    # (the disturbance force it compensates): -a_I T_h / g
+    z = 0.0 * out.thrust_n
+    k = -used.hover_n / 9.81
+    return (z, z, z), tuple(k * a for a in used.vel_int), out.error_m
+
+
 class _AdrcStepper:
     """asmc/adrc adapter: the ADRC reads the Euler angles only (its ESO estimates the rates)."""
 
@@ -90,6 +103,15 @@ POSITION: dict[str, PositionLaw] = {
         mass_estimate_kg=lambda st: st.mass_hat_kg,
         feedforward_mass_change=asmc.feedforward_mass_change, telemetry=_asmc_telemetry,
         doc="adaptive sliding-mode control with online mass estimate (the paper's outer loop)"),
+    "se3": PositionLaw(
+        "se3", se3.Se3PositionParams, se3.position_initial_state, se3.position_step,
+        mass_estimate_kg=lambda st: st.mass_kg, telemetry=_se3_telemetry,
+        doc="geometric tracking on SE(3) with integral term (Lee et al. 2010, Goodarzi et al. "
+            "2015): desired force -> thrust and R_d"),
+    "pid": PositionLaw(
+        "pid", pid.PidPositionParams, pid.position_initial_state, pid.position_step,
+        mass_estimate_kg=lambda st: st.hover_n / 9.81, telemetry=_pid_telemetry,
+        doc="PX4-style position P -> velocity PID with hover-thrust estimate -> thrust vector"),
 }
 
 ATTITUDE: dict[str, AttitudeLaw] = {
@@ -97,6 +119,17 @@ ATTITUDE: dict[str, AttitudeLaw] = {
         "adrc", adrc.AdrcParams, _AdrcStepper,
         uses_applied_torque=lambda p: bool(p.use_applied_torque),
         doc="ESO + tracking differentiator + PD per Euler axis (the paper's inner loop)"),
+    "se3": AttitudeLaw(
+        "se3", se3.Se3AttitudeParams, se3.Se3Attitude,
+        doc="geometric attitude control on SO(3) with integral term (Lee et al. 2010)"),
+    "pid": AttitudeLaw(
+        "pid", pid.PidAttitudeParams, pid.PidAttitude,
+        doc="PX4-style quaternion attitude P -> body-rate PID with limits and anti-windup"),
+    "indi": AttitudeLaw(
+        "indi", indi.IndiParams, indi.Indi,
+        uses_applied_torque=lambda p: bool(p.use_applied_torque),
+        doc="incremental nonlinear dynamic inversion, filtered gyro derivative (Smeur et al. "
+            "2016)"),
 }
 
 

@@ -1,0 +1,399 @@
+"""Baseline: cascaded PID in the style of PX4's multicopter controller.
+
+Implemented from the structure of PX4's ``mc_pos_control`` (PositionControl), ``mc_att_control``
+(AttitudeControl, after Brescianini, Hehn & D'Andrea 2013) and ``mc_rate_control``
+(lib/rate_control), re-derived for this stack: world ENU (z up), body FLU, forces in N, gains in
+acceleration units (PX4's ``*_ACC`` gains; the rate gains per unit inertia, the nominal inertia
+J of the empty vehicle scaling them to torque, as the ADRC's b_0 does).
+
+**Position part** (a ``PositionLaw``), per step of period h:
+
+1. position P: :math:`v_{sp} = v_d + K_p (x_d - x)`; the horizontal part limited to
+   ``vel_max_xy_m_s`` keeping the P part first (the feed-forward is shortened first), the
+   vertical part to [-``vel_max_down_m_s``, ``vel_max_up_m_s``];
+2. velocity PID: :math:`a_{sp} = \\ddot x_d + K_v (v_{sp} - v) + a_I - K_d \\dot v_f`, with
+   :math:`\\dot v_f` the measured velocity differenced and low-passed (first order,
+   ``vel_d_cutoff_hz``; the seam gives no accelerometer: every position law sees the same data);
+3. thrust vector: direction :math:`b_3 = (a_{sp,x}, a_{sp,y}, g)/\\|\\cdot\\|` (gravity only, as
+   PX4) limited to ``max_tilt_rad`` from e3, vertical thrust
+   :math:`T_z = (a_{sp,z} + g)\\,\\hat T_h / g` with :math:`\\hat T_h` the hover-thrust estimate,
+   :math:`T = b_3 T_z / b_{3z}`; then :math:`T_z` is clipped to [``min_thrust_n``,
+   ``max_thrust_n``] and the horizontal part to :math:`\\sqrt{T_{max}^2 - T_z^2}` (altitude first);
+4. anti-windup: vertical, the velocity error is not integrated while :math:`T_z` is at a bound and
+   the error pushes further; horizontal, tracking anti-windup (Rundqwist 1990) with gain
+   :math:`2/K_{v,x}` on the acceleration not produced,
+   :math:`e_{v,xy} \\leftarrow e_{v,xy} - \\frac{2}{K_{v,x}}(a_{sp,xy} - T_{xy} g/\\hat T_h)`;
+   then :math:`a_I \\mathrel{+}= h K_i e_v`, :math:`|a_{I,z}| \\le g`;
+5. hover-thrust estimate (PX4's mc_hover_thrust_estimator, a zero-order EKF): the model
+   :math:`a_z = g\\,T_z / T_h - g` with the measured :math:`a_z` (the same filtered velocity
+   difference) and :math:`T_z` of the previous step through the same low-pass (so that the two are
+   synchronous); process noise ``hte_process_noise_n`` N/sqrt(s), measurement noise
+   ``hte_acc_noise_m_s2``; :math:`\\hat T_h` starts at m g (``mass_kg``, the ASMC's initial mass)
+   and stays in [``hte_min_n``, ``hte_max_n``]. When it changes, the vertical integrator is
+   shifted so that the thrust is unchanged (PX4's updateHoverThrust):
+   :math:`a_I' = a_I + (a_{sp,z} + g)\\hat T_h / \\hat T_h' - g - a_{sp,z}`.
+
+The desired attitude: :math:`b_3 = T/\\|T\\|`, :math:`b_1 \\propto y_C \\times b_3` with
+:math:`y_C = (-\\sin\\psi_d, \\cos\\psi_d, 0)`, :math:`b_2 = b_3 \\times b_1` (PX4's
+bodyzToAttitude), sent as ZYX Euler angles; the thrust is :math:`\\|T\\|`.
+
+**Attitude + rate part** (an ``AttitudeLaw``), at the inner-loop period h:
+
+1. attitude P on quaternions: the reduced attitude :math:`q_{d,red} = q(e_z \\to e_{z,d})\\, q`
+   (tilt first), mixed with the full setpoint by the yaw weight w_y:
+   :math:`q_d' = q_{d,red}\\, (\\cos(w_y \\alpha), 0, 0, \\sin(w_y \\alpha))`, α the half angle of
+   :math:`q_{d,red}^{-1} q_d`; error :math:`q_e = q^{-1} q_d'`,
+   :math:`e_q = 2\\,\\mathrm{sign}(q_{e,w})\\, q_{e,xyz}`, :math:`\\omega_{sp} = K_{att} e_q`
+   clipped to ``rate_max_rad_s`` (no yaw-rate feed-forward: the seam does not carry it);
+2. rate PID:
+   :math:`\\tau = J\\,(K_P e_\\omega + \\omega_I - K_D \\dot\\omega_f + K_{FF}\\omega_{sp})`,
+   :math:`e_\\omega = \\omega_{sp} - \\omega`, :math:`\\dot\\omega_f` the gyro differenced and
+   low-passed (``rate_d_cutoff_hz``), clipped to ``torque_max_nm`` (the ADRC's);
+3. integrator (PX4): not integrated further in the direction of a saturated torque,
+   gain reduced as :math:`\\max(0, 1 - (e_\\omega/400^\\circ/s)^2)`, kept within
+   ``rate_int_max_rad_s2``.
+
+Linearised about hover (small angles, attitude loop ideal for the position loop, K_d = 0), each
+position axis has the characteristic polynomial
+:math:`s^3 + K_v s^2 + (K_v K_p + K_i) s + K_i K_p` and each attitude axis
+:math:`s^3 + K_P s^2 + (K_P K_{att} + K_I) s + K_I K_{att}` (times the D-filter pole when K_D > 0);
+test/test_baselines.py compares these roots with the eigenvalues of the implemented loop.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from quad_common.ops import ops_for
+from quad_common.params import spec
+
+Vec3 = tuple[float, float, float]
+
+
+# --------------------------------------------------------------------------- quaternions
+
+def quat_from_euler(eta, xp):
+    """ZYX Euler (phi, theta, psi) -> unit quaternion (w, x, y, z), body -> world."""
+    cr, sr = xp.cos(0.5 * eta[0]), xp.sin(0.5 * eta[0])
+    cp, sp = xp.cos(0.5 * eta[1]), xp.sin(0.5 * eta[1])
+    cy, sy = xp.cos(0.5 * eta[2]), xp.sin(0.5 * eta[2])
+    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
+
+
+def quat_mul(a, b):
+    """Hamilton product a b."""
+    return (a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+            a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+            a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+            a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0])
+
+
+def quat_conj(q):
+    return (q[0], -q[1], -q[2], -q[3])
+
+
+def quat_z_axis(q):
+    """Third column of R(q): the body z axis in world coordinates."""
+    w, x, y, z = q
+    return (2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y))
+
+
+def quat_between(u, v, xp):
+    """Shortest rotation taking unit vector u to unit vector v (undefined for v = -u)."""
+    c = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+    w = 1.0 + u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+    n = xp.sqrt(w * w + c[0] * c[0] + c[1] * c[1] + c[2] * c[2])
+    n = xp.maximum(n, 1e-12)
+    return (w / n, c[0] / n, c[1] / n, c[2] / n)
+
+
+def quat_error_vector(q, qd, xp):
+    """e_q = 2 sign(q_e,w) q_e,xyz with q_e = q^-1 qd (body frame, ~ the rotation vector)."""
+    qe = quat_mul(quat_conj(q), qd)
+    s = xp.where(qe[0] >= 0.0, 2.0, -2.0)
+    return (s * qe[1], s * qe[2], s * qe[3])
+
+
+def _where4(c, a, b, xp):
+    return tuple(xp.where(c, ai, bi) for ai, bi in zip(a, b))
+
+
+def tilt_prioritised_setpoint(q, qd, yaw_weight, xp):
+    """PX4's mix of the reduced (tilt only) and the full attitude setpoint (module docstring)."""
+    ez, ezd = quat_z_axis(q), quat_z_axis(qd)
+    q_red = quat_between(ez, ezd, xp)
+    degenerate = (xp.abs(q_red[1]) > 1.0 - 1e-5) | (xp.abs(q_red[2]) > 1.0 - 1e-5)
+    qd_red = _where4(degenerate, qd, quat_mul(q_red, q), xp)
+    q_mix = quat_mul(quat_conj(qd_red), qd)
+    sgn = xp.where(q_mix[0] >= 0.0, 1.0, -1.0)
+    half = xp.arctan2(sgn * q_mix[3], sgn * q_mix[0])  # q_mix is a rotation about z
+    z = 0.0 * half
+    return quat_mul(qd_red, (xp.cos(yaw_weight * half), z, z, xp.sin(yaw_weight * half)))
+
+
+# --------------------------------------------------------------------------- position part
+
+@dataclass(frozen=True)
+class PidPositionParams:
+    """PX4-style position/velocity gains (x, y, z) and the ASMC's limits and initial mass."""
+
+    kp_pos: Vec3 = spec((0.95, 0.95, 1.0), 0.0, 100.0, "1/s", "position P (MPC_XY_P, MPC_Z_P)")
+    kp_vel: Vec3 = spec((1.8, 1.8, 4.0), 1e-3, 1000.0, "1/s",
+                        "velocity P (MPC_XY_VEL_P_ACC, MPC_Z_VEL_P_ACC)")
+    ki_vel: Vec3 = spec((0.4, 0.4, 2.0), 0.0, 1000.0, "1/s^2", "velocity I (MPC_*_VEL_I_ACC)")
+    kd_vel: Vec3 = spec((0.2, 0.2, 0.0), 0.0, 100.0, "", "velocity D (MPC_*_VEL_D_ACC)")
+    vel_d_cutoff_hz: float = spec(5.0, 0.1, 1000.0, "Hz", "low-pass of the velocity "
+                                  "derivative (MPC_VELD_LP)")
+    vel_max_xy_m_s: float = spec(12.0, 0.01, 100.0, "m/s", "horizontal velocity setpoint limit")
+    vel_max_up_m_s: float = spec(3.0, 0.01, 100.0, "m/s", "climb rate limit")
+    vel_max_down_m_s: float = spec(1.5, 0.01, 100.0, "m/s", "descent rate limit")
+    mass_kg: float = spec(3.875, 0.01, 1000.0, "kg",
+                          "m, the known mass (the ASMC's initial_mass_kg): T_h starts at m g")
+    gravity_m_s2: float = spec(9.81, 0.0, 30.0, "m/s^2", "g")
+    max_tilt_rad: float = spec(0.6, 0.01, 1.5, "rad", "largest tilt of the thrust")
+    min_thrust_n: float = spec(0.5, 1e-3, 1e3, "N", "floor of the vertical thrust")
+    max_thrust_n: float = spec(1000.0, 1e-3, 1e5, "N", "largest collective thrust")
+    hover_estimate: bool = spec(True, doc="estimate the hover thrust online (PX4's HTE)")
+    hte_process_noise_n: float = spec(0.3, 0.0, 100.0, "N/sqrt(s)",
+                                      "hover-thrust random walk (HTE_HT_NOISE)")
+    hte_acc_noise_m_s2: float = spec(0.5, 1e-3, 100.0, "m/s^2",
+                                     "measured-acceleration noise (HTE_ACC_NOISE)")
+    hte_min_n: float = spec(8.58, 0.0, 1e5, "N", "lower bound of T_h (the ASMC's m_min g)")
+    hte_max_n: float = spec(49.05, 0.0, 1e5, "N", "upper bound of T_h (the ASMC's m_max g)")
+
+    def __post_init__(self):
+        if not np.all((0.0 <= np.asarray(self.hte_min_n))
+                      & (np.asarray(self.hte_min_n) <= self.hte_max_n)):
+            raise ValueError("hover-thrust bounds: need 0 <= hte_min_n <= hte_max_n")
+
+
+@dataclass(frozen=True)
+class PidPositionState:
+    vel_int: Vec3  #: a_I, velocity integrator (m/s^2)
+    vel_prev: Vec3  #: last measured velocity (m/s)
+    vdot_f: Vec3  #: low-passed velocity derivative (m/s^2)
+    started: float  #: 0 before the first step (no derivative yet), then 1
+    hover_n: float  #: T_h estimate (N)
+    hover_var: float  #: its variance (N^2)
+    tz_prev: float  #: vertical thrust of the last step (N)
+    tz_f: float  #: tz_prev through the derivative's low-pass (N)
+
+
+@dataclass(frozen=True)
+class PidPositionOutput:
+    thrust_n: float
+    roll_rad: float
+    pitch_rad: float
+    yaw_rad: float
+    thrust_w_n: Vec3  #: thrust vector after limiting (N, world)
+    vel_sp_m_s: Vec3
+    error_m: Vec3  #: x - x_d
+    saturated: bool
+
+
+def _constrain_xy(v0, v1, vmax, xp):
+    """|v0 + s v1| <= vmax, the largest s in [0, 1]; v0 (the P part) shortened only if needed."""
+    sx, sy = v0[0] + v1[0], v0[1] + v1[1]
+    n_sum = xp.hypot(sx, sy)
+    n0 = xp.hypot(v0[0], v0[1])
+    # |v0 + s v1|^2 = vmax^2: a s^2 + 2 b s + c = 0, a > 0, c < 0 (when |v0| < vmax)
+    a = v1[0] * v1[0] + v1[1] * v1[1]
+    b = v0[0] * v1[0] + v0[1] * v1[1]
+    c = n0 * n0 - vmax * vmax
+    a_safe = xp.maximum(a, 1e-300)
+    s = (-b + xp.sqrt(xp.maximum(b * b - a * c, 0.0))) / a_safe
+    k0 = xp.where(n0 > 0.0, vmax / xp.maximum(n0, 1e-300), 0.0)
+    ox = xp.where(n_sum <= vmax, sx, xp.where(n0 >= vmax, v0[0] * k0, v0[0] + s * v1[0]))
+    oy = xp.where(n_sum <= vmax, sy, xp.where(n0 >= vmax, v0[1] * k0, v0[1] + s * v1[1]))
+    return ox, oy
+
+
+def attitude_from_thrust(t, psi_d, xp):
+    """(phi, theta, psi) of PX4's bodyzToAttitude: b3 = t/|t|, b1 ~ y_C x b3, b2 = b3 x b1."""
+    n = xp.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
+    b3 = (t[0] / n, t[1] / n, t[2] / n)
+    yc = (-xp.sin(psi_d), xp.cos(psi_d), 0.0 * psi_d)
+    b1 = (yc[1] * b3[2] - yc[2] * b3[1], yc[2] * b3[0] - yc[0] * b3[2],
+          yc[0] * b3[1] - yc[1] * b3[0])
+    m = xp.sqrt(b1[0] * b1[0] + b1[1] * b1[1] + b1[2] * b1[2])
+    b1 = (b1[0] / m, b1[1] / m, b1[2] / m)
+    b2 = (b3[1] * b1[2] - b3[2] * b1[1], b3[2] * b1[0] - b3[0] * b1[2],
+          b3[0] * b1[1] - b3[1] * b1[0])
+    # R = [b1 b2 b3]; ZYX extraction
+    phi = xp.arctan2(b2[2], b3[2])
+    theta = xp.arctan2(-b1[2], xp.hypot(b2[2], b3[2]))
+    psi = xp.arctan2(b1[1], b1[0])
+    return n, phi, theta, psi
+
+
+def position_initial_state(params: PidPositionParams) -> PidPositionState:
+    t_h = params.mass_kg * params.gravity_m_s2
+    xp = ops_for(t_h)
+    t_h = xp.clip(t_h, params.hte_min_n, params.hte_max_n)
+    z = 0.0 * t_h
+    return PidPositionState((z, z, z), (z, z, z), (z, z, z), z, t_h, 0.01 * t_h * t_h + z,
+                            t_h, t_h)
+
+
+def position_step(state: PidPositionState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
+                  params: PidPositionParams):
+    """One outer-loop step -> (PidPositionOutput, next state)."""
+    p = params
+    xp = ops_for(*pos_w_m, *vel_w_m_s, *state.vel_int, state.hover_n, *p.kp_pos)
+    g = p.gravity_m_s2
+    t_h = state.hover_n
+    err = tuple(pos_w_m[i] - ref.pos_m[i] for i in range(3))
+    # 1. position P with velocity limits
+    v0 = tuple(-p.kp_pos[i] * err[i] for i in range(3))
+    vx, vy = _constrain_xy(v0, ref.vel_m_s, p.vel_max_xy_m_s, xp)
+    vz = xp.clip(v0[2] + ref.vel_m_s[2], -p.vel_max_down_m_s, p.vel_max_up_m_s)
+    v_sp = (vx, vy, vz)
+    ev = [v_sp[i] - vel_w_m_s[i] for i in range(3)]
+    # 2. velocity PID (derivative: velocity differenced, first-order low-pass)
+    alpha = 1.0 - math.exp(-2.0 * math.pi * p.vel_d_cutoff_hz * dt_s)
+    vdot = tuple(state.started * (vel_w_m_s[i] - state.vel_prev[i]) / dt_s for i in range(3))
+    vdot_f = tuple(state.vdot_f[i] + alpha * (vdot[i] - state.vdot_f[i]) for i in range(3))
+    a_sp = [ref.acc_m_s2[i] + p.kp_vel[i] * ev[i] + state.vel_int[i] - p.kd_vel[i] * vdot_f[i]
+            for i in range(3)]
+    # 3. thrust vector: direction from (a_x, a_y, g), tilt-limited; T_z from the hover thrust
+    bx, by, bz = a_sp[0], a_sp[1], g + 0.0 * a_sp[2]
+    h = xp.hypot(bx, by)
+    h_max = bz * math.tan(p.max_tilt_rad)
+    k = xp.where(h > h_max, h_max / xp.maximum(h, 1e-300), 1.0)
+    bx, by = bx * k, by * k
+    tz_raw = (a_sp[2] + g) * t_h / g
+    t_max = p.max_thrust_n
+    tz = xp.clip(tz_raw, p.min_thrust_n, t_max)
+    # horizontal: the tilt-limited direction scaled with the clipped T_z, then the thrust bound
+    txy_max = xp.sqrt(xp.maximum(t_max * t_max - tz * tz, 0.0))
+    tx_d, ty_d = tz * bx / bz, tz * by / bz
+    hn = xp.hypot(tx_d, ty_d)
+    kk = xp.where(hn > txy_max, txy_max / xp.maximum(hn, 1e-300), 1.0)
+    tx, ty = tx_d * kk, ty_d * kk
+    saturated = (tz != tz_raw) | (k < 1.0) | (kk < 1.0)
+    # 4. anti-windup
+    stop_z = ((tz_raw <= p.min_thrust_n) & (ev[2] <= 0.0)) | ((tz_raw >= t_max) & (ev[2] >= 0.0))
+    ev[2] = xp.where(stop_z, 0.0, ev[2])
+    ax_prod, ay_prod = tx * g / t_h, ty * g / t_h
+    arw = 2.0 / p.kp_vel[0]
+    unsat = (a_sp[0] * a_sp[0] + a_sp[1] * a_sp[1]) > (ax_prod * ax_prod + ay_prod * ay_prod)
+    ev[0] = xp.where(unsat, ev[0] - arw * (a_sp[0] - ax_prod), ev[0])
+    ev[1] = xp.where(unsat, ev[1] - arw * (a_sp[1] - ay_prod), ev[1])
+    vint = [state.vel_int[i] + p.ki_vel[i] * ev[i] * dt_s for i in range(3)]
+    vint[2] = xp.clip(vint[2], -g, g)
+    # 5. hover-thrust estimate (zero-order EKF), measured a_z against the synchronous T_z
+    tz_f = state.tz_f + alpha * (state.tz_prev - state.tz_f)
+    on = 1.0 if p.hover_estimate else 0.0
+    on = on * state.started
+    var = state.hover_var + on * p.hte_process_noise_n ** 2 * dt_s
+    pred = g * tz_f / t_h - g
+    hh = -g * tz_f / (t_h * t_h)
+    s_inn = hh * hh * var + p.hte_acc_noise_m_s2 ** 2
+    gain = on * var * hh / s_inn
+    t_h_new = xp.clip(t_h + gain * (vdot_f[2] - pred), p.hte_min_n, p.hte_max_n)
+    var_new = (1.0 - gain * hh) * var
+    # bumpless: the integrator takes what the new T_h would change in the thrust
+    vint[2] = vint[2] + (a_sp[2] + g) * t_h / t_h_new - g - a_sp[2]
+    thrust, phi, theta, psi = attitude_from_thrust((tx, ty, tz), ref.yaw_rad, xp)
+    one = 1.0 + 0.0 * state.started
+    out = PidPositionOutput(thrust, phi, theta, psi, (tx, ty, tz), v_sp, err, saturated)
+    return out, PidPositionState(tuple(vint), tuple(vel_w_m_s), vdot_f, one, t_h_new, var_new,
+                                 tz, tz_f)
+
+
+# --------------------------------------------------------------------------- attitude part
+
+@dataclass(frozen=True)
+class PidAttitudeParams:
+    """PX4-style attitude P and rate PID (roll, pitch, yaw), rate gains per unit inertia."""
+
+    k_att: Vec3 = spec((6.5, 6.5, 2.8), 0.0, 100.0, "1/s", "attitude P (MC_ROLL_P ...)")
+    yaw_weight: float = spec(0.4, 0.0, 1.0, "", "yaw weight of the tilt-first mix "
+                             "(MC_YAW_WEIGHT)")
+    rate_max_rad_s: Vec3 = spec((3.84, 3.84, 3.49), 0.01, 100.0, "rad/s",
+                                "rate setpoint limits (MC_ROLLRATE_MAX 220 deg/s ...)")
+    kp_rate: Vec3 = spec((40.0, 40.0, 20.0), 0.0, 1e4, "1/s", "rate P / J")
+    ki_rate: Vec3 = spec((100.0, 100.0, 20.0), 0.0, 1e5, "1/s^2", "rate I / J")
+    kd_rate: Vec3 = spec((0.0, 0.0, 0.0), 0.0, 10.0, "", "rate D / J (on the measured rate)")
+    kff_rate: Vec3 = spec((0.0, 0.0, 0.0), 0.0, 1e3, "1/s", "rate feed-forward / J")
+    rate_int_max_rad_s2: Vec3 = spec((60.0, 60.0, 60.0), 0.0, 1e5, "rad/s^2",
+                                     "rate integrator limit (MC_RR_INT_LIM ...)")
+    rate_d_cutoff_hz: float = spec(30.0, 0.1, 1e4, "Hz", "low-pass of the rate derivative "
+                                   "(IMU_DGYRO_CUTOFF)")
+    inertia_kg_m2: Vec3 = spec((9.506e-3, 9.506e-3, 1.658e-2), 1e-6, 10.0, "kg m^2",
+                               "nominal J (diagonal), the ADRC's")
+    torque_max_nm: Vec3 = spec((5.0, 5.0, 5.0), 0.0, 1e3, "N m", "|tau_i| limit (the ADRC's)")
+
+
+@dataclass(frozen=True)
+class PidAttitudeState:
+    rate_int: Vec3  #: rate integrator (rad/s^2)
+    rate_prev: Vec3  #: last gyro reading (rad/s)
+    wdot_f: Vec3  #: low-passed rate derivative (rad/s^2)
+    sat_pos: Vec3  #: 1.0 where the last torque was clipped at +max, else 0.0
+    sat_neg: Vec3  #: 1.0 where the last torque was clipped at -max
+
+
+@dataclass(frozen=True)
+class PidAttitudeOutput:
+    tau_nm: Vec3
+    rate_sp_rad_s: Vec3
+    saturated: bool
+
+
+class PidAttitude:
+    """Attitude P + rate PID for one loop period (``step`` is pure in the state)."""
+
+    def __init__(self, params: PidAttitudeParams, dt_s: float):
+        if dt_s <= 0.0 or not math.isfinite(dt_s):
+            raise ValueError("dt_s must be a positive number of seconds")
+        self.params = params
+        self.dt_s = dt_s
+        self.alpha = 1.0 - math.exp(-2.0 * math.pi * params.rate_d_cutoff_hz * dt_s)
+
+    def initial_state(self, eta_rad, omega_b_rad_s) -> PidAttitudeState:
+        z = 0.0 * eta_rad[0]
+        zero = (z, z, z)
+        return PidAttitudeState(zero, tuple(w + z for w in omega_b_rad_s), zero, zero, zero)
+
+    def step(self, state, eta_d_rad, eta_rad, omega_b_rad_s, applied_tau_nm=None):
+        """Setpoint eta_d, measured eta (rad) and body rates (rad/s) -> torque (N m)."""
+        p, h = self.params, self.dt_s
+        xp = ops_for(*eta_rad, *eta_d_rad, *omega_b_rad_s, *state.rate_int)
+        q = quat_from_euler(eta_rad, xp)
+        qd = tilt_prioritised_setpoint(q, quat_from_euler(eta_d_rad, xp), p.yaw_weight, xp)
+        eq = quat_error_vector(q, qd, xp)
+        w = omega_b_rad_s
+        tau, r_sp, ints, wdf, sp_, sn_ = [], [], [], [], [], []
+        sat = False
+        i400 = 1.0 / math.radians(400.0)
+        for i in range(3):
+            rs = xp.clip(p.k_att[i] * eq[i], -p.rate_max_rad_s[i], p.rate_max_rad_s[i])
+            e = rs - w[i]
+            wd = state.wdot_f[i] + self.alpha * ((w[i] - state.rate_prev[i]) / h
+                                                 - state.wdot_f[i])
+            u = (p.kp_rate[i] * e + state.rate_int[i] - p.kd_rate[i] * wd
+                 + p.kff_rate[i] * rs)
+            t = p.inertia_kg_m2[i] * u
+            tmax = p.torque_max_nm[i]
+            tc = xp.clip(t, -tmax, tmax)
+            sat = sat | (tc != t)
+            # integrator: not further into a saturated torque (the previous step's, as the
+            # mixer's flags reach PX4's rate controller one cycle late), reduced for large errors
+            ei = xp.where(state.sat_pos[i] > 0.0, xp.minimum(e, 0.0), e)
+            ei = xp.where(state.sat_neg[i] > 0.0, xp.maximum(ei, 0.0), ei)
+            f = ei * i400
+            f = xp.maximum(0.0, 1.0 - f * f)
+            lim = p.rate_int_max_rad_s2[i]
+            ints.append(xp.clip(state.rate_int[i] + f * p.ki_rate[i] * ei * h, -lim, lim))
+            tau.append(tc)
+            r_sp.append(rs)
+            wdf.append(wd)
+            sp_.append(xp.where(t > tmax, 1.0, 0.0))
+            sn_.append(xp.where(t < -tmax, 1.0, 0.0))
+        out = PidAttitudeOutput(tuple(tau), tuple(r_sp), sat)
+        return out, PidAttitudeState(tuple(ints), tuple(w), tuple(wdf), tuple(sp_), tuple(sn_))
