@@ -21,9 +21,14 @@ J of the empty vehicle scaling them to torque, as the ADRC's b_0 does).
    ``max_thrust_n``] and the horizontal part to :math:`\\sqrt{T_{max}^2 - T_z^2}` (altitude first);
 4. anti-windup: vertical, the velocity error is not integrated while :math:`T_z` is at a bound and
    the error pushes further; horizontal, tracking anti-windup (Rundqwist 1990) with gain
-   :math:`2/K_{v,x}` on the acceleration not produced,
-   :math:`e_{v,xy} \\leftarrow e_{v,xy} - \\frac{2}{K_{v,x}}(a_{sp,xy} - T_{xy} g/\\hat T_h)`;
-   then :math:`a_I \\mathrel{+}= h K_i e_v`, :math:`|a_{I,z}| \\le g`;
+   :math:`2/K_{v,x}` on the acceleration the limits took away,
+   :math:`e_{v,xy} \\leftarrow e_{v,xy} - \\frac{2}{K_{v,x}}(T^{u}_{xy} - T_{xy})\\,g/\\hat T_h`,
+   :math:`T^{u}_{xy} = T^{u}_z a_{sp,xy}/g` the thrust before the tilt and thrust limits.
+   (PX4 compares :math:`a_{sp,xy}` with :math:`T_{xy} g/\\hat T_h`, which also differ, by the
+   factor :math:`(a_{sp,z} + g)/g`, whenever :math:`a_{sp,z} \\ne 0`: with the hover thrust off,
+   its anti-windup then acts without a limit and leaves a steady-state position error; here
+   it acts only while a limit does.) Then :math:`a_I \\mathrel{+}= h K_i e_v`,
+   :math:`|a_{I,z}| \\le g`;
 5. hover-thrust estimate (PX4's mc_hover_thrust_estimator, a zero-order EKF): the model
    :math:`a_z = g\\,T_z / T_h - g` with the measured :math:`a_z` (the same filtered velocity
    difference) and :math:`T_z` of the previous step through the same low-pass (so that the two are
@@ -44,7 +49,8 @@ bodyzToAttitude), sent as ZYX Euler angles; the thrust is :math:`\\|T\\|`.
    :math:`q_d' = q_{d,red}\\, (\\cos(w_y \\alpha), 0, 0, \\sin(w_y \\alpha))`, α the half angle of
    :math:`q_{d,red}^{-1} q_d`; error :math:`q_e = q^{-1} q_d'`,
    :math:`e_q = 2\\,\\mathrm{sign}(q_{e,w})\\, q_{e,xyz}`, :math:`\\omega_{sp} = K_{att} e_q`
-   clipped to ``rate_max_rad_s`` (no yaw-rate feed-forward: the seam does not carry it);
+   clipped to ``rate_max_rad_s`` (no yaw-rate feed-forward: the seam does not carry it); the
+   yaw gain is divided by w_y (as PX4 does), so that K_att,z is the linearised yaw gain;
 2. rate PID:
    :math:`\\tau = J\\,(K_P e_\\omega + \\omega_I - K_D \\dot\\omega_f + K_{FF}\\omega_{sp})`,
    :math:`e_\\omega = \\omega_{sp} - \\omega`, :math:`\\dot\\omega_f` the gyro differenced and
@@ -278,11 +284,11 @@ def position_step(state: PidPositionState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, 
     # 4. anti-windup
     stop_z = ((tz_raw <= p.min_thrust_n) & (ev[2] <= 0.0)) | ((tz_raw >= t_max) & (ev[2] >= 0.0))
     ev[2] = xp.where(stop_z, 0.0, ev[2])
-    ax_prod, ay_prod = tx * g / t_h, ty * g / t_h
+    # horizontal tracking anti-windup on the acceleration the limits took away
     arw = 2.0 / p.kp_vel[0]
-    unsat = (a_sp[0] * a_sp[0] + a_sp[1] * a_sp[1]) > (ax_prod * ax_prod + ay_prod * ay_prod)
-    ev[0] = xp.where(unsat, ev[0] - arw * (a_sp[0] - ax_prod), ev[0])
-    ev[1] = xp.where(unsat, ev[1] - arw * (a_sp[1] - ay_prod), ev[1])
+    k_acc = g / t_h
+    ev[0] = ev[0] - arw * (tz_raw * a_sp[0] / g - tx) * k_acc
+    ev[1] = ev[1] - arw * (tz_raw * a_sp[1] / g - ty) * k_acc
     vint = [state.vel_int[i] + p.ki_vel[i] * ev[i] * dt_s for i in range(3)]
     vint[2] = xp.clip(vint[2], -g, g)
     # 5. hover-thrust estimate (zero-order EKF), measured a_z against the synchronous T_z
@@ -317,7 +323,7 @@ class PidAttitudeParams:
     rate_max_rad_s: Vec3 = spec((3.84, 3.84, 3.49), 0.01, 100.0, "rad/s",
                                 "rate setpoint limits (MC_ROLLRATE_MAX 220 deg/s ...)")
     kp_rate: Vec3 = spec((40.0, 40.0, 20.0), 0.0, 1e4, "1/s", "rate P / J")
-    ki_rate: Vec3 = spec((100.0, 100.0, 20.0), 0.0, 1e5, "1/s^2", "rate I / J")
+    ki_rate: Vec3 = spec((400.0, 400.0, 40.0), 0.0, 1e5, "1/s^2", "rate I / J")
     kd_rate: Vec3 = spec((0.0, 0.0, 0.0), 0.0, 10.0, "", "rate D / J (on the measured rate)")
     kff_rate: Vec3 = spec((0.0, 0.0, 0.0), 0.0, 1e3, "1/s", "rate feed-forward / J")
     rate_int_max_rad_s2: Vec3 = spec((60.0, 60.0, 60.0), 0.0, 1e5, "rad/s^2",
@@ -354,6 +360,10 @@ class PidAttitude:
         self.params = params
         self.dt_s = dt_s
         self.alpha = 1.0 - math.exp(-2.0 * math.pi * params.rate_d_cutoff_hz * dt_s)
+        # the yaw weight scales the yaw error by w_y: PX4 divides the yaw gain by it, so that
+        # k_att[2] is the yaw gain of the linearised loop
+        kz = params.k_att[2] / params.yaw_weight if params.yaw_weight > 1e-4 else 0.0
+        self.k_att = (params.k_att[0], params.k_att[1], kz)
 
     def initial_state(self, eta_rad, omega_b_rad_s) -> PidAttitudeState:
         z = 0.0 * eta_rad[0]
@@ -372,7 +382,7 @@ class PidAttitude:
         sat = False
         i400 = 1.0 / math.radians(400.0)
         for i in range(3):
-            rs = xp.clip(p.k_att[i] * eq[i], -p.rate_max_rad_s[i], p.rate_max_rad_s[i])
+            rs = xp.clip(self.k_att[i] * eq[i], -p.rate_max_rad_s[i], p.rate_max_rad_s[i])
             e = rs - w[i]
             wd = state.wdot_f[i] + self.alpha * ((w[i] - state.rate_prev[i]) / h
                                                  - state.wdot_f[i])

@@ -25,6 +25,10 @@ same as the ASMC, whose :math:`T_d = U_{1z}/(c_\\phi c_\\theta)` is :math:`\\|U_
 :math:`R_d` (psi of :math:`R_d` equals psi_d when :math:`b_{3d}` is vertical, and differs from it
 by the tilt's projection otherwise, as Lee's construction of :math:`b_{1d}` implies).
 
+Linearised per axis about hover (:math:`e_i` and :math:`e_x` of one axis, the attitude ideal):
+:math:`s^3 + k_v s^2 + (k_x + k_i) s + k_i c_1`; the defaults put its roots at -2 (x, y, three
+times) and -4 (z, three times).
+
 Limits (the ASMC's, so that every position law has the same actuator envelope): the vertical
 component of :math:`F_d` is floored at ``min_thrust_n`` and capped at ``max_thrust_n``, the
 horizontal one limited to the tilt ``max_tilt_rad`` and to what the thrust bound leaves; while
@@ -42,7 +46,10 @@ seam (:math:`\\Omega_d = \\dot\\Omega_d = 0`),
 
 gains again per unit inertia (J the nominal diagonal inertia of the empty vehicle, as the ADRC's
 b_0), so that the closed loop reads :math:`\\dot\\Omega = -k_R e_R - k_\\Omega e_\\Omega - k_I e_I`
-(Lee's law for unit inertia). The attitude error function :math:`\\Psi = \\tfrac12
+(Lee's law for unit inertia). Linearised per axis (:math:`e_R \\approx` the angle error):
+:math:`s^3 + k_\\Omega s^2 + (k_R + k_I) s + k_I c_2`; the defaults put its roots at
+(-18, -18, -6) for roll and pitch and (-10, -10, -4) for yaw (ADRC's bandwidths 18 and 10 rad/s).
+The attitude error function :math:`\\Psi = \\tfrac12
 \\mathrm{tr}(I - R_d^T R)` decreases exponentially for :math:`\\Psi(0) < 2` (every rotation
 error below 180 deg) and a bounded initial rate (Lee et al. 2010, Prop. 1):
 :math:`\\|e_\\Omega(0)\\|^2 < 2 k_R (2 - \\Psi(0))` here. The integral (Goodarzi et al.)
@@ -110,10 +117,10 @@ def attitude_errors(r_d, r):
 class Se3PositionParams:
     """Position gains (per unit mass, x, y, z) and the ASMC's limits and initial mass."""
 
-    kx: Vec3 = spec((6.0, 6.0, 12.0), 0.0, 1e4, "1/s^2", "k_x, position gain / m")
-    kv: Vec3 = spec((4.5, 4.5, 7.0), 0.0, 1e3, "1/s", "k_v, velocity gain / m")
-    ki: Vec3 = spec((1.5, 1.5, 4.0), 0.0, 1e4, "1/s^2", "k_i, integral gain / m")
-    c1: float = spec(1.0, 0.0, 100.0, "1/s", "c_1 in e_i' = e_v + c_1 e_x")
+    kx: Vec3 = spec((8.0, 8.0, 32.0), 0.0, 1e4, "1/s^2", "k_x, position gain / m")
+    kv: Vec3 = spec((6.0, 6.0, 12.0), 0.0, 1e3, "1/s", "k_v, velocity gain / m")
+    ki: Vec3 = spec((4.0, 4.0, 16.0), 0.0, 1e4, "1/s^2", "k_i, integral gain / m")
+    c1: Vec3 = spec((2.0, 2.0, 4.0), 0.0, 100.0, "1/s", "c_1 in e_i' = e_v + c_1 e_x")
     integral_max_m_s2: Vec3 = spec((2.0, 2.0, 4.0), 0.0, 100.0, "m/s^2",
                                    "bound on each component of k_i e_i")
     mass_kg: float = spec(3.875, 0.01, 1000.0, "kg",
@@ -191,7 +198,7 @@ def position_step(state: Se3PositionState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, 
     for i in range(3):
         k = params.ki[i]
         lim = xp.where(k > 0.0, imax[i] / xp.maximum(k, 1e-300), 0.0)
-        e_i.append(xp.clip(state.e_i[i] + run * dt_s * (ev[i] + params.c1 * ex[i]), -lim, lim))
+        e_i.append(xp.clip(state.e_i[i] + run * dt_s * (ev[i] + params.c1[i] * ex[i]), -lim, lim))
     out = Se3PositionOutput(f, phi, theta, psi, (fx, fy, fz), ex,
                             tuple(m * v for v in ai), saturated)
     return out, Se3PositionState(tuple(e_i), state.mass_kg)
@@ -204,10 +211,10 @@ class Se3AttitudeParams:
     """Attitude gains per unit inertia (roll, pitch, yaw) and the ADRC's torque limit."""
 
     k_r: Vec3 = spec((324.0, 324.0, 100.0), 0.0, 1e6, "1/s^2", "k_R, attitude gain / J")
-    k_omega: Vec3 = spec((36.0, 36.0, 20.0), 0.0, 1e4, "1/s", "k_Omega, rate gain / J")
-    k_i: Vec3 = spec((0.0, 0.0, 0.0), 0.0, 1e6, "1/s^2", "k_I, integral gain / J")
-    c2: float = spec(1.0, 0.0, 100.0, "1/s", "c_2 in e_I' = e_Omega + c_2 e_R")
-    integral_max_rad_s2: Vec3 = spec((40.0, 40.0, 40.0), 0.0, 1e4, "rad/s^2",
+    k_omega: Vec3 = spec((42.0, 42.0, 24.0), 0.0, 1e4, "1/s", "k_Omega, rate gain / J")
+    k_i: Vec3 = spec((216.0, 216.0, 80.0), 0.0, 1e6, "1/s^2", "k_I, integral gain / J")
+    c2: Vec3 = spec((9.0, 9.0, 5.0), 0.0, 100.0, "1/s", "c_2 in e_I' = e_Omega + c_2 e_R")
+    integral_max_rad_s2: Vec3 = spec((60.0, 60.0, 60.0), 0.0, 1e4, "rad/s^2",
                                      "bound on each component of k_I e_I")
     inertia_kg_m2: Vec3 = spec((9.506e-3, 9.506e-3, 1.658e-2), 1e-6, 10.0, "kg m^2",
                                "nominal J (diagonal), the ADRC's")
@@ -264,7 +271,7 @@ class Se3Attitude:
         for i in range(3):
             k = p.k_i[i]
             lim = xp.where(k > 0.0, imax[i] / xp.maximum(k, 1e-300), 0.0)
-            e_i.append(xp.clip(state.e_i[i] + run * self.dt_s * (w[i] + p.c2 * e_r[i]),
+            e_i.append(xp.clip(state.e_i[i] + run * self.dt_s * (w[i] + p.c2[i] * e_r[i]),
                                -lim, lim))
         out = Se3AttitudeOutput(tuple(tau), e_r, psi, sat)
         return out, Se3AttitudeState(tuple(e_i))
