@@ -95,15 +95,31 @@ def _to_float(x):
     return float(x[0]) if isinstance(x, np.ndarray) else x
 
 
+def _batched_params(cls, gains, sl, conv):
+    """cls with the (N,) arrays of ``gains`` {field: array or tuple of arrays} cut by sl."""
+    return cls(**{k: conv(_pick(v, sl)) for k, v in gains.items()})
+
+
+#: a gain per vehicle, as the sweep batches them
+BATCHED_POSITION = {
+    "se3": {"kx": (np.array([8.0, 6.0, 10.0, 3.0]), 8.0, 32.0), "mass_kg": np.linspace(2, 5, 4)},
+    "pid": {"kp_vel": (np.array([1.8, 2.5, 1.0, 3.0]), 1.8, 4.0),
+            "vel_d_cutoff_hz": np.array([5.0, 2.0, 10.0, 5.0]),
+            "max_tilt_rad": np.array([0.6, 0.3, 0.6, 1.0])},
+}
+
+
+@pytest.mark.parametrize("batched", [False, True])
 @pytest.mark.parametrize("name", ["se3", "pid"])
-def test_position_law_batch_equals_single_runs_to_the_bit(name):
+def test_position_law_batch_equals_single_runs_to_the_bit(name, batched):
     law = controllers.POSITION[name]
-    params = law.params_cls()
+    gains = BATCHED_POSITION[name] if batched else {}
     n, steps = 4, 60
     rng = np.random.default_rng(7)
     inputs = [_position_inputs(rng, n, k) for k in range(steps)]
 
     def run(sl, conv):
+        params = _batched_params(law.params_cls, gains, sl, conv)
         st = law.initial_state(params)
         outs = []
         for ref, pos, vel in inputs:
@@ -122,6 +138,7 @@ def test_position_law_batch_equals_single_runs_to_the_bit(name):
                 assert vb_i == np.broadcast_to(np.asarray(vs), (1,))[0]
                 assert abs(float(vb_i) - float(vf)) <= 1e-9 * (1.0 + abs(float(vf)))
     # the saturated branches were exercised
+    params = law.params_cls()
     assert any(bool(np.any(law.step(law.initial_state(params), *_pick(inp, slice(None)), 0.01,
                                     params)[0].saturated)) for inp in inputs)
 
@@ -131,19 +148,27 @@ def _attitude_inputs(rng, n):
             tuple(rng.normal(size=(3, n)) * 2.0), tuple(rng.normal(size=(3, n)) * 0.3))
 
 
-@pytest.mark.parametrize("name,extra", [("se3", {}), ("pid", {"kd_rate": [0.2, 0.2, 0.1]}),
-                                        ("indi", {}), ("indi", {"use_applied_torque": True,
-                                                                "actuator_time_constant_s": 0.02})])
-def test_attitude_law_batch_equals_single_runs_to_the_bit(name, extra):
+ATTITUDE_CASES = [
+    ("se3", {}), ("se3", {"k_r": (np.array([324.0, 100.0, 500.0, 50.0]), 324.0, 100.0)}),
+    ("pid", {"kd_rate": (0.2, 0.2, 0.1)}),
+    ("pid", {"yaw_weight": np.array([0.4, 1.0, 0.0, 0.7]),
+             "rate_d_cutoff_hz": np.array([30.0, 10.0, 50.0, 30.0])}),
+    ("indi", {}), ("indi", {"use_applied_torque": True, "actuator_time_constant_s": 0.02}),
+    ("indi", {"filter_omega_rad_s": np.array([50.0, 30.0, 80.0, 50.0]),
+              "actuator_time_constant_s": np.array([0.0, 0.02, 0.05, 0.0])}),
+]
+
+
+@pytest.mark.parametrize("name,gains", ATTITUDE_CASES)
+def test_attitude_law_batch_equals_single_runs_to_the_bit(name, gains):
     law = controllers.ATTITUDE[name]
-    params = from_mapping(law.params_cls, extra, name)
-    ctl = law.make(params, 0.002)
     n, steps = 4, 80
     rng = np.random.default_rng(11)
     inputs = [_attitude_inputs(rng, n) for _ in range(steps)]
     eta0, om0 = tuple(rng.normal(size=(3, n)) * 0.3), tuple(rng.normal(size=(3, n)))
 
     def run(sl, conv):
+        ctl = law.make(_batched_params(law.params_cls, gains, sl, conv), 0.002)
         st = ctl.initial_state(conv(_pick(eta0, sl)), conv(_pick(om0, sl)))
         outs = []
         for eta_d, eta, om, app in inputs:
@@ -236,12 +261,15 @@ def test_se3_attitude_error_decays_exponentially_from_large_errors(axis, deg):
     # V' <= 0 of the continuous loop; the 500 Hz zero-order hold adds ~1e-9 at the first step
     assert np.all(np.diff(v) <= 1e-8 * v[0]), np.diff(v).max()
     assert psi[-1] < 1e-9
-    # exponential rate near the equilibrium: the slowest linear root per axis
-    slowest = min(-max(np.roots([1.0, p.k_omega[i], p.k_r[i]]).real) for i in range(3))
+    # exponential rate near the equilibrium: twice the slowest linear root of the axes the
+    # error has a component on (it stays on them: the body-frame error axis is invariant
+    # for a single axis, and the slowest mode dominates otherwise)
+    slowest = min(-max(np.roots([1.0, p.k_omega[i], p.k_r[i]]).real)
+                  for i in range(3) if axis[i] != 0)
     m = (psi < 1e-5) & (psi > 1e-11)
     t = np.arange(psi.size) * 0.002
     rate = -np.polyfit(t[m], np.log(psi[m]), 1)[0]
-    assert rate >= 2.0 * slowest * 0.97, (rate, 2 * slowest)
+    assert rate == pytest.approx(2.0 * slowest, rel=0.01), (rate, 2 * slowest)
 
 
 @pytest.mark.parametrize("axis,deg", CASES_170[:3])
@@ -576,6 +604,18 @@ def test_pairing_tracks_hover_and_helix_on_the_rk4_plant(pos, att):
     assert e_hover.max() < b_hover
     assert e_helix.max() < b_helix
     assert np.abs(hx[:, 4:6]).max() < 0.3
+
+
+@pytest.mark.parametrize("name", ["se3", "pid"])
+def test_payload_feedforward_steps_the_mass_the_law_uses(name):
+    """Offered to every position law (symmetric terms: all get it or none)."""
+    law = controllers.POSITION[name]
+    p = law.params_cls()
+    st = law.feedforward_mass_change(law.initial_state(p), -1.5, p)
+    assert law.mass_estimate_kg(st) == pytest.approx(p.mass_kg - 1.5)
+    ref = Reference((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    out, _ = law.step(st, ref, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.01, p)
+    assert out.thrust_n == pytest.approx((p.mass_kg - 1.5) * G)
 
 
 # --------------------------------------------------------------------------- bad parameters

@@ -105,12 +105,14 @@ POSITION: dict[str, PositionLaw] = {
         doc="adaptive sliding-mode control with online mass estimate (the paper's outer loop)"),
     "se3": PositionLaw(
         "se3", se3.Se3PositionParams, se3.position_initial_state, se3.position_step,
-        mass_estimate_kg=lambda st: st.mass_kg, telemetry=_se3_telemetry,
+        mass_estimate_kg=lambda st: st.mass_kg,
+        feedforward_mass_change=se3.feedforward_mass_change, telemetry=_se3_telemetry,
         doc="geometric tracking on SE(3) with integral term (Lee et al. 2010, Goodarzi et al. "
             "2015): desired force -> thrust and R_d"),
     "pid": PositionLaw(
         "pid", pid.PidPositionParams, pid.position_initial_state, pid.position_step,
-        mass_estimate_kg=lambda st: st.hover_n / 9.81, telemetry=_pid_telemetry,
+        mass_estimate_kg=lambda st: st.hover_n / 9.81,
+        feedforward_mass_change=pid.feedforward_mass_change, telemetry=_pid_telemetry,
         doc="PX4-style position P -> velocity PID with hover-thrust estimate -> thrust vector"),
 }
 

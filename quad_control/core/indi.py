@@ -58,9 +58,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from quad_common.ops import ops_for
 from quad_common.params import spec
 from quad_control.core.pid import quat_error_vector, quat_from_euler
+from quad_control.core.se3 import param_values
 
 Vec3 = tuple[float, float, float]
 
@@ -129,14 +132,16 @@ class Indi:
     def __init__(self, params: IndiParams, dt_s: float):
         if dt_s <= 0.0 or not math.isfinite(dt_s):
             raise ValueError("dt_s must be a positive number of seconds")
-        if params.filter_omega_rad_s * dt_s >= math.pi:
+        if np.any(np.asarray(params.filter_omega_rad_s) * dt_s >= math.pi):
             raise ValueError(f"filter_omega_rad_s {params.filter_omega_rad_s} is at or above "
                              f"the Nyquist rate pi / dt = {math.pi / dt_s:.0f} rad/s")
         self.params = params
         self.dt_s = dt_s
         self.coef = biquad_lowpass(params.filter_omega_rad_s, params.filter_zeta, dt_s)
         tm = params.actuator_time_constant_s
-        self.act_gain = 1.0 if tm <= 0.0 else 1.0 - math.exp(-dt_s / tm)
+        self.param_values = param_values(params)
+        xp = ops_for(*self.param_values)
+        self.act_gain = xp.where(tm <= 0.0, 1.0, 1.0 - xp.exp(-dt_s / xp.maximum(tm, 1e-12)))
 
     def initial_state(self, eta_rad, omega_b_rad_s) -> IndiState:
         """Filters at rest on the current rates and zero torque."""
@@ -153,7 +158,7 @@ class Indi:
         it (used when ``use_applied_torque``); else the modelled actuator torque.
         """
         p, h = self.params, self.dt_s
-        xp = ops_for(*eta_rad, *eta_d_rad, *omega_b_rad_s, *state.rate_f)
+        xp = ops_for(*eta_rad, *eta_d_rad, *omega_b_rad_s, *state.rate_f, *self.param_values)
         use_applied = p.use_applied_torque and applied_tau_nm is not None
         u_prev = applied_tau_nm if use_applied else state.act_nm
         eq = quat_error_vector(quat_from_euler(eta_rad, xp), quat_from_euler(eta_d_rad, xp), xp)

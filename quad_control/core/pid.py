@@ -68,6 +68,7 @@ test/test_baselines.py compares these roots with the eigenvalues of the implemen
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -75,6 +76,7 @@ import numpy as np
 
 from quad_common.ops import ops_for
 from quad_common.params import spec
+from quad_control.core.se3 import param_values
 
 Vec3 = tuple[float, float, float]
 
@@ -238,18 +240,26 @@ def attitude_from_thrust(t, psi_d, xp):
 
 def position_initial_state(params: PidPositionParams) -> PidPositionState:
     t_h = params.mass_kg * params.gravity_m_s2
-    xp = ops_for(t_h)
+    xp = ops_for(t_h, *param_values(params))
     t_h = xp.clip(t_h, params.hte_min_n, params.hte_max_n)
     z = 0.0 * t_h
     return PidPositionState((z, z, z), (z, z, z), (z, z, z), z, t_h, 0.01 * t_h * t_h + z,
                             t_h, t_h)
 
 
+def feedforward_mass_change(state: PidPositionState, delta_kg, params) -> PidPositionState:
+    """A known payload change (kg): T_h steps by delta g, within [hte_min_n, hte_max_n]."""
+    xp = ops_for(state.hover_n, delta_kg, *param_values(params))
+    t_h = xp.clip(state.hover_n + delta_kg * params.gravity_m_s2, params.hte_min_n,
+                  params.hte_max_n)
+    return dataclasses.replace(state, hover_n=t_h)
+
+
 def position_step(state: PidPositionState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
                   params: PidPositionParams):
     """One outer-loop step -> (PidPositionOutput, next state)."""
     p = params
-    xp = ops_for(*pos_w_m, *vel_w_m_s, *state.vel_int, state.hover_n, *p.kp_pos)
+    xp = ops_for(*pos_w_m, *vel_w_m_s, *state.vel_int, state.hover_n, *param_values(p))
     g = p.gravity_m_s2
     t_h = state.hover_n
     err = tuple(pos_w_m[i] - ref.pos_m[i] for i in range(3))
@@ -260,7 +270,7 @@ def position_step(state: PidPositionState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, 
     v_sp = (vx, vy, vz)
     ev = [v_sp[i] - vel_w_m_s[i] for i in range(3)]
     # 2. velocity PID (derivative: velocity differenced, first-order low-pass)
-    alpha = 1.0 - math.exp(-2.0 * math.pi * p.vel_d_cutoff_hz * dt_s)
+    alpha = 1.0 - xp.exp(-2.0 * math.pi * p.vel_d_cutoff_hz * dt_s)
     vdot = tuple(state.started * (vel_w_m_s[i] - state.vel_prev[i]) / dt_s for i in range(3))
     vdot_f = tuple(state.vdot_f[i] + alpha * (vdot[i] - state.vdot_f[i]) for i in range(3))
     a_sp = [ref.acc_m_s2[i] + p.kp_vel[i] * ev[i] + state.vel_int[i] - p.kd_vel[i] * vdot_f[i]
@@ -268,7 +278,7 @@ def position_step(state: PidPositionState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, 
     # 3. thrust vector: direction from (a_x, a_y, g), tilt-limited; T_z from the hover thrust
     bx, by, bz = a_sp[0], a_sp[1], g + 0.0 * a_sp[2]
     h = xp.hypot(bx, by)
-    h_max = bz * math.tan(p.max_tilt_rad)
+    h_max = bz * xp.tan(p.max_tilt_rad)
     k = xp.where(h > h_max, h_max / xp.maximum(h, 1e-300), 1.0)
     bx, by = bx * k, by * k
     tz_raw = (a_sp[2] + g) * t_h / g
@@ -359,10 +369,13 @@ class PidAttitude:
             raise ValueError("dt_s must be a positive number of seconds")
         self.params = params
         self.dt_s = dt_s
-        self.alpha = 1.0 - math.exp(-2.0 * math.pi * params.rate_d_cutoff_hz * dt_s)
+        self.param_values = param_values(params)
+        xp = ops_for(*self.param_values)
+        self.alpha = 1.0 - xp.exp(-2.0 * math.pi * params.rate_d_cutoff_hz * dt_s)
         # the yaw weight scales the yaw error by w_y: PX4 divides the yaw gain by it, so that
         # k_att[2] is the yaw gain of the linearised loop
-        kz = params.k_att[2] / params.yaw_weight if params.yaw_weight > 1e-4 else 0.0
+        yw = params.yaw_weight
+        kz = xp.where(yw > 1e-4, params.k_att[2] / xp.maximum(yw, 1e-4), 0.0)
         self.k_att = (params.k_att[0], params.k_att[1], kz)
 
     def initial_state(self, eta_rad, omega_b_rad_s) -> PidAttitudeState:
@@ -373,7 +386,7 @@ class PidAttitude:
     def step(self, state, eta_d_rad, eta_rad, omega_b_rad_s, applied_tau_nm=None):
         """Setpoint eta_d, measured eta (rad) and body rates (rad/s) -> torque (N m)."""
         p, h = self.params, self.dt_s
-        xp = ops_for(*eta_rad, *eta_d_rad, *omega_b_rad_s, *state.rate_int)
+        xp = ops_for(*eta_rad, *eta_d_rad, *omega_b_rad_s, *state.rate_int, *self.param_values)
         q = quat_from_euler(eta_rad, xp)
         qd = tilt_prioritised_setpoint(q, quat_from_euler(eta_d_rad, xp), p.yaw_weight, xp)
         eq = quat_error_vector(q, qd, xp)

@@ -59,6 +59,7 @@ is kept within ``integral_max_rad_s2`` per axis and frozen while the torque is c
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -66,6 +67,19 @@ from quad_common.ops import ops_for
 from quad_common.params import spec
 
 Vec3 = tuple[float, float, float]
+
+
+def param_values(params):
+    """Every numeric value of a Params dataclass, flattened: a batched gain (an (N,) array, as
+    the sweep makes them) selects the numpy back-end even when the inputs are floats."""
+    out = []
+    for f in dataclasses.fields(params):
+        v = getattr(params, f.name)
+        if isinstance(v, tuple):
+            out.extend(v)
+        elif not isinstance(v, (bool, str)):
+            out.append(v)
+    return out
 
 
 # --------------------------------------------------------------------------- rotation helpers
@@ -133,7 +147,8 @@ class Se3PositionParams:
 
 @dataclass(frozen=True)
 class Se3PositionState:
-    """The integral e_i (m, world) and the mass the law uses (constant, for telemetry)."""
+    """The integral e_i (m, world) and the mass the law uses (``mass_kg``; changed only by a
+    payload feed-forward, when the scenario gives it to every law)."""
 
     e_i: Vec3
     mass_kg: float
@@ -175,11 +190,17 @@ def position_initial_state(params: Se3PositionParams) -> Se3PositionState:
     return Se3PositionState((z, z, z), params.mass_kg)
 
 
+def feedforward_mass_change(state: Se3PositionState, delta_kg, params) -> Se3PositionState:
+    """A known payload change (kg) added to the mass the law uses (kept >= 0.01 kg)."""
+    xp = ops_for(state.mass_kg, delta_kg)
+    return dataclasses.replace(state, mass_kg=xp.maximum(state.mass_kg + delta_kg, 0.01))
+
+
 def position_step(state: Se3PositionState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
                   params: Se3PositionParams):
     """One outer-loop step -> (Se3PositionOutput, next state)."""
-    xp = ops_for(*pos_w_m, *vel_w_m_s, *state.e_i, *params.kx, params.mass_kg)
-    m, g = params.mass_kg, params.gravity_m_s2
+    xp = ops_for(*pos_w_m, *vel_w_m_s, *state.e_i, state.mass_kg, *param_values(params))
+    m, g = state.mass_kg, params.gravity_m_s2
     ex = tuple(pos_w_m[i] - ref.pos_m[i] for i in range(3))
     ev = tuple(vel_w_m_s[i] - ref.vel_m_s[i] for i in range(3))
     imax = params.integral_max_m_s2
@@ -242,6 +263,7 @@ class Se3Attitude:
             raise ValueError("dt_s must be a positive number of seconds")
         self.params = params
         self.dt_s = dt_s
+        self.param_values = param_values(params)
 
     def initial_state(self, eta_rad, omega_b_rad_s=None) -> Se3AttitudeState:
         z = 0.0 * eta_rad[0]
@@ -250,7 +272,7 @@ class Se3Attitude:
     def step(self, state, eta_d_rad, eta_rad, omega_b_rad_s, applied_tau_nm=None):
         """Setpoint eta_d, measured eta (rad) and body rates (rad/s) -> torque (N m)."""
         p = self.params
-        xp = ops_for(*eta_rad, *eta_d_rad, *omega_b_rad_s, *state.e_i)
+        xp = ops_for(*eta_rad, *eta_d_rad, *omega_b_rad_s, *state.e_i, *self.param_values)
         r_d = rot_from_euler(eta_d_rad, xp)
         r = rot_from_euler(eta_rad, xp)
         e_r, psi = attitude_errors(r_d, r)
