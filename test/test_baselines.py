@@ -200,38 +200,51 @@ def _qexp(axis, angle):
     return np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) * a])
 
 
-def _rigid_body(q, w, tau, dist, dt, inertia, sub=4):
-    """RK4 of q' = q (0, w) / 2, J w' = tau + dist - w x J w over dt (torque held)."""
-    jn = np.asarray(inertia)
+def _rigid_body(q, w, tau, dist, dt, inertia, sub=2):
+    """RK4 of q' = q (0, w) / 2, J w' = tau + dist - w x J w over dt (torque held); floats."""
+    jx, jy, jz = inertia
+    mx, my, mz = (tau[i] + dist[i] for i in range(3))
 
     def f(q, w):
-        qd = 0.5 * _qmul(q, np.concatenate([[0.0], w]))
-        wd = (tau + dist - np.cross(w, jn * w)) / jn
+        p_, q_, r_ = w
+        a, b, c, d = q
+        qd = (0.5 * (-b * p_ - c * q_ - d * r_), 0.5 * (a * p_ + c * r_ - d * q_),
+              0.5 * (a * q_ - b * r_ + d * p_), 0.5 * (a * r_ + b * q_ - c * p_))
+        wd = ((mx - (q_ * jz * r_ - r_ * jy * q_)) / jx, (my - (r_ * jx * p_ - p_ * jz * r_)) / jy,
+              (mz - (p_ * jy * q_ - q_ * jx * p_)) / jz)
         return qd, wd
 
+    def add(x, k, h):
+        return tuple(xi + h * ki for xi, ki in zip(x, k))
+
+    q, w = tuple(float(v) for v in q), tuple(float(v) for v in w)
     h = dt / sub
     for _ in range(sub):
         k1 = f(q, w)
-        k2 = f(q + 0.5 * h * k1[0], w + 0.5 * h * k1[1])
-        k3 = f(q + 0.5 * h * k2[0], w + 0.5 * h * k2[1])
-        k4 = f(q + h * k3[0], w + h * k3[1])
-        q = q + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-        w = w + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-        q = q / np.linalg.norm(q)
+        k2 = f(add(q, k1[0], h / 2), add(w, k1[1], h / 2))
+        k3 = f(add(q, k2[0], h / 2), add(w, k2[1], h / 2))
+        k4 = f(add(q, k3[0], h), add(w, k3[1], h))
+        q = tuple(x + h / 6 * (a + 2 * b + 2 * c + d)
+                  for x, a, b, c, d in zip(q, k1[0], k2[0], k3[0], k4[0]))
+        w = tuple(x + h / 6 * (a + 2 * b + 2 * c + d)
+                  for x, a, b, c, d in zip(w, k1[1], k2[1], k3[1], k4[1]))
+        n = math.sqrt(sum(x * x for x in q))
+        q = tuple(x / n for x in q)
     return q, w
 
 
 def _fly_attitude(ctl, eta_d, q, w, t_end, dt=0.002, dist=(0.0, 0.0, 0.0), inertia=J):
-    st = ctl.initial_state(euler_from_quaternion(*q), tuple(w))
+    q, w = tuple(float(v) for v in q), tuple(float(v) for v in w)
+    st = ctl.initial_state(euler_from_quaternion(*q), w)
+    qd = pid.quat_from_euler(eta_d, math)
     rows = []
     for _ in range(int(round(t_end / dt))):
         eta = euler_from_quaternion(*q)
-        out, st = ctl.step(st, eta_d, eta, tuple(w))
-        qd = np.array(pid.quat_from_euler(eta_d, math))
-        c = abs(float(np.dot(qd, q)))  # cos(angle / 2) of the rotation between q and q_d
+        out, st = ctl.step(st, eta_d, eta, w)
+        c = abs(sum(a * b for a, b in zip(qd, q)))  # cos(angle / 2) between q and q_d
         rows.append((2.0 * (1.0 - min(c, 1.0) ** 2), *w, *out.tau_nm, *eta))
-        q, w = _rigid_body(q, w, np.array(out.tau_nm), np.asarray(dist), dt, inertia)
-    return np.array(rows), q, w
+        q, w = _rigid_body(q, w, out.tau_nm, dist, dt, inertia)
+    return np.array(rows), np.array(q), np.array(w)
 
 
 # --------------------------------------------------------------------------- SE(3)
