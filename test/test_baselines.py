@@ -507,14 +507,19 @@ def _filter_step_response(params, dt, n):
     return np.array(y)
 
 
-@pytest.mark.parametrize("use_applied", [False, True])
-def test_indi_rejects_a_torque_step_as_its_filter_predicts(use_applied):
+@pytest.mark.parametrize("use_applied,lag_s", [(False, 0.0), (True, 0.0), (True, 0.03),
+                                               (False, 0.03)])
+def test_indi_rejects_a_torque_step_as_its_filter_predicts(use_applied, lag_s):
     """On the RK4 plant (paper's vehicle, 3 kg, hover thrust, 1 kHz physics, INDI at 500 Hz):
     a roll torque step d at t0 leaves the residual tau + d - J nu = d (1 - S_H[k - k0 - 1]), S_H
     the step response of the gyro filter H (the gyro difference first sees d one period after
-    t0); so the residual falls below 5 % of d in the filter's 5 % settling time."""
-    veh = vehicle_params({})
-    p = indi.IndiParams(use_applied_torque=use_applied)
+    t0; exactly, d minus the filtered disturbance as the RK4 applied it); so the residual falls
+    below 5 % of d in the filter's 5 % settling time. With a rotor
+    lag (first order on the wrench) the same holds when the torque signal is the applied
+    torque, or the modelled one with the lag's time constant."""
+    veh = dataclasses.replace(vehicle_params({}), motor_time_constant_s=lag_s)
+    p = indi.IndiParams(use_applied_torque=use_applied,
+                        actuator_time_constant_s=0.0 if use_applied else lag_s)
     ctl = indi.Indi(p, 0.002)
     t0, d = 0.2, 0.3
     dist = Disturbances(torque_terms=(Term(bias=(d, 0.0, 0.0), start_s=t0),))
@@ -536,6 +541,20 @@ def test_indi_rejects_a_torque_step_as_its_filter_predicts(use_applied):
             applied, acc = tuple(a / 2 for a in acc), [0.0, 0.0, 0.0]
     res = np.array(res)
     k0 = int(round(t0 / 0.002))
+    # exactly: the residual is d - H{d_k}, d_k the mean disturbance over the period before
+    # step k as the plant's RK4 applies it (the physics step ending at t0 samples the step at
+    # its last stage, weight 1/6: d/12 over that law period)
+    d_seen = np.zeros(res.size)
+    d_seen[k0] = d / 12.0
+    d_seen[k0 + 1:] = d
+    coef = indi.biquad_lowpass(p.filter_omega_rad_s, p.filter_zeta, 0.002)
+    s_f, d_f = (0.0, 0.0), []
+    for v in d_seen:
+        y, s_f = indi._biquad(coef, v, s_f)
+        d_f.append(y)
+    exact = np.where(np.arange(res.size) >= k0, d, 0.0) - np.array(d_f)
+    assert np.abs(res - exact).max() < 1e-6 * d, np.abs(res - exact).max()
+    # and the filter's own step response predicts the rejection time
     s_h = _filter_step_response(p, 0.002, res.size)
     pred = np.zeros(res.size)
     pred[k0] = d
@@ -548,6 +567,10 @@ def test_indi_rejects_a_torque_step_as_its_filter_predicts(use_applied):
     assert 0.08 < (t_pred - k0) * 0.002 < 0.16
     # the attitude comes back: the leftover d (1 - H) is a transient
     assert tilt[-1] < 1e-3 and max(tilt) < 0.05
+    print(f"applied={use_applied} lag={lag_s}: max |res - exact| "
+          f"{np.abs(res - exact).max():.1e}, |res - d (1 - S_H)| {np.abs(res - pred).max():.2e}"
+          f" N m, 5 % time {(t_meas - k0) * 2} ms (filter: {(t_pred - k0) * 2} ms), peak roll "
+          f"{max(tilt):.4f} rad")
 
 
 # --------------------------------------------------------------------------- closed loop

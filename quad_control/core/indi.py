@@ -29,7 +29,8 @@ acted over it; so
 
 The torque signal :math:`u_{k-1}` is the applied torque the vehicle reports (``wrench_applied``)
 if ``use_applied_torque``, else the controller's own last command passed through a first-order
-actuator model with time constant ``actuator_time_constant_s`` (0: the command acts at once).
+actuator model with time constant ``actuator_time_constant_s`` (0: the command acts at once),
+averaged over the period as the gyro difference averages the acceleration.
 
 With J exact, :math:`J\\dot\\Omega_f = u_f + H\\{\\tau_d\\}`, hence
 :math:`\\tau = J\\nu - H\\{\\tau_d\\}` and
@@ -91,7 +92,8 @@ class IndiState:
     rate_f: Vec3  #: H{Omega}, filtered rate (rad/s)
     rate_s: tuple  #: biquad states (s1, s2) per axis of the rate filter
     tau_s: tuple  #: biquad states (s1, s2) per axis of the torque filter
-    act_nm: Vec3  #: modelled actuator torque (N m): the torque signal when none is reported
+    act_nm: Vec3  #: modelled actuator torque at the end of the last period (N m)
+    act_mean_nm: Vec3  #: its mean over the last period: the torque signal when none is reported
 
 
 @dataclass(frozen=True)
@@ -141,7 +143,12 @@ class Indi:
         tm = params.actuator_time_constant_s
         self.param_values = param_values(params)
         xp = ops_for(*self.param_values)
-        self.act_gain = xp.where(tm <= 0.0, 1.0, 1.0 - xp.exp(-dt_s / xp.maximum(tm, 1e-12)))
+        # a' = (c - a) / tm under a held command c: a(h) = c + (a0 - c) e, e = exp(-h / tm); its
+        # mean over the period is c + (a0 - c) m, m = tm (1 - e) / h (tm = 0: e = m = 0)
+        tms = xp.maximum(tm, 1e-12)
+        e = xp.where(tm <= 0.0, 0.0, xp.exp(-dt_s / tms))
+        self.act_keep = e
+        self.act_mean_keep = xp.where(tm <= 0.0, 0.0, tms * (1.0 - e) / dt_s)
 
     def initial_state(self, eta_rad, omega_b_rad_s) -> IndiState:
         """Filters at rest on the current rates and zero torque."""
@@ -149,7 +156,7 @@ class Indi:
         w = tuple(wi + z for wi in omega_b_rad_s)
         rest = tuple(_biquad_rest(self.coef, wi) for wi in w)
         zs = tuple((z, z) for _ in range(3))
-        return IndiState(w, rest, zs, (z, z, z))
+        return IndiState(w, rest, zs, (z, z, z), (z, z, z))
 
     def step(self, state, eta_d_rad, eta_rad, omega_b_rad_s, applied_tau_nm=None):
         """Setpoint eta_d, measured eta (rad) and gyro (rad/s) -> torque (N m).
@@ -160,7 +167,7 @@ class Indi:
         p, h = self.params, self.dt_s
         xp = ops_for(*eta_rad, *eta_d_rad, *omega_b_rad_s, *state.rate_f, *self.param_values)
         use_applied = p.use_applied_torque and applied_tau_nm is not None
-        u_prev = applied_tau_nm if use_applied else state.act_nm
+        u_prev = applied_tau_nm if use_applied else state.act_mean_nm
         eq = quat_error_vector(quat_from_euler(eta_rad, xp), quat_from_euler(eta_d_rad, xp), xp)
         w = omega_b_rad_s
         tau, rf, rs, ts, wdf, nus = [], [], [], [], [], []
@@ -180,7 +187,8 @@ class Indi:
             ts.append(st)
             wdf.append(wd)
             nus.append(nu)
-        k = self.act_gain
-        act = tuple(state.act_nm[i] + k * (tau[i] - state.act_nm[i]) for i in range(3))
+        e, m = self.act_keep, self.act_mean_keep
+        act = tuple(tau[i] + (state.act_nm[i] - tau[i]) * e for i in range(3))
+        mean = tuple(tau[i] + (state.act_nm[i] - tau[i]) * m for i in range(3))
         out = IndiOutput(tuple(tau), tuple(wdf), tuple(nus), sat)
-        return out, IndiState(tuple(rf), tuple(rs), tuple(ts), act)
+        return out, IndiState(tuple(rf), tuple(rs), tuple(ts), act, mean)
