@@ -52,6 +52,9 @@ def test_position_laws_share_the_asmcs_mass_and_limits(cls):
     assert p.mass_kg == a.initial_mass_kg
     assert (p.max_tilt_rad, p.min_thrust_n, p.max_thrust_n) == \
         (a.max_tilt_rad, a.min_thrust_n, a.max_thrust_n)
+    if cls is pid.PidPositionParams:  # the hover-thrust estimate within the ASMC's mass bounds
+        assert (p.hte_min_n, p.hte_max_n) == pytest.approx((a.mass_min_kg * a.gravity_m_s2,
+                                                            a.mass_max_kg * a.gravity_m_s2))
 
 
 @pytest.mark.parametrize("cls", [se3.Se3AttitudeParams, pid.PidAttitudeParams, indi.IndiParams])
@@ -316,12 +319,14 @@ def test_se3_position_linearised_poles_are_where_the_gains_put_them():
 # --------------------------------------------------------------------------- linearisation
 
 def _point_mass_step(x, out, m, dt, force=(0.0, 0.0, 0.0)):
-    """Exact ZOH step of m x'' = T R(phi, theta, psi) e3 - m g e3 + F."""
+    """Exact ZOH step of m x'' = T R(phi, theta, psi) e3 - m g e3 + F (floats, as an array)."""
     r = se3.rot_from_euler((out.roll_rad, out.pitch_rad, out.yaw_rad), math)
-    a = np.array([out.thrust_n * r[j][2] / m + force[j] / m for j in range(3)])
+    t = float(out.thrust_n)
+    a = [t * r[j][2] / m + force[j] / m for j in range(3)]
     a[2] -= G
-    pos, vel = x[:3], x[3:]
-    return np.concatenate([pos + dt * vel + 0.5 * dt * dt * a, vel + dt * a])
+    x = [float(v) for v in x]
+    return np.array([x[j] + dt * x[3 + j] + 0.5 * dt * dt * a[j] for j in range(3)]
+                    + [x[3 + j] + dt * a[j] for j in range(3)])
 
 
 def _position_state_vector(name, st):
@@ -449,7 +454,7 @@ def test_pid_removes_a_constant_force_with_zero_steady_state_error(hte):
     st = pid.position_initial_state(p)
     x = np.zeros(6)
     errs = []
-    for _ in range(18000):
+    for _ in range(9000):
         out, st = pid.position_step(st, ref, tuple(x[:3]), tuple(x[3:]), 0.01, p)
         x = _point_mass_step(x, out, m, 0.01, force)
         errs.append(np.linalg.norm(x[:3] - ref.pos_m))

@@ -1,7 +1,8 @@
 """Baseline: cascaded PID in the style of PX4's multicopter controller.
 
 Implemented from the structure of PX4's ``mc_pos_control`` (PositionControl), ``mc_att_control``
-(AttitudeControl, after Brescianini, Hehn & D'Andrea 2013) and ``mc_rate_control``
+(AttitudeControl, after Brescianini, Hehn & D'Andrea 2013; the P law acts on the setpoint itself,
+without the reference model that recent PX4 main puts in front of it) and ``mc_rate_control``
 (lib/rate_control), re-derived for this stack: world ENU (z up), body FLU, forces in N, gains in
 acceleration units (PX4's ``*_ACC`` gains; the rate gains per unit inertia, the nominal inertia
 J of the empty vehicle scaling them to torque, as the ADRC's b_0 does).
@@ -54,7 +55,8 @@ bodyzToAttitude), sent as ZYX Euler angles; the thrust is :math:`\\|T\\|`.
 2. rate PID:
    :math:`\\tau = J\\,(K_P e_\\omega + \\omega_I - K_D \\dot\\omega_f + K_{FF}\\omega_{sp})`,
    :math:`e_\\omega = \\omega_{sp} - \\omega`, :math:`\\dot\\omega_f` the gyro differenced and
-   low-passed (``rate_d_cutoff_hz``), clipped to ``torque_max_nm`` (the ADRC's);
+   low-passed (``rate_d_cutoff_hz``; first order here, PX4 a second-order one), clipped to
+   ``torque_max_nm`` (the ADRC's);
 3. integrator (PX4): not integrated further in the direction of a saturated torque,
    gain reduced as :math:`\\max(0, 1 - (e_\\omega/400^\\circ/s)^2)`, kept within
    ``rate_int_max_rad_s2``.
@@ -170,7 +172,7 @@ class PidPositionParams:
                                       "hover-thrust random walk (HTE_HT_NOISE)")
     hte_acc_noise_m_s2: float = spec(0.5, 1e-3, 100.0, "m/s^2",
                                      "measured-acceleration noise (HTE_ACC_NOISE)")
-    hte_min_n: float = spec(8.58, 0.0, 1e5, "N", "lower bound of T_h (the ASMC's m_min g)")
+    hte_min_n: float = spec(8.58375, 0.0, 1e5, "N", "lower bound of T_h (the ASMC's m_min g)")
     hte_max_n: float = spec(49.05, 0.0, 1e5, "N", "upper bound of T_h (the ASMC's m_max g)")
 
     def __post_init__(self):
