@@ -595,9 +595,10 @@ def _scenario_params(law, section):
     return from_mapping(law.params_cls, data.get(section) or {}, section)
 
 
-def _fly(pos, att, traj, t0, t1, x0=None):
+def _fly(pos, att, traj, t0, t1, x0=None, events=()):
     """Plant (RK4, 1 kHz) + position law (100 Hz) + attitude law (500 Hz), paper's vehicle with
-    3 kg and the paper's disturbances; (t, position error, attitude) every 10 ms."""
+    3 kg and the paper's disturbances, payload changes ``events`` [(t_s, delta_kg)] (not fed
+    forward); (t, position error, attitude, the law's mass estimate) every 10 ms."""
     veh = vehicle_params({})
     pl, al = controllers.position_law(pos), controllers.attitude_law(att)
     pp = _scenario_params(pl, "asmc") if pos == "asmc" else pl.params_cls()
@@ -609,13 +610,17 @@ def _fly(pos, att, traj, t0, t1, x0=None):
     ast = ctl.initial_state(ps.x[6:9], ps.x[9:12])
     use_app = al.uses_applied_torque(ap)
     rows, tau, acc, applied = [], (0.0, 0.0, 0.0), [0.0, 0.0, 0.0], None
+    ev_steps = {int(round((te - t0) * 1000)): dm for te, dm in events}
     for k in range(int(round((t1 - t0) * 1000))):
         t = t0 + k * 1e-3
+        if k in ev_steps:
+            ps = plant.change_payload(ps, veh, ev_steps[k])
         x = ps.x
         if k % 10 == 0:
             ref = traj.sample(t)
             out, pst = pl.step(pst, ref, x[0:3], x[3:6], 0.01, pp)
-            rows.append((t, *(x[i] - ref.pos_m[i] for i in range(3)), *x[6:9]))
+            rows.append((t, *(x[i] - ref.pos_m[i] for i in range(3)), *x[6:9],
+                         pl.mass_estimate_kg(pst)))
         if k % 2 == 0:
             o, ast = ctl.step(ast, (out.roll_rad, out.pitch_rad, out.yaw_rad), x[6:9],
                               x[9:12], applied if use_app else None)
@@ -657,6 +662,30 @@ def test_payload_feedforward_steps_the_mass_the_law_uses(name):
     ref = Reference((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     out, _ = law.step(st, ref, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.01, p)
     assert out.thrust_n == pytest.approx((p.mass_kg - 1.5) * G)
+
+
+#: (peak error after the release, max error 8-10 s after it) allowed (m)
+RELEASE_BOUNDS = {"se3": (0.1, 0.01), "pid": (0.8, 0.2), "asmc": (0.05, 0.01)}
+
+
+@pytest.mark.parametrize("pos,att", PAIRINGS, ids=[f"{a}-{b}" for a, b in PAIRINGS])
+def test_pairing_recovers_from_a_payload_release_on_the_helix(pos, att):
+    """The paper's first event (-1.5 kg) 7 s into the helix segment, not fed forward: no
+    divergence, the error comes back; the laws that estimate the mass (ASMC's m_hat, the PID's
+    hover thrust) end near the new mass, 2.375 kg."""
+    helix = Helix()
+    r = helix.sample(15.0)
+    x0 = (*r.pos_m, *r.vel_m_s) + (0.0,) * 6
+    hx = _fly(pos, att, helix, 15.0, 32.0, x0=x0, events=((22.0, -1.5),))
+    e = np.linalg.norm(hx[:, 1:4], axis=1)
+    t = hx[:, 0]
+    peak, late = e[t >= 22.0].max(), e[t >= 30.0].max()
+    print(f"{pos}/{att}: before {e[(t >= 20.0) & (t < 22.0)].max():.4f} m, peak after "
+          f"{peak:.4f} m, 8-10 s after {late:.4f} m, mass estimate {hx[-1, 7]:.3f} kg")
+    b_peak, b_late = RELEASE_BOUNDS[pos]
+    assert peak < b_peak and late < b_late
+    if pos in ("asmc", "pid"):
+        assert hx[-1, 7] == pytest.approx(0.875 + 1.5, rel=0.05)
 
 
 # --------------------------------------------------------------------------- bad parameters

@@ -135,7 +135,7 @@ class Se3PositionParams:
     kv: Vec3 = spec((6.0, 6.0, 12.0), 0.0, 1e3, "1/s", "k_v, velocity gain / m")
     ki: Vec3 = spec((4.0, 4.0, 16.0), 0.0, 1e4, "1/s^2", "k_i, integral gain / m")
     c1: Vec3 = spec((2.0, 2.0, 4.0), 0.0, 100.0, "1/s", "c_1 in e_i' = e_v + c_1 e_x")
-    integral_max_m_s2: Vec3 = spec((2.0, 2.0, 4.0), 0.0, 100.0, "m/s^2",
+    integral_max_m_s2: Vec3 = spec((3.0, 3.0, 9.81), 0.0, 100.0, "m/s^2",
                                    "bound on each component of k_i e_i")
     mass_kg: float = spec(3.875, 0.01, 1000.0, "kg",
                           "m, the known mass (the ASMC's initial_mass_kg)")
