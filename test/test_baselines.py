@@ -71,6 +71,15 @@ def test_registered_behind_the_seam():
     assert controllers.ATTITUDE["indi"].uses_applied_torque(indi.IndiParams(
         use_applied_torque=True))
     assert not controllers.ATTITUDE["indi"].uses_applied_torque(indi.IndiParams())
+    ref = Reference((0.1, -0.2, 2.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    for name in ("se3", "pid"):
+        law = controllers.POSITION[name]
+        p = law.params_cls()
+        st = law.initial_state(p)
+        out, _ = law.step(st, ref, (0.0, 0.0, 2.0), (0.0, 0.0, 0.0), 0.01, p)
+        s_, delta, err = law.telemetry(out, st)
+        assert len(s_) == len(delta) == 3 and err == pytest.approx((-0.1, 0.2, 0.0))
+        assert law.mass_estimate_kg(st) == pytest.approx(AsmcParams().initial_mass_kg)
 
 
 # --------------------------------------------------------------------------- batch == singles
