@@ -169,9 +169,9 @@ class PidPositionParams:
     max_thrust_n: float = spec(1000.0, 1e-3, 1e5, "N", "largest collective thrust")
     hover_estimate: bool = spec(True, doc="estimate the hover thrust online (PX4's HTE)")
     hte_process_noise_n: float = spec(0.3, 0.0, 100.0, "N/sqrt(s)",
-                                      "hover-thrust random walk (HTE_HT_NOISE)")
+                                      "hover-thrust random walk (PX4: HTE_HT_NOISE, normalised)")
     hte_acc_noise_m_s2: float = spec(0.5, 1e-3, 100.0, "m/s^2",
-                                     "measured-acceleration noise (HTE_ACC_NOISE)")
+                                     "noise of the measured vertical acceleration")
     hte_min_n: float = spec(8.58375, 0.0, 1e5, "N", "lower bound of T_h (the ASMC's m_min g)")
     hte_max_n: float = spec(49.05, 0.0, 1e5, "N", "upper bound of T_h (the ASMC's m_max g)")
 
