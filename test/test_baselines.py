@@ -22,7 +22,7 @@ import pytest
 from quad_common.frames import euler_from_quaternion
 from quad_common.params import ParamError, from_mapping
 from quad_common.reference import Reference
-from quad_control.core import controllers, indi, pid, se3
+from quad_control.core import controllers, indi, loops, pid, se3
 from quad_control.core.asmc import AsmcParams
 from quad_control.core.trajectory import Helix, Hover
 from quad_sim_node.core import plant
@@ -77,7 +77,8 @@ def test_registered_behind_the_seam():
         p = law.params_cls()
         st = law.initial_state(p)
         out, _ = law.step(st, ref, (0.0, 0.0, 2.0), (0.0, 0.0, 0.0), 0.01, p)
-        s_, delta, err = law.telemetry(out, st)
+        s_, delta = law.telemetry(out, st)
+        err = loops.tracking_error(ref, (0.0, 0.0, 2.0))
         assert len(s_) == len(delta) == 3 and err == pytest.approx((-0.1, 0.2, 0.0))
         assert law.mass_estimate_kg(st) == pytest.approx(AsmcParams().initial_mass_kg)
 

@@ -87,7 +87,7 @@ def _asmc_telemetry(out, used):
 
 def _se3_telemetry(out, used):
     z = 0.0 * out.thrust_n
-    return (z, z, z), out.integral_term_n, out.error_m
+    return (z, z, z), out.integral_term_n
 
 
 def _pid_telemetry(out, used):
@@ -95,7 +95,7 @@ def _pid_telemetry(out, used):
     # (the disturbance force it compensates): -a_I T_h / g
     z = 0.0 * out.thrust_n
     k = -used.hover_n / 9.81
-    return (z, z, z), tuple(k * a for a in used.vel_int), out.error_m
+    return (z, z, z), tuple(k * a for a in used.vel_int)
 
 
 class _AdrcStepper:
@@ -122,12 +122,14 @@ POSITION: dict[str, PositionLaw] = {
         "se3", se3.Se3PositionParams, se3.position_initial_state, se3.position_step,
         mass_estimate_kg=lambda st: st.mass_kg,
         feedforward_mass_change=se3.feedforward_mass_change, telemetry=_se3_telemetry,
+        section="se3_position",
         doc="geometric tracking on SE(3) with integral term (Lee et al. 2010, Goodarzi et al. "
             "2015): desired force -> thrust and R_d"),
     "pid": PositionLaw(
         "pid", pid.PidPositionParams, pid.position_initial_state, pid.position_step,
         mass_estimate_kg=lambda st: st.hover_n / 9.81,
         feedforward_mass_change=pid.feedforward_mass_change, telemetry=_pid_telemetry,
+        section="pid_position",
         doc="PX4-style position P -> velocity PID with hover-thrust estimate -> thrust vector"),
 }
 
@@ -138,10 +140,10 @@ ATTITUDE: dict[str, AttitudeLaw] = {
         telemetry=lambda out: (out.disturbance_rad_s2, out.eta_d_dot_rad_s),
         doc="ESO + tracking differentiator + PD per Euler axis (the paper's inner loop)"),
     "se3": AttitudeLaw(
-        "se3", se3.Se3AttitudeParams, se3.Se3Attitude,
+        "se3", se3.Se3AttitudeParams, se3.Se3Attitude, section="se3_attitude",
         doc="geometric attitude control on SO(3) with integral term (Lee et al. 2010)"),
     "pid": AttitudeLaw(
-        "pid", pid.PidAttitudeParams, pid.PidAttitude,
+        "pid", pid.PidAttitudeParams, pid.PidAttitude, section="pid_attitude",
         doc="PX4-style quaternion attitude P -> body-rate PID with limits and anti-windup"),
     "indi": AttitudeLaw(
         "indi", indi.IndiParams, indi.Indi,
