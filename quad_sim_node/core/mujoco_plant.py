@@ -152,10 +152,9 @@ class MujocoPlant:
         eta_mid = (eta[0] + hh * (w0[0] * p + w0[1] * q + w0[2] * r),
                    eta[1] + hh * (w1[0] * p + w1[1] * q + w1[2] * r),
                    eta[2] + hh * (w2[0] * p + w2[1] * q + w2[2] * r))
-        off = state.payload_offset_b_m
-        if off[0] != 0.0 or off[1] != 0.0 or off[2] != 0.0:
-            k = state.payload_kg * vehicle.gravity_m_s2
-            rx, ry, rz = k * off[0], k * off[1], k * off[2]
+        arm = plant.payload_arm(state, vehicle)
+        if arm is not None:
+            rx, ry, rz = arm
             st, sf = math.sin(eta_mid[1]), math.sin(eta_mid[0])
             ct, cf = math.cos(eta_mid[1]), math.cos(eta_mid[0])
             gx, gy, gz = st, -sf * ct, -cf * ct

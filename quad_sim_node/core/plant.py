@@ -157,7 +157,7 @@ def _lagged_step(state: PlantState, thrust_n, tau_nm, dt_s, vehicle, disturbance
             moms.append(vehicle.rotor_inertia_kg_m2 * (a[0] - a[1] + a[2] - a[3]))
     t0 = state.t_s
     m = state.mass_kg(vehicle)
-    arm = _payload_arm(state, vehicle)
+    arm = payload_arm(state, vehicle)
     tail = (m, state.inertia, state.inertia_inv)
 
     def args(i, t):
@@ -173,7 +173,9 @@ def _lagged_step(state: PlantState, thrust_n, tau_nm, dt_s, vehicle, disturbance
     return new, AppliedWrench(mean_t, mean_q, saturated)
 
 
-def _payload_arm(state: PlantState, vehicle: VehicleParams):
+def payload_arm(state: PlantState, vehicle: VehicleParams):
+    """m_p g r_p, the payload weight's lever (N m) in the body frame, or None for a payload at
+    the centre (the dynamics then skip its moment)."""
     off = state.payload_offset_b_m
     if off[0] != 0.0 or off[1] != 0.0 or off[2] != 0.0:
         k = state.payload_kg * vehicle.gravity_m_s2
@@ -194,12 +196,8 @@ def step(state: PlantState, thrust_n, tau_nm, dt_s: float, vehicle: VehicleParam
     t0 = state.t_s
     m = state.mass_kg(vehicle)
     h = vehicle.rotor_inertia_kg_m2 * rotor_speed_net(w)
-    off = state.payload_offset_b_m
-    arm = None
-    if off[0] != 0.0 or off[1] != 0.0 or off[2] != 0.0:
-        k = state.payload_kg * vehicle.gravity_m_s2
-        arm = (k * off[0], k * off[1], k * off[2])
-    common = (m, state.inertia, state.inertia_inv, h, arm, vehicle.gravity_m_s2)
+    common = (m, state.inertia, state.inertia_inv, h, payload_arm(state, vehicle),
+              vehicle.gravity_m_s2)
 
     def args(t):
         return (applied.thrust_n, applied.tau_nm, disturbances.force_w_n(t),
