@@ -13,7 +13,9 @@ The controllers see the odometry through the scenario's sensor model (noise, bia
 :mod:`quad_sim_node.core.sensors`), drawn once per inner tick as the simulator node publishes it;
 the trace records the true state. With ``adrc.use_applied_torque`` the ESO is fed the mean
 torque the actuators applied over the last inner period (what the node publishes as
-``wrench_applied``), else the torque it commanded.
+``wrench_applied``), else the torque it commanded. The vehicle (physics, payload events, sensor
+model, applied torque) is the simulator node's own:
+:class:`quad_sim_node.core.vehicle_sim.VehicleSim`.
 
 One row is traced per outer tick. With ``batch`` > 0 every signal is an (N,) numpy array (gains or
 payload schedules given as arrays); with the default it runs on Python floats, which is fastest
@@ -29,8 +31,7 @@ import numpy as np
 
 from quad_control.core import adrc as adrc_core
 from quad_control.core import asmc as asmc_core
-from quad_sim_node.core import plant as plant_core
-from quad_sim_node.core.sensors import SensorModel
+from quad_sim_node.core.vehicle_sim import VehicleSim
 from quad_sitl.scenario import Scenario
 
 TRACE_COLUMNS = (
@@ -95,41 +96,33 @@ def run(scenario: Scenario, *, asmc_params=None, adrc_params=None, batch: int = 
     if batch:
         x0 = _batched((0.0,) * 12, batch)
         pay0 = _batched(pay0, batch)
-    ps = plant_core.initial_state(veh, pay0, sc.payload.offset_b_m, x0=x0)
+    vehicle = VehicleSim.for_world(sc, payload_kg=pay0, x0=x0)
     a_state = asmc_core.initial_state(ap)
     if batch:
         a_state = asmc_core.AsmcState(_batched(a_state.mass_hat_kg, batch),
                                       _batched(a_state.delta_hat_n, batch))
     inner = adrc_core.Adrc(dp, 1.0 / rates.inner_hz)
     d_state = None  # from the first odometry, as the node does
-    event_steps = [(int(round(ev.t_s * rates.physics_hz)), ev) for ev in sc.events]
-    ev_i = 0
     traj = sc.trajectory
-    dist = sc.disturbances
     rows = []
     events = []
     sp = None
     tau = (0.0, 0.0, 0.0)
     eso_d = (0.0, 0.0, 0.0)
-    sensor = SensorModel(sc.sensors, rates.physics_hz)
-    sensor.push(ps.x)
     use_applied = bool(dp.use_applied_torque)
     applied_tau = None  # mean applied torque over the last inner period (None before the first)
-    acc = [0.0, 0.0, 0.0]
     t_wall = time.perf_counter()
     report_every = max(1, n_steps // 100)
     for k in range(n_steps):
         t = (k * h_ns) * 1e-9
-        while ev_i < len(event_steps) and event_steps[ev_i][0] <= k:
-            ev = event_steps[ev_i][1]
-            ps = plant_core.change_payload(ps, veh, ev.delta_kg, ev.offset_b_m)
+        for ev in vehicle.take_changes():  # the payload events due at t (already applied)
             if sc.feedforward_payload:
                 a_state = asmc_core.feedforward_mass_change(a_state, ev.delta_kg, ap)
             events.append((t, ev.delta_kg))
-            ev_i += 1
+        ps = vehicle.state
         x = ps.x
         if k % div_in == 0:
-            xm = sensor.measure()  # the odometry of this tick
+            xm = vehicle.measure()  # the odometry of this tick
         if k % div_out == 0:
             ref = traj.sample(t)
             sp, a_next = asmc_core.step(a_state, ref, xm[0:3], xm[3:6], 1.0 / rates.outer_hz, ap)
@@ -150,13 +143,8 @@ def run(scenario: Scenario, *, asmc_params=None, adrc_params=None, batch: int = 
             ))
             if progress is not None and k % report_every == 0:
                 progress(t, time.perf_counter() - t_wall)
-        ps, app = plant_core.step(ps, sp.thrust_n, tau, h, veh, dist)
-        sensor.push(ps.x)
-        if use_applied:
-            acc = [a + q for a, q in zip(acc, app.tau_nm)]
-            if (k + 1) % div_in == 0:
-                applied_tau = tuple(a / div_in for a in acc)
-                acc = [0.0, 0.0, 0.0]
+        vehicle.step(sp.thrust_n, tau)
+        applied_tau = vehicle.applied_torque_mean()
     wall = time.perf_counter() - t_wall
     if progress is not None:
         progress(n_steps * h, wall)
