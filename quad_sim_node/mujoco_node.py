@@ -10,6 +10,7 @@ is a drop-in for the parameter file and the launcher.
 from __future__ import annotations
 
 from quad_common.ros.runtime import main_for
+from quad_sim_node.core import vehicle_sim
 from quad_sim_node.core.mujoco_plant import MujocoPlant
 from quad_sim_node.node import QuadSimNode
 
@@ -21,8 +22,8 @@ class MujocoSimNode(QuadSimNode):
         import mujoco
 
         self.get_logger().info(f"physics: MuJoCo {mujoco.__version__}, RK4 at "
-                               f"{self.h_s * 1e3:g} ms")
-        return MujocoPlant(self.veh, self.ps, self.h_s)
+                               f"{self.rates.physics_s * 1e3:g} ms")
+        return MujocoPlant(self.veh, vehicle_sim.initial_state(self.sc), self.rates.physics_s)
 
 
 main = main_for(MujocoSimNode)

@@ -1,4 +1,8 @@
-"""quad_sim_node: the simulated vehicle as a ROS 2 node (thin wrapper of quad_sim_node.core).
+"""quad_sim_node: the simulated vehicle as a ROS 2 node.
+
+A thin wrapper of :class:`quad_sim_node.core.vehicle_sim.VehicleSim` (physics, payload events and
+commands, sensor model, applied wrench) and its realtime stamp grid: parameters, topics, and the
+time protocol; each callback decodes, calls the core, encodes and publishes.
 
 Publishes odometry (inner-loop rate; the same messages at outer ticks on ``odom_outer`` too), /clock
 and telemetry (outer-loop rate) and payload events;
@@ -48,13 +52,17 @@ from quad_common.ros.loss import StreamLoss
 from quad_common.ros.params import declare_simple
 from quad_common.ros.runtime import NodeExit, main_for, publish_if_heard
 from quad_common.timegrid import snap_period_ns
-from quad_common.validate import check_wrench, payload_change_error
-from quad_sim_node.core import plant, world
-from quad_sim_node.core.sensors import SensorModel
+from quad_common.validate import check_wrench
+from quad_sim_node.core import plant, vehicle_sim, world
+from quad_sim_node.core.vehicle_sim import RealtimeGrid, VehicleSim
 
 
 class QuadSimNode(Node):
+    """Parameters, topics and the time protocol around a :class:`VehicleSim`."""
+
     NODE_NAME = "quad_sim_node"
+    #: realtime: the most inner periods one timer tick catches up (quad_sim_node.core.vehicle_sim)
+    MAX_CATCH_UP_TICKS = vehicle_sim.MAX_CATCH_UP_TICKS
 
     def __init__(self, **node_kwargs):
         # node_kwargs (context, namespace, parameter_overrides): composition in one process
@@ -79,58 +87,32 @@ class QuadSimNode(Node):
         self.start_delay_s = declare_simple(self, "start_delay_s", 0.5, 0.0, 60.0, "s",
                                             "lockstep: wait this long after the graph is up "
                                             "(discovery settles) before the first tick")
-        self.ready_wall = None
         self.resend_after_s = declare_simple(self, "resend_after_s", 0.5, 0.001, 60.0, "s",
                                              "lockstep: re-send the tick after this")
         self.applied_every_tick = declare_simple(
             self, "applied_every_tick", False,
             doc="publish wrench_applied at every odometry tick (for an ESO fed the applied "
                 "torque), not only on outer ticks")
-        sc = world.load(path)
-        self.sc = sc
-        self.veh = sc.vehicle
-        r = sc.rates
-        self.h_ns = r.physics_ns
-        self.h_s = r.physics_s
-        self.div_in = r.inner_div
-        self.inner_ns = r.inner_ns
-        self.outer_ns = r.outer_ns
-        self.clock_ns = snap_period_ns(clock_hz, self.inner_ns)
-        self.duration_ns = int(round((dur or sc.duration_s) * 1e9))
-        self.events = [(int(round(e.t_s * r.physics_hz)), e) for e in sc.events]
-        self.ev_i = 0
-        self.ps = plant.initial_state(self.veh, sc.payload.initial_kg, sc.payload.offset_b_m)
-        self.physics = self.make_physics()
-        self.k = 0
-        self.cmd = (0.0, (0.0, 0.0, 0.0))
-        self.applied = None
-        self.applied_mean = None  # (T, tau) averaged over the last inner period
-        self.sensor = SensorModel(sc.sensors, r.physics_hz)
-        self.sensor.push(self.ps.x)
-        self.meas = None  # (t_ns, measured 12-state) of the tick being published
+        # --- the vehicle (ROS-free) and its time grid
+        self.sc = world.load(path)
+        self.veh = self.sc.vehicle
+        self.rates = self.sc.rates
+        self.clock_ns = snap_period_ns(clock_hz, self.rates.inner_ns)
+        self.duration_ns = int(round((dur or self.sc.duration_s) * 1e9))
+        self.sim = VehicleSim.for_world(self.sc, physics=self.make_physics())
+        self.grid = RealtimeGrid(self.rates)  # realtime: the stamps of the timer's ticks
+        # --- the time protocol
+        self.cmd = (0.0, (0.0, 0.0, 0.0))  # the last good wrench_cmd (T, tau)
         self.done = False
         self.started = False
-        self.waiting_ns = None
+        self.ready_wall = None  # lockstep: when the graph was first seen up
+        self.waiting_ns = None  # lockstep: the stamp whose wrench_cmd is awaited
         self.tick_wall = 0.0
         self.sent_wall = 0.0
-        self.rejected = 0
-        self.saturated_steps = 0
         self.t0_wall = time.monotonic()
-        # realtime: the stamp grid, and the wrench_cmd answers missed (quad_common.ros.loss)
-        self.rt_t0_ns = None
-        self.rt_tick = None
-        self.skipped_ticks = 0
-        self.slipped_ticks = 0  # realtime: inner periods not integrated (stalls beyond catch-up)
-        self.rt_prev_now = None
-        self.rt_ticks = 0
-        self.max_tick_gap_s = 0.0  # the largest gap between two ticks: the vehicle's own stall
-        self.wrench_loss = StreamLoss("wrench_cmd", self.inner_ns)
+        self.rejected = 0
+        self.wrench_loss = StreamLoss("wrench_cmd", self.rates.inner_ns)  # realtime
         self.guard = InputGuard(self)
-        self.payload_commands = []  # accepted, applied at the next physics step
-        self.payload_accepted = 0
-        self.payload_refused = 0
-        self.last_refusal = ""
-        self.steps = 0
         self.rate = diagnostics.RateMeter()
         # --- publishers
         q = interface
@@ -159,120 +141,113 @@ class QuadSimNode(Node):
         self.w_applied = StampedWriter(q.BODY_FRAME, 6)
         self.w_inertia = StampedWriter(q.BODY_FRAME, 10)
         if self.mode == "lockstep":
-            self.watchdog = self.create_timer(0.02, self.on_watchdog)
+            self.timer = self.create_timer(0.02, self.on_watchdog)
         else:
             # start the tick timer on an outer-tick boundary of the wall clock, so that its
-            # ticks fall on the stamp grid of _realtime_stamp (late by their latency, never early)
-            now = time.time_ns()
-            time.sleep(((self.outer_ns - now % self.outer_ns) % self.outer_ns) * 1e-9)
-            self.timer = self.create_timer(self.inner_ns * 1e-9, self.on_realtime_tick)
-        self._apply_events()
+            # ticks fall on the stamp grid (late by their latency, never early)
+            time.sleep(self.grid.delay_to_outer_ns(time.time_ns()) * 1e-9)
+            self.timer = self.create_timer(self.rates.inner_ns * 1e-9, self.on_realtime_tick)
+        self._announce_payload_changes()  # the scenario's events at t = 0
+        r = self.rates
         self.get_logger().info(
-            f"{sc.name}: {self.mode}, physics {r.physics_hz} Hz, odom {r.inner_hz} Hz, "
+            f"{self.sc.name}: {self.mode}, physics {r.physics_hz} Hz, odom {r.inner_hz} Hz, "
             f"{self.duration_ns * 1e-9:g} s")
+
+    # ---------------------------------------------------------------- views of the core
+    @property
+    def ps(self) -> plant.PlantState:
+        """The vehicle's state now."""
+        return self.sim.state
+
+    @property
+    def k(self) -> int:
+        """Physics steps integrated."""
+        return self.sim.k
+
+    @property
+    def h_ns(self) -> int:
+        return self.rates.physics_ns
+
+    @property
+    def inner_ns(self) -> int:
+        return self.rates.inner_ns
+
+    @property
+    def skipped_ticks(self) -> int:
+        return self.grid.skipped_ticks
+
+    @property
+    def slipped_ticks(self) -> int:
+        return self.grid.slipped_ticks
 
     # ---------------------------------------------------------------- physics
     def make_physics(self):
         """The physics backend: ``step(state, thrust, tau, dt, vehicle, disturbances)`` and
         ``change_payload(state, vehicle, delta_kg, offset)`` over PlantState. Default: our RK4
-        plant; ``quad_sim_node.mujoco_node`` returns MuJoCo's (quad_sim_node.core.mujoco_plant)."""
+        plant; ``quad_sim_node.mujoco_node`` returns MuJoCo's (quad_sim_node.core.mujoco_plant).
+        Called once in ``__init__``, after ``sc``, ``veh`` and ``rates`` are set."""
         return plant
 
-    def _apply_events(self):
-        while self.ev_i < len(self.events) and self.events[self.ev_i][0] <= self.k:
-            ev = self.events[self.ev_i][1]
-            self.ps = self.physics.change_payload(self.ps, self.veh, ev.delta_kg, ev.offset_b_m)
-            self.ev_i += 1
-            m = self.ps.mass_kg(self.veh)
-            what = "pick-up" if ev.delta_kg > 0 else "release"
+    def _announce_payload_changes(self):
+        """payload/event and the log for each payload change the vehicle went through."""
+        for ch in self.sim.take_changes():
+            what = "pick-up" if ch.delta_kg > 0 else "release"
+            how = " (payload/command)" if ch.commanded else ""
             self.pub_event.publish(String(data=(
-                f"t={self.k * self.h_s:.3f} s {what} {abs(ev.delta_kg):g} kg: total {m:g} kg")))
-            self.get_logger().info(f"payload {what} {abs(ev.delta_kg):g} kg -> {m:g} kg")
+                f"t={ch.step * self.rates.physics_s:.3f} s {what} {abs(ch.delta_kg):g} kg: "
+                f"total {ch.mass_kg:g} kg{how}")))
+            src = "payload/command" if ch.commanded else "payload"
+            self.get_logger().info(f"{src} {what} {abs(ch.delta_kg):g} kg -> {ch.mass_kg:g} kg")
+
+    def _advance(self, periods: int = 1):
+        """Integrate ``periods`` inner periods with the last good wrench_cmd held."""
+        thrust, tau = self.cmd
+        for _ in range(periods):
+            self.sim.advance(thrust, tau)
+        self._announce_payload_changes()
 
     def on_payload_command(self, data: bytes):
         """A runtime pick-up (+kg) or release (-kg): refused if the mass would leave
         (0, max take-off mass] or drop below the empty vehicle's; else applied at the next
-        physics step."""
+        physics step (VehicleSim.command_payload)."""
         try:
             delta = read_float64(data)
         except (struct.error, ValueError) as exc:
             return self.guard.reject(interface.PAYLOAD_COMMAND, str(exc))
-        carried = self.ps.payload_kg + sum(self.payload_commands)
-        why = payload_change_error(carried, delta, self.veh.mass_kg, self.veh.max_takeoff_mass_kg)
-        if why:
-            self.payload_refused += 1
-            self.last_refusal = f"{delta:+g} kg refused: {why}"
-            self.get_logger().error(f"payload/command {self.last_refusal}; the flight goes on")
-            return
-        self.payload_commands.append(delta)
-
-    def _apply_commands(self):
-        for delta in self.payload_commands:
-            self.ps = plant.change_payload(self.ps, self.veh, delta,
-                                           self.sc.payload.offset_b_m)
-            self.payload_accepted += 1
-            m = self.ps.mass_kg(self.veh)
-            what = "pick-up" if delta > 0 else "release"
-            self.pub_event.publish(String(data=(
-                f"t={self.k * self.h_s:.3f} s {what} {abs(delta):g} kg: total {m:g} kg "
-                "(payload/command)")))
-            self.get_logger().info(f"payload/command {what} {abs(delta):g} kg -> {m:g} kg")
-        self.payload_commands = []
+        refused = self.sim.command_payload(delta)
+        if refused:
+            self.get_logger().error(f"payload/command {refused}; the flight goes on")
 
     def _diagnostics(self):
         """/diagnostics, 1 Hz (wall): rates, counters, the true mass, payload commands."""
-        t_ns = self.k * self.h_ns
+        sim = self.sim
+        t_ns = sim.t_ns
+        steps = sim.inner_ticks
         age = (time.monotonic() - self.tick_wall) if self.started and not self.done else 0.0
-        v = {"sim_time_s": t_ns * 1e-9, "inner_steps": self.steps,
-             "saturated_ticks": self.saturated_steps, "mass_kg": self.ps.mass_kg(self.veh),
-             "wrench_wait_s": age, "payload_commands_accepted": self.payload_accepted,
-             "payload_commands_refused": self.payload_refused,
-             "last_payload_refusal": self.last_refusal or "-",
-             **self.rate.values(self.steps, t_ns), **self.guard.rejections.values()}
+        v = {"sim_time_s": t_ns * 1e-9, "inner_steps": steps,
+             "saturated_ticks": sim.saturated_ticks, "mass_kg": sim.mass_kg,
+             "wrench_wait_s": age, "payload_commands_accepted": sim.commands_accepted,
+             "payload_commands_refused": sim.commands_refused,
+             "last_payload_refusal": sim.last_refusal or "-",
+             **self.rate.values(steps, t_ns), **self.guard.rejections.values()}
         v["rejected_wrench"] = self.guard.rejections.by_topic.get(interface.WRENCH_CMD, 0)
         if self.done:
             return diagnostics.OK, "finished", v
         if not self.started:
             return diagnostics.OK, "waiting for the graph", v
-        if self.last_refusal:
-            return diagnostics.WARN, f"running; payload/command {self.last_refusal}", v
+        if sim.last_refusal:
+            return diagnostics.WARN, f"running; payload/command {sim.last_refusal}", v
         return diagnostics.OK, "running", v
 
-    def _advance(self):
-        if self.payload_commands:
-            self._apply_commands()
-        self.steps += 1
-        thrust, tau = self.cmd
-        acc = [0.0, 0.0, 0.0, 0.0]
-        for _ in range(self.div_in):
-            self.ps, self.applied = self.physics.step(self.ps, thrust, tau, self.h_s, self.veh,
-                                                      self.sc.disturbances)
-            self.sensor.push(self.ps.x)
-            a = self.applied
-            acc = [acc[0] + a.thrust_n, acc[1] + a.tau_nm[0], acc[2] + a.tau_nm[1],
-                   acc[3] + a.tau_nm[2]]
-            self.k += 1
-            self._apply_events()  # events due at the new step, before anything sees it
-        self.applied_mean = tuple(v / self.div_in for v in acc)
-        if self.applied.saturated:
-            self.saturated_steps += 1
-
     # ---------------------------------------------------------------- output
-    def _measure(self, t_ns: int):
-        """The odometry content of tick t_ns through the sensor model, drawn once per tick (a
-        re-sent tick repeats it)."""
-        if self.meas is None or self.meas[0] != t_ns:
-            self.meas = (t_ns, self.sensor.measure())
-        return self.meas[1]
-
     def _publish_tick(self, t_ns: int):
         """odom (the ADRC and the ASMC wait for it), then /clock and telemetry."""
-        x = self._measure(t_ns)
+        x = self.sim.measure(t_ns)  # one draw per tick: a re-sent tick repeats it
         eta = x[6:9]
         odom = self.w_odom.pack(
             t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12])
         self.pub_odom.publish(odom)
-        outer = t_ns % self.outer_ns == 0
+        outer = self.rates.is_outer(t_ns)
         if outer:
             self.pub_odom_outer.publish(odom)
         if self.pub_clock is not None and (t_ns % self.clock_ns == 0 or self.done):
@@ -281,17 +256,18 @@ class QuadSimNode(Node):
             self._publish_telemetry(t_ns)
 
     def _publish_telemetry(self, t_ns):
-        mass = self.ps.mass_kg(self.veh)
+        ps = self.sim.state
+        mass = ps.mass_kg(self.veh)
         publish_if_heard(self.pub_mass, float64_cdr(mass))
-        ixx, iyy, izz, ixy, ixz, iyz = (float(v) for v in self.ps.inertia)
-        off = self.ps.payload_offset_b_m
-        k = self.ps.payload_kg / mass if mass > 0 else 0.0
+        ixx, iyy, izz, ixy, ixz, iyz = (float(v) for v in ps.inertia)
+        off = ps.payload_offset_b_m
+        k = ps.payload_kg / mass if mass > 0 else 0.0
         publish_if_heard(self.pub_inertia, self.w_inertia.pack(
             t_ns, mass, k * off[0], k * off[1], k * off[2], ixx, ixy, ixz, iyy, iyz, izz))
         if self.mode != "lockstep":  # lockstep: on_wrench publishes it, once the command is in
-            self._publish_applied(t_ns - self.inner_ns)
+            self._publish_applied(t_ns - self.rates.inner_ns)
         # the controllers may see a sensor model (odom): the truth, for the metrics
-        x = self.ps.x
+        x = ps.x
         eta = x[6:9]
         publish_if_heard(self.pub_truth, self.w_odom.pack(
             t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12]))
@@ -301,13 +277,14 @@ class QuadSimNode(Node):
         from t on, i.e. the answer to the wrench_cmd stamped t (for ideal actuators the command
         itself); lockstep publishes it as soon as the period is integrated, before the next odom.
         """
-        if self.applied_mean is None or t_ns < 0:
+        mean = self.sim.applied_mean
+        if mean is None or t_ns < 0:
             return
-        mean = tuple(float(v) for v in self.applied_mean)
-        publish_if_heard(self.pub_applied, self.w_applied.pack(t_ns, 0.0, 0.0, *mean))
+        publish_if_heard(self.pub_applied,
+                         self.w_applied.pack(t_ns, 0.0, 0.0, *(float(v) for v in mean)))
 
     def _send_tick(self):
-        self.waiting_ns = self.k * self.h_ns
+        self.waiting_ns = self.sim.t_ns
         self.sent_wall = time.monotonic()
         self._publish_tick(self.waiting_ns)
 
@@ -366,20 +343,19 @@ class QuadSimNode(Node):
             self.rejected += 1
             return self.guard.reject(q.WRENCH_CMD, bad)
         self.guard.accepted(q.WRENCH_CMD, t_ns)
-        vals = (f[2], tq[0], tq[1], tq[2])
         if self.mode == "realtime":
             self.wrench_loss.update(t_ns)
-            self.cmd = (vals[0], vals[1:])
+            self.cmd = (f[2], (tq[0], tq[1], tq[2]))
             self.started = True
             return
         if self.done or t_ns != self.waiting_ns:
             return  # a duplicate answer to a re-sent tick, or one for another step
-        self.cmd = (vals[0], vals[1:])
+        self.cmd = (f[2], (tq[0], tq[1], tq[2]))
         self._advance()
         self.tick_wall = time.monotonic()
-        if self.applied_every_tick or t_ns % self.outer_ns == 0:
+        if self.applied_every_tick or self.rates.is_outer(t_ns):
             self._publish_applied(t_ns)  # the answer to the command stamped t_ns
-        t_next = self.k * self.h_ns
+        t_next = self.sim.t_ns
         if t_next >= self.duration_ns:
             self.done = True
             self.waiting_ns = None
@@ -390,55 +366,28 @@ class QuadSimNode(Node):
         self._send_tick()
 
     # ---------------------------------------------------------------- realtime
-    def _realtime_stamp(self, now_ns: int) -> int:
-        """The tick's time on the inner-rate grid t0 + n/inner_hz (t0 an outer tick; the timer
-        fires on that grid, late by its latency): stamps step by exactly one period, outer ticks
-        are multiples of 1/outer_hz, and a tick the timer skipped (a callback more than a period
-        late) leaves a gap that the controllers count as a missed odometry message; the vehicle
-        counts it too (``skipped_ticks``)."""
-        if self.rt_t0_ns is None:
-            self.rt_t0_ns = now_ns - now_ns % self.outer_ns
-        n = (now_ns - self.rt_t0_ns) // self.inner_ns
-        last = self.rt_tick
-        if last is not None:
-            if n <= last:
-                n = last + 1  # a late tick then an early one: keep the stamps unique
-            else:
-                self.skipped_ticks += n - last - 1
-                for k in range(last + 1, n):  # no odometry for these: no answer is missing
-                    self.wrench_loss.excuse(self.rt_t0_ns + k * self.inner_ns)
-        self.rt_tick = n
-        if self.rt_prev_now is not None and self.rt_ticks >= self.sc.rates.inner_hz:  # after 1 s
-            self.max_tick_gap_s = max(self.max_tick_gap_s, (now_ns - self.rt_prev_now) * 1e-9)
-        self.rt_prev_now = now_ns
-        self.rt_ticks += 1
-        return self.rt_t0_ns + n * self.inner_ns
-
-    #: realtime: the most inner periods one timer tick integrates after a stall (5 s at 500 Hz);
-    #: a longer stall slips the vehicle's time by the rest (``slipped_s`` on /diagnostics)
-    MAX_CATCH_UP_TICKS = 2500
-
     def on_realtime_tick(self):
+        """A timer tick: its stamp on the grid (quad_sim_node.core.vehicle_sim.RealtimeGrid); a
+        tick the timer skipped is flown too, with the wrench held (a real vehicle does not wait
+        for its simulator), so that the state published at a stamp is the state at it."""
         if self.done:
             return
-        last = self.rt_tick
-        stamp = self._realtime_stamp(self.get_clock().now().nanoseconds)
+        tick = self.grid.stamp(self.get_clock().now().nanoseconds)
+        for t_ns in tick.skipped:  # no odometry for these: no answer is missing
+            self.wrench_loss.excuse(t_ns)
         if self.started:  # armed by the first wrench; until then the vehicle rests, reported
-            # a tick the timer skipped is flown too, with the wrench held (a real vehicle does
-            # not wait for its simulator): the state published at a stamp is the state at it
-            n = self.rt_tick - last if last is not None else 1
-            for _ in range(min(n, self.MAX_CATCH_UP_TICKS)):
-                self._advance()
-            self.slipped_ticks += max(0, n - self.MAX_CATCH_UP_TICKS)
-        self._publish_tick(stamp)
-        if self.rt_ticks % self.sc.rates.inner_hz == 0:  # once a second
+            self._advance(self.grid.catch_up(tick.periods, self.MAX_CATCH_UP_TICKS))
+        self._publish_tick(tick.stamp_ns)
+        grid = self.grid
+        if grid.ticks % self.rates.inner_hz == 0:  # once a second
             self.diag.set(diagnostics.OK, "running" if self.started else "waiting for wrench_cmd",
-                          sim_time_s=self.k * self.h_s, rejected_wrench=self.rejected,
-                          saturated_ticks=self.saturated_steps, skipped_ticks=self.skipped_ticks,
-                          slipped_s=self.slipped_ticks * self.inner_ns * 1e-9,
-                          max_tick_gap_ms=self.max_tick_gap_s * 1e3,
-                          mass_kg=self.ps.mass_kg(self.veh), **self.wrench_loss.values())
-        if self.k * self.h_ns >= self.duration_ns:
+                          sim_time_s=self.sim.k * self.rates.physics_s,
+                          rejected_wrench=self.rejected,
+                          saturated_ticks=self.sim.saturated_ticks,
+                          skipped_ticks=grid.skipped_ticks, slipped_s=grid.slipped_s,
+                          max_tick_gap_ms=grid.max_tick_gap_s * 1e3,
+                          mass_kg=self.sim.mass_kg, **self.wrench_loss.values())
+        if self.sim.t_ns >= self.duration_ns:
             self.done = True
             self.get_logger().info("scenario finished")
 
