@@ -33,6 +33,13 @@ PAYLOAD_EVENT = "payload/event"
 #: input of the simulator only (std_msgs/Float64, kg; reliable, volatile): not in TOPICS, which
 #: lists what the graph publishes (the listener waits for a publisher of each)
 PAYLOAD_COMMAND = "payload/command"
+#: Visualization (quad_common.ros.tf), optional vehicle outputs (:data:`OPTIONAL_TOPICS`): tf
+#: is global by ROS convention, its frames carry the namespace (``quad/base_link``)
+TF = "/tf"
+TF_STATIC = "/tf_static"
+PATH = "path"
+REFERENCE_PATH = "reference_path"
+VEHICLE_MARKER = "vehicle_marker"
 SLIDING_SURFACE = "asmc/sliding_surface"
 FORCE_DISTURBANCE_ESTIMATE = "asmc/disturbance_estimate"
 TRACKING_ERROR = "tracking_error"
@@ -71,6 +78,19 @@ REALTIME_CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 REALTIME_LISTENER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                                    reliability=ReliabilityPolicy.BEST_EFFORT,
                                    durability=DurabilityPolicy.VOLATILE)
+#: /tf as tf2_ros's TransformBroadcaster offers it (reliable, volatile, keep last 100).
+TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                    reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE)
+#: /tf_static as tf2_ros's StaticTransformBroadcaster offers it: transient local, keep last 1
+#: (one message carries every static frame of the publisher), so a late subscriber gets it.
+TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: The vehicle marker: published once, transient local, for a late RViz / Foxglove.
+MARKER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Topics whose QoS depends on the mode (:func:`control_qos`).
 CONTROL_STREAMS = (ODOM, ODOM_OUTER, REFERENCE, ATTITUDE_SETPOINT, THRUST_SETPOINT, WRENCH_CMD)
 
@@ -111,6 +131,19 @@ TOPICS = (
     (ESO_DISTURBANCE, "geometry_msgs/msg/Vector3Stamped", TELEMETRY_QOS),
     (RATE_SETPOINT, "geometry_msgs/msg/Vector3Stamped", TELEMETRY_QOS),
     (DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", TELEMETRY_QOS),
+)
+
+
+#: Optional vehicle outputs for RViz and Foxglove (quad_common.ros.tf.TfPublisher): a vehicle may
+#: publish none of them (/tf and /tf_static need the built tf2_msgs, interfaces/tf2_msgs), so they
+#: are not in :data:`TOPICS`, whose every topic a listener waits for. ``reference_path`` is
+#: published by whoever holds the reference (not the vehicle).
+OPTIONAL_TOPICS = (
+    (TF, "tf2_msgs/msg/TFMessage", TF_QOS),
+    (TF_STATIC, "tf2_msgs/msg/TFMessage", TF_STATIC_QOS),
+    (PATH, "nav_msgs/msg/Path", TELEMETRY_QOS),
+    (REFERENCE_PATH, "nav_msgs/msg/Path", TELEMETRY_QOS),
+    (VEHICLE_MARKER, "visualization_msgs/msg/MarkerArray", MARKER_QOS),
 )
 
 
