@@ -285,3 +285,36 @@ def test_tf_publisher_without_tf2_msgs_still_publishes_path_and_marker(ros_pair,
     names = {n for n, _ in pub_node.get_topic_names_and_types()}
     assert "/quad/path" in names and "/quad/vehicle_marker" in names and "/tf" not in names
     p.destroy()
+
+
+def test_tf_cdr_equals_rclpy_serialization():
+    require_tf2_msgs()
+    from rclpy.serialization import serialize_message
+    q = quaternion_from_euler(0.3, -0.1, 2.0)
+    plain = [(1_234_567_890, "world", "quad/base_link", (1.0, -2.0, 0.5), q),
+             (5, "quad/base_link", "quad/rotor_1", (0.225, 0, 0), (1, 0, 0, 0)),
+             (0, "w", "abc", (0, 0, 0), (1, 0, 0, 0))]  # odd string lengths: padding
+    from rclpy.serialization import deserialize_message
+    from tf2_msgs.msg import TFMessage
+    msg = tf.tf_message([tf.transform(*p) for p in plain])
+    ours, theirs = tf.tf_cdr(plain), bytes(serialize_message(msg))
+    # the same layout (Fast CDR leaves its padding bytes uninitialised: compare the rest)
+    assert len(ours) == len(theirs)
+    assert deserialize_message(ours, TFMessage) == msg
+    assert tf.tf_cdr([]) == bytes(serialize_message(tf.tf_message([])))
+
+
+def test_tf_schema_text_without_tf2_msgs_is_the_same(monkeypatch):
+    require_tf2_msgs()
+    from quad_sitl.bag import msgdefs
+    real = tf.tf_schema_text()
+    assert real == get_message_definition(tf.TF_TYPE).text
+    orig = msgdefs.get_message_definition
+
+    def no_tf2(type_name):
+        if type_name.startswith("tf2_msgs"):
+            raise msgdefs.BagError("unknown message type")
+        return orig(type_name)
+
+    monkeypatch.setattr(msgdefs, "get_message_definition", no_tf2)
+    assert tf.tf_schema_text() == real

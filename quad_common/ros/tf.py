@@ -97,6 +97,56 @@ def warn_tf_off(log=None) -> bool:
     return ok
 
 
+# ---- TFMessage as CDR without tf2_msgs ------------------------------------------------------
+
+#: tf2_msgs/msg/TFMessage.msg (geometry2, Jazzy): the whole root text of its ros2msg schema
+TF_MSG_TEXT = "geometry_msgs/TransformStamped[] transforms\n"
+
+
+def tf_schema_text() -> str:
+    """The ``ros2msg`` schema text of TFMessage as rosbag2 writes it (quad_sitl.bag.msgdefs):
+    from the installed tf2_msgs, else composed from :data:`TF_MSG_TEXT` and geometry_msgs' own
+    definitions (the same text: TFMessage's one dependency is TransformStamped)."""
+    from quad_sitl.bag.msgdefs import SCHEMA_SEPARATOR, BagError, get_message_definition
+    try:
+        return get_message_definition(TF_TYPE).text
+    except BagError:
+        dep = get_message_definition("geometry_msgs/msg/TransformStamped").text
+        return f"{TF_MSG_TEXT}\n{SCHEMA_SEPARATOR}\nMSG: geometry_msgs/TransformStamped\n{dep}"
+
+
+def tf_cdr(transforms) -> bytes:
+    """A tf2_msgs/TFMessage serialized as ROS 2 CDR (little endian), from plain tuples
+    ``(t_ns, parent, child, pos, quat_wxyz)``: what rclpy's serialize_message gives for the
+    same message, without needing the built tf2_msgs (the Foxglove view's /tf)."""
+    import struct
+    out = bytearray(b"\x00\x01\x00\x00")  # CDR_LE encapsulation; alignment from after it
+
+    def align(n):
+        pad = (-(len(out) - 4)) % n
+        out.extend(b"\x00" * pad)
+
+    def string(text):
+        data = text.encode("utf-8") + b"\x00"
+        align(4)
+        out.extend(struct.pack("<I", len(data)))
+        out.extend(data)
+
+    transforms = list(transforms)
+    out.extend(struct.pack("<I", len(transforms)))
+    for t_ns, parent, child, pos, quat in transforms:
+        sec, nsec = divmod(int(t_ns), 1_000_000_000)
+        align(4)
+        out.extend(struct.pack("<iI", sec, nsec))
+        string(parent)
+        string(child)
+        align(8)
+        w, x, y, z = quat
+        out.extend(struct.pack("<7d", *(float(v) for v in pos), float(x), float(y), float(z),
+                               float(w)))
+    return bytes(out)
+
+
 # ---- builders -------------------------------------------------------------------------------
 
 def _stamp(t_ns: int):
