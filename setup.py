@@ -18,6 +18,8 @@ setup(
         (f"share/{package_name}/config/scenarios", glob("config/scenarios/*.yaml")),
     ],
     install_requires=["setuptools"],
+    # heavy optional run-time parts: `pip install 'quad_control[foxglove]'`
+    extras_require={"foxglove": ["foxglove-sdk"]},
     zip_safe=True,
     maintainer="quad_control developers",
     maintainer_email="dev@quad-control.local",

@@ -1,0 +1,191 @@
+"""A live view of a flight in Foxglove: a Foxglove WebSocket server (the ``foxglove-sdk``
+package, MIT) that serves ROS topics as they arrive.
+
+Every channel carries ROS 2 CDR (message encoding ``cdr``) with its ``ros2msg`` schema, the
+text rosbag2 stores in MCAP bags (:mod:`quad_sitl.bag.msgdefs`), so Foxglove decodes the bytes
+the listener received unchanged and a panel set up on a recorded bag shows the live flight too
+(config/foxglove/quad_sitl.json). The server has the Time capability: :meth:`FoxgloveView.
+set_time` broadcasts sim time, so panels follow the simulation in lockstep.
+
+    view = FoxgloveView(port=8765)                    # ws://127.0.0.1:8765
+    view.add_channel("/quad/odom", "nav_msgs/msg/Odometry")
+    view.publish("/quad/odom", cdr_bytes, t_ns)       # as received (raw subscription)
+    view.set_time(t_ns)                               # /clock
+    view.add_vehicle("/quad")                         # /tf, /tf_static, marker, path
+    view.publish_pose(t_ns, pos, quat)                # world -> quad/base_link, flown path
+    view.close()
+
+Topics of transient-local QoS (payload events, /tf_static, the marker) are latched: a client
+that subscribes later still gets their last messages, as from a ROS 2 transient-local writer.
+"""
+
+from __future__ import annotations
+
+import threading
+
+from quad_common.ros import interface as itf
+from quad_common.ros import tf
+
+FOXGLOVE_MISSING = ("the Foxglove live view needs the foxglove-sdk package: "
+                    "pip install foxglove-sdk (or: pip install 'quad_control[foxglove]')")
+DEFAULT_PORT = 8765
+
+
+class FoxgloveMissing(RuntimeError):
+    """foxglove-sdk is not installed (the message says how to get it)."""
+
+
+def _import_foxglove():
+    try:
+        import foxglove
+        from foxglove.websocket import Capability
+    except ImportError:
+        raise FoxgloveMissing(FOXGLOVE_MISSING) from None
+    return foxglove, Capability
+
+
+def _latched_by_contract():
+    from rclpy.qos import DurabilityPolicy
+    return {name for name, _, qos in itf.TOPICS + itf.OPTIONAL_TOPICS
+            if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL}
+
+
+class FoxgloveView:
+    """The server. ``port=0`` picks a free port (:attr:`port` tells which)."""
+
+    def __init__(self, port: int = DEFAULT_PORT, host: str = "127.0.0.1",
+                 name: str = "quad_sitl"):
+        foxglove, capability = _import_foxglove()
+        self._fg = foxglove
+        self._context = foxglove.Context()  # ours alone: no other logger's channels
+        self._channels: dict[str, object] = {}
+        self._latched: dict[str, tuple[bytes, int] | None] = {}
+        self._lock = threading.Lock()
+        self._latched_names = _latched_by_contract()
+        self._vehicle = None
+        view = self
+
+        class Listener:  # foxglove.websocket.ServerListener
+            def on_subscribe(self, client, channel):
+                view._resend_latched(client, channel)
+
+        self._server = foxglove.start_server(
+            name=name, host=host, port=port, capabilities=[capability.Time],
+            supported_encodings=["cdr"], server_listener=Listener(), context=self._context)
+
+    # ---- channels ----------------------------------------------------------------------
+
+    @property
+    def port(self) -> int:
+        return self._server.port
+
+    def url(self) -> str:
+        return f"ws://127.0.0.1:{self.port}"
+
+    def topics(self) -> list[str]:
+        return list(self._channels)
+
+    def add_channel(self, topic: str, type_name: str, latched: bool | None = None,
+                    schema_text: str | None = None) -> None:
+        """Advertise ``topic`` (absolute name) of ROS type ``pkg/msg/Name``. ``latched``
+        (default: the contract's transient-local topics) re-sends the last message to a client
+        that subscribes later. Raises :class:`quad_sitl.bag.msgdefs.BagError` for a type whose
+        definition is not installed."""
+        from quad_sitl.bag.msgdefs import get_message_definition
+        if topic in self._channels:
+            return
+        if schema_text is None:
+            schema_text = (tf.tf_schema_text() if type_name == tf.TF_TYPE
+                           else get_message_definition(type_name).text)
+        schema = self._fg.Schema(name=type_name, encoding="ros2msg",
+                                 data=schema_text.encode("utf-8"))
+        channel = self._fg.Channel(topic, schema=schema, message_encoding="cdr",
+                                   context=self._context)
+        if latched is None:  # a contract topic of transient-local QoS, in any namespace
+            latched = any(topic == n or topic.endswith("/" + n.lstrip("/"))
+                          for n in self._latched_names)
+        with self._lock:
+            self._channels[topic] = channel
+            if latched:
+                self._latched[topic] = None
+
+    def add_contract(self, namespace: str = "/quad", optional: bool = True) -> None:
+        """Every topic of the contract (:data:`interface.TOPICS`, and with ``optional`` the
+        visualization outputs :data:`interface.OPTIONAL_TOPICS`), resolved in ``namespace``."""
+        for name, type_name, _ in itf.TOPICS + (itf.OPTIONAL_TOPICS if optional else ()):
+            self.add_channel(itf.resolve(namespace, name), type_name,
+                             latched=name in self._latched_names)
+
+    def publish(self, topic: str, cdr_bytes: bytes, t_ns: int) -> None:
+        """One message of ``topic`` (serialized ROS 2 CDR), logged at ``t_ns`` (its stamp or
+        the sim time it arrived at). A topic not added is ignored."""
+        channel = self._channels.get(topic)
+        if channel is None:
+            return
+        data = bytes(cdr_bytes)
+        if topic in self._latched:
+            with self._lock:
+                self._latched[topic] = (data, int(t_ns))
+        channel.log(data, log_time=int(t_ns))
+
+    def set_time(self, t_ns: int) -> None:
+        """Broadcast the current (sim) time to every client (the Time capability)."""
+        self._server.broadcast_time(int(t_ns))
+
+    def _resend_latched(self, client, channel) -> None:
+        topic = channel.topic
+        with self._lock:
+            last = self._latched.get(topic)
+            ch = self._channels.get(topic)
+        if last is not None and ch is not None:
+            ch.log(last[0], log_time=last[1], sink_id=client.id)
+
+    # ---- the vehicle's frames, path and marker -------------------------------------------
+
+    def add_vehicle(self, namespace: str = "/quad", geometry: tf.VehicleGeometry | None = None,
+                    path_period_s: float = 0.5) -> None:
+        """Advertise and fill what the 3-D panel shows from the odometry alone: ``/tf``
+        (``world -> <ns>/base_link``, by :meth:`publish_pose`), ``/tf_static`` (the rotor
+        frames), ``<ns>/vehicle_marker`` and ``<ns>/path`` (the flown path). Needs no
+        tf2_msgs: /tf is encoded here (:func:`quad_common.ros.tf.tf_cdr`)."""
+        from rclpy.serialization import serialize_message
+        g = geometry or tf.VehicleGeometry.from_yaml()
+        marker_topic = itf.resolve(namespace, itf.VEHICLE_MARKER)
+        path_topic = itf.resolve(namespace, itf.PATH)
+        self.add_channel(itf.TF, tf.TF_TYPE)
+        self.add_channel(itf.TF_STATIC, tf.TF_TYPE, latched=True)
+        self.add_channel(marker_topic, "visualization_msgs/msg/MarkerArray", latched=True)
+        self.add_channel(path_topic, "nav_msgs/msg/Path")
+        static = [(0, tf.frame(namespace), tf.rotor_frame(namespace, i + 1), off,
+                   (1.0, 0.0, 0.0, 0.0)) for i, off in enumerate(tf.rotor_offsets(g.arm_length_m))]
+        self.publish(itf.TF_STATIC, tf.tf_cdr(static), 0)
+        self.publish(marker_topic, serialize_message(tf.vehicle_markers(0, namespace, g)), 0)
+        self._vehicle = (namespace, path_topic, tf.PathTrail(), int(path_period_s * 1e9), [None])
+
+    def publish_pose(self, t_ns: int, pos, quat) -> None:
+        """The vehicle of :meth:`add_vehicle` at ``t_ns``: position (m, world), attitude (w, x,
+        y, z): ``/tf`` now, the flown path every ``path_period_s``."""
+        if self._vehicle is None:
+            raise RuntimeError("publish_pose before add_vehicle")
+        namespace, path_topic, trail, period_ns, next_ns = self._vehicle
+        self.publish(itf.TF, tf.tf_cdr([(t_ns, tf.WORLD, tf.frame(namespace), pos, quat)]), t_ns)
+        trail.add(t_ns, pos, quat)
+        if next_ns[0] is None or t_ns >= next_ns[0]:
+            from rclpy.serialization import serialize_message
+            next_ns[0] = int(t_ns) + period_ns
+            self.publish(path_topic, serialize_message(trail.message(t_ns)), t_ns)
+
+    def close(self) -> None:
+        """Stop the server and close every channel (idempotent)."""
+        server, self._server = getattr(self, "_server", None), None
+        if server is not None:
+            server.stop()
+        for channel in self._channels.values():
+            channel.close()
+        self._channels.clear()
+
+    def __enter__(self) -> FoxgloveView:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

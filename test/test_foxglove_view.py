@@ -1,0 +1,197 @@
+"""quad_sitl.foxglove_view with a real WebSocket client (``websockets``): it connects with the
+Foxglove subprotocol, receives serverInfo, the advertisements and the sim time, subscribes, and
+decodes messages equal to what was published (with rclpy, and from the served ros2msg schema
+alone with mcap_ros2, as Foxglove does)."""
+
+import asyncio
+import json
+import struct
+
+import pytest
+
+pytest.importorskip("foxglove", reason="foxglove-sdk not installed (requirements-dev.txt)")
+websockets = pytest.importorskip("websockets")
+
+from geometry_msgs.msg import Vector3Stamped  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+
+from quad_common.frames import quaternion_from_euler  # noqa: E402
+from quad_common.ros import interface as itf  # noqa: E402
+from quad_common.ros import tf  # noqa: E402
+from quad_sitl.bag.msgdefs import get_message_definition  # noqa: E402
+from quad_sitl.foxglove_view import FoxgloveView  # noqa: E402
+
+SUBPROTOCOL = "foxglove.sdk.v1"  # what foxglove-sdk serves (its tests use it too)
+OP_MESSAGE_DATA, OP_TIME = 0x01, 0x02
+
+
+def _odom(t_ns):
+    m = Odometry()
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+    m.header.frame_id, m.child_frame_id = "world", "base_link"
+    m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z = 1.0, -2.0, 3.0
+    m.pose.pose.orientation.w = 1.0
+    m.twist.twist.angular.z = 0.25
+    return m
+
+
+class Client:
+    """A minimal Foxglove WebSocket protocol client."""
+
+    def __init__(self, ws):
+        self.ws = ws
+        self.channels = {}  # topic -> advertised channel
+        self.times = []
+        self.data = []  # (subscription id, log time, payload)
+        self.server_info = None
+
+    async def recv(self, timeout=5.0):
+        msg = await asyncio.wait_for(self.ws.recv(), timeout)
+        if isinstance(msg, str):
+            op = json.loads(msg)
+            if op["op"] == "serverInfo":
+                self.server_info = op
+            elif op["op"] == "advertise":
+                self.channels.update({c["topic"]: c for c in op["channels"]})
+            return op
+        if msg[0] == OP_TIME:
+            self.times.append(struct.unpack_from("<Q", msg, 1)[0])
+        elif msg[0] == OP_MESSAGE_DATA:
+            sub, t = struct.unpack_from("<IQ", msg, 1)
+            self.data.append((sub, t, bytes(msg[13:])))
+        return msg
+
+    async def until(self, cond, timeout=10.0):
+        loop = asyncio.get_running_loop()
+        end = loop.time() + timeout
+        while not cond():
+            await self.recv(max(0.01, end - loop.time()))
+        return True
+
+    async def subscribe(self, subs):
+        await self.ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+            {"id": sid, "channelId": self.channels[topic]["id"]} for sid, topic in subs]}))
+
+
+@pytest.fixture
+def view():
+    v = FoxgloveView(port=0)  # a free port on localhost
+    yield v
+    v.close()
+
+
+def test_missing_foxglove_sdk_is_one_clear_line(monkeypatch):
+    import builtins
+
+    from quad_sitl import foxglove_view
+    real = builtins.__import__
+
+    def no_foxglove(name, *a, **k):
+        if name.split(".")[0] == "foxglove":
+            raise ImportError(name)
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", no_foxglove)
+    with pytest.raises(foxglove_view.FoxgloveMissing) as err:
+        FoxgloveView(port=0)
+    text = str(err.value)
+    assert "\n" not in text and "pip install foxglove-sdk" in text
+
+
+def test_a_websocket_client_gets_info_channels_time_and_messages(view):
+    view.add_contract("/quad")
+    view.add_vehicle("/quad", tf.VehicleGeometry(arm_length_m=0.3))
+    # a payload event before anyone listens: latched like a transient-local topic
+    event = String(data="drop 0.5 kg")
+    view.publish("/quad/payload/event", serialize_message(event), 2_000_000_000)
+    q = quaternion_from_euler(0.0, 0.1, 0.5)
+    odom = _odom(5_250_000_000)
+
+    async def session():
+        async with websockets.connect(view.url(), subprotocols=[SUBPROTOCOL]) as ws:
+            assert ws.subprotocol == SUBPROTOCOL
+            c = Client(ws)
+            await c.until(lambda: c.server_info and c.channels)
+            assert "time" in c.server_info["capabilities"]
+            assert c.server_info["supportedEncodings"] == ["cdr"]
+            await c.until(lambda: "/tf" in c.channels and "/quad/odom" in c.channels)
+            view.set_time(5_000_000_000)
+            await c.until(lambda: c.times)
+            await c.subscribe([(1, "/quad/odom"), (2, "/tf"), (3, "/tf_static"),
+                               (4, "/quad/payload/event"), (5, "/quad/vehicle_marker"),
+                               (6, "/quad/tracking_error")])
+            # the latched ones arrive on subscription
+            await c.until(lambda: {3, 4, 5} <= {d[0] for d in c.data})
+            await asyncio.sleep(0.2)  # the subscription is in place server-side
+            view.publish("/quad/odom", serialize_message(odom), 5_250_000_000)
+            view.publish_pose(5_250_000_000, (1.0, -2.0, 3.0), q)
+            view.publish("/quad/mass_estimate", b"\x00\x01\x00\x00" + bytes(8), 1)  # no sub
+            view.set_time(5_250_000_000)
+            await c.until(lambda: {1, 2} <= {d[0] for d in c.data} and len(c.times) >= 2)
+            return c
+
+    c = asyncio.run(asyncio.wait_for(session(), 30))
+    assert c.times[:2] == [5_000_000_000, 5_250_000_000]
+    # every contract topic advertised, CDR with its ros2msg schema (as in MCAP bags)
+    for name, type_name, _ in itf.TOPICS:
+        ch = c.channels[itf.resolve("/quad", name)]
+        assert ch["encoding"] == "cdr" and ch["schemaEncoding"] == "ros2msg"
+        assert ch["schemaName"] == type_name
+        assert ch["schema"] == get_message_definition(type_name).text
+    assert c.channels["/tf"]["schemaName"] == "tf2_msgs/msg/TFMessage"
+    assert c.channels["/tf"]["schema"] == tf.tf_schema_text()
+    data = {sub: (t, payload) for sub, t, payload in c.data}
+    assert 6 not in data and all(s in (1, 2, 3, 4, 5) for s, _, _ in c.data)
+    # odom: the bytes published, decoded equal
+    t, payload = data[1]
+    assert t == 5_250_000_000 and deserialize_message(payload, Odometry) == odom
+    assert deserialize_message(data[4][1], String) == event
+    # /tf and /tf_static decoded from the served schema alone (mcap_ros2, as Foxglove does)
+    from mcap_ros2._dynamic import generate_dynamic
+    decode = generate_dynamic("tf2_msgs/msg/TFMessage", c.channels["/tf"]["schema"])[
+        "tf2_msgs/msg/TFMessage"]
+    (tr,) = decode(data[2][1]).transforms
+    assert tr.header.frame_id == "world" and tr.child_frame_id == "quad/base_link"
+    assert (tr.header.stamp.sec, tr.header.stamp.nanosec) == (5, 250_000_000)
+    assert (tr.transform.translation.x, tr.transform.translation.z) == (1.0, 3.0)
+    r = tr.transform.rotation
+    assert (r.w, r.x, r.y, r.z) == pytest.approx(q)
+    static = decode(data[3][1]).transforms
+    assert [s.child_frame_id for s in static] == [f"quad/rotor_{i}" for i in (1, 2, 3, 4)]
+    assert static[0].transform.translation.x == pytest.approx(0.3)
+    from visualization_msgs.msg import MarkerArray
+    markers = deserialize_message(data[5][1], MarkerArray).markers
+    assert {m.header.frame_id for m in markers} == {"quad/base_link"}
+
+
+def test_two_clients_and_a_late_one_get_the_latched_static_frames(view):
+    view.add_vehicle("/quad2")
+    view.add_channel("/quad2/tracking_error", "geometry_msgs/msg/Vector3Stamped")
+
+    async def one_client():
+        async with websockets.connect(view.url(), subprotocols=[SUBPROTOCOL]) as ws:
+            c = Client(ws)
+            await c.until(lambda: "/tf_static" in c.channels)
+            await c.subscribe([(7, "/tf_static")])
+            await c.until(lambda: c.data)
+            return c.data[0]
+
+    async def both():
+        return await asyncio.gather(one_client(), one_client())
+
+    first, second = asyncio.run(asyncio.wait_for(both(), 30))
+    assert first[0] == second[0] == 7 and first[2] == second[2]
+    late = asyncio.run(asyncio.wait_for(one_client(), 30))
+    assert late[2] == first[2]
+    v = Vector3Stamped()
+    view.publish("/quad2/tracking_error", serialize_message(v), 0)  # nobody subscribed: fine
+
+
+def test_publish_pose_needs_a_vehicle(view):
+    with pytest.raises(RuntimeError, match="add_vehicle"):
+        view.publish_pose(0, (0, 0, 0), (1, 0, 0, 0))
+    view.publish("/not/added", b"", 0)  # ignored
+    view.close()
+    view.close()  # idempotent
