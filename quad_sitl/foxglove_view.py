@@ -189,3 +189,128 @@ class FoxgloveView:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+# ---- the layout (config/foxglove/quad_sitl.json) ---------------------------------------------
+
+LAYOUT_PATH = "config/foxglove/quad_sitl.json"
+_COLORS = ("#e6194b", "#3cb44b", "#4363d8")
+
+
+def _plot(title, series, y_label):
+    return {"title": title, "paths": [
+        {"value": value, "enabled": True, "label": label,
+         **({"color": color} if color else {})} for value, label, color in series],
+        "showXAxisLabels": True, "showYAxisLabels": True, "showLegend": True,
+        "legendDisplay": "floating", "isSynced": True, "xAxisVal": "timestamp",
+        "sidebarDimension": 240, "yAxisLabel": y_label}
+
+
+def _xyz(topic, field, names, unit):
+    return [(f"{topic}.{field}.{axis}", f"{name} ({unit})", color)
+            for axis, name, color in zip("xyz", names, _COLORS)]
+
+
+def foxglove_layout(namespace: str = "/quad") -> dict:
+    """The Foxglove layout of a flight (the app's layout file: Layouts -> Import from file):
+    a 3-D panel (fixed frame ``world``, following ``<ns>/base_link``: vehicle marker, flown and
+    reference path, tf frames, and the odometry pose, which recorded bags carry even without
+    /tf), plots of the tracking error, true vs estimated mass, the ESO and ASMC disturbance
+    estimates, thrust and torques, and the payload events. Message paths use the message
+    receive time: sim time live (:meth:`FoxgloveView.publish`) and in lockstep bags."""
+    def t(name):
+        return itf.resolve(namespace, name)
+
+    base = tf.frame(namespace)
+    three_d = {
+        "cameraState": {"distance": 8.0, "perspective": True, "phi": 60.0, "thetaOffset": 45.0,
+                        "target": [0, 0, 0], "targetOffset": [0, 0, 0],
+                        "targetOrientation": [0, 0, 0, 1], "fovy": 45.0, "near": 0.01,
+                        "far": 5000.0},
+        "followMode": "follow-position", "followTf": base, "fixedFrame": tf.WORLD,
+        "scene": {"enableStats": False, "transforms": {"showLabel": True, "axisScale": 0.5}},
+        "transforms": {f"frame:{tf.WORLD}": {"visible": True},
+                       f"frame:{base}": {"visible": True}},
+        "topics": {
+            t(itf.VEHICLE_MARKER): {"visible": True},
+            t(itf.PATH): {"visible": True, "lineWidth": 0.03, "gradient": ["#3cb44bff",
+                                                                            "#3cb44bff"]},
+            t(itf.REFERENCE_PATH): {"visible": True, "lineWidth": 0.02,
+                                    "gradient": ["#f58231ff", "#f58231ff"]},
+            t(itf.ODOM): {"visible": True, "type": "arrow", "arrowScale": [0.4, 0.06, 0.06],
+                          "color": "#4363d8ff", "showCovariance": False},
+            t(itf.GROUND_TRUTH): {"visible": False},
+        },
+        "layers": {"grid": {"visible": True, "frameId": tf.WORLD, "layerId": "foxglove.Grid",
+                            "size": 10, "divisions": 10, "lineWidth": 1, "color": "#248eff",
+                            "position": [0, 0, 0], "rotation": [0, 0, 0], "order": 1}},
+        "publish": {"type": "point", "poseTopic": "/move_base_simple/goal",
+                    "pointTopic": "/clicked_point", "poseEstimateTopic": "/initialpose"},
+        "imageMode": {},
+    }
+    configs = {
+        "3D!vehicle": three_d,
+        "Plot!tracking_error": _plot(
+            "Tracking error e = xi - xi_d (world)",
+            _xyz(t(itf.TRACKING_ERROR), "vector", ("e_x", "e_y", "e_z"), "m"), "m"),
+        "Plot!mass": _plot("Mass: true vs estimated", [
+            (f"{t(itf.PAYLOAD_MASS)}.data", "true m (kg)", "#000000"),
+            (f"{t(itf.MASS_ESTIMATE)}.data", "estimated m^ (kg)", "#e6194b")], "kg"),
+        "Plot!eso": _plot("ADRC ESO disturbance estimate z3",
+                          _xyz(t(itf.ESO_DISTURBANCE), "vector", ("phi", "theta", "psi"),
+                               "rad/s^2"), "rad/s^2"),
+        "Plot!asmc_disturbance": _plot(
+            "ASMC disturbance estimate Delta1^ (world)",
+            _xyz(t(itf.FORCE_DISTURBANCE_ESTIMATE), "vector", ("x", "y", "z"), "N"), "N"),
+        "Plot!thrust": _plot("Thrust", [
+            (f"{t(itf.WRENCH_APPLIED)}.wrench.force.z", "applied T (N)", "#000000"),
+            (f"{t(itf.THRUST_SETPOINT)}.vector.z", "setpoint T_d (N)", "#e6194b")], "N"),
+        "Plot!torques": _plot("Torques (applied, body)",
+                              _xyz(t(itf.WRENCH_APPLIED), "wrench.torque",
+                                   ("tau_x", "tau_y", "tau_z"), "N m"), "N m"),
+        "StateTransitions!payload": {
+            "title": "Payload events",
+            "paths": [{"value": f"{t(itf.PAYLOAD_EVENT)}.data", "timestampMethod":
+                       "receiveTime", "label": "payload/event"}],
+            "isSynced": True, "showPoints": True},
+        "RawMessages!payload": {"topicPath": t(itf.PAYLOAD_EVENT), "diffEnabled": False,
+                                "diffMethod": "custom", "diffTopicPath": "",
+                                "showFullMessageForDiff": False, "expansion": "all"},
+    }
+
+    def split(direction, first, second, pct=50):
+        return {"direction": direction, "first": first, "second": second,
+                "splitPercentage": pct}
+
+    layout = split(
+        "row",
+        split("column", "3D!vehicle",
+              split("row", "StateTransitions!payload", "RawMessages!payload", 65), 72),
+        split("column",
+              split("column", "Plot!tracking_error", "Plot!mass"),
+              split("column", split("column", "Plot!eso", "Plot!asmc_disturbance"),
+                    split("column", "Plot!thrust", "Plot!torques"))),
+        55)
+    return {"configById": configs, "globalVariables": {}, "userNodes": {},
+            "playbackConfig": {"speed": 1.0}, "layout": layout}
+
+
+def layout_paths(layout: dict) -> list[str]:
+    """Every message path (``/topic.field.sub``) the layout's panels read."""
+    out = []
+    for config in layout["configById"].values():
+        out += [p["value"] for p in config.get("paths", [])]
+        if "topicPath" in config:
+            out.append(config["topicPath"])
+    return out
+
+
+def write_layout(path=None, namespace: str = "/quad") -> str:
+    """Write :func:`foxglove_layout` as JSON (default: the repo's config/foxglove/
+    quad_sitl.json); returns the path."""
+    import json
+    from pathlib import Path
+    path = Path(path) if path else Path(__file__).resolve().parents[1] / LAYOUT_PATH
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(foxglove_layout(namespace), indent=2) + "\n", encoding="utf-8")
+    return str(path)

@@ -195,3 +195,79 @@ def test_publish_pose_needs_a_vehicle(view):
     view.publish("/not/added", b"", 0)  # ignored
     view.close()
     view.close()  # idempotent
+
+
+# ---- the layout ------------------------------------------------------------------------------
+
+def _field_types(type_name):
+    """{field: type} of a message type, from its installed definition."""
+    from quad_sitl.bag.msgdefs import MessageDefinitionSource, normalize_type_name, parse_msg_fields
+    src = MessageDefinitionSource()
+    pkg, _ = normalize_type_name(type_name)
+    return {f.name: f for f in parse_msg_fields(src.msg_text(type_name), pkg) if not f.is_constant}
+
+
+def _resolve_path(path, types):
+    topic, _, fields = path.partition(".")
+    type_name = types[topic]
+    for name in filter(None, fields.split(".")):
+        f = _field_types(type_name)[name]  # KeyError: no such field
+        type_name = f.type_name
+    return type_name
+
+
+def test_shipped_layout_is_the_generated_one():
+    from pathlib import Path
+
+    from quad_sitl.foxglove_view import LAYOUT_PATH, foxglove_layout
+    shipped = json.loads((Path(__file__).resolve().parents[1] / LAYOUT_PATH).read_text())
+    assert shipped == foxglove_layout("/quad")
+
+
+def test_layout_reads_contract_topics_and_fields_that_exist():
+    from quad_sitl.foxglove_view import foxglove_layout, layout_paths
+    layout = foxglove_layout("/quad")
+    types = {itf.resolve("/quad", n): t for n, t, _ in itf.TOPICS + itf.OPTIONAL_TOPICS}
+    paths = layout_paths(layout)
+    assert len(paths) >= 14
+    for p in paths:
+        leaf = _resolve_path(p, types)
+        if "." in p:
+            assert leaf in ("float64", "string"), p  # a plottable / showable value
+    three_d = layout["configById"]["3D!vehicle"]
+    assert three_d["fixedFrame"] == "world" and three_d["followTf"] == "quad/base_link"
+    assert set(three_d["topics"]) <= set(types)
+    assert {"/quad/vehicle_marker", "/quad/path", "/quad/reference_path"} <= set(three_d["topics"])
+    # the plots: tracking errors, true vs estimated mass, ESO estimates, thrust, torques, events
+    plotted = " ".join(paths)
+    for needle in ("/quad/tracking_error.vector.x", "/quad/payload/mass.data",
+                   "/quad/mass_estimate.data", "/quad/adrc/disturbance_estimate.vector.z",
+                   "/quad/wrench_applied.wrench.force.z", "/quad/wrench_applied.wrench.torque.y",
+                   "/quad/payload/event.data"):
+        assert needle in plotted
+    # every panel of configById is placed in the mosaic, and only those
+    placed = []
+
+    def walk(node):
+        if isinstance(node, str):
+            placed.append(node)
+        else:
+            walk(node["first"])
+            walk(node["second"])
+
+    walk(layout["layout"])
+    assert sorted(placed) == sorted(layout["configById"])
+
+
+def test_layout_opens_the_recorded_reference_bag():
+    """The plotted topics are in a bag `quad-sitl run --record` wrote, with the same types."""
+    from pathlib import Path
+
+    from quad_sitl.bag.reader import BagReader
+    from quad_sitl.foxglove_view import foxglove_layout, layout_paths
+    bag = Path(__file__).resolve().parents[1] / "bags/reference/paper-35s"
+    with BagReader(bag) as b:
+        in_bag = {t.name: t.type for t in b.topics}
+    for p in layout_paths(foxglove_layout("/quad")):
+        _resolve_path(p, in_bag)  # the topic is recorded and the field path exists in its type
+    assert "/quad/odom" in in_bag  # the 3-D panel's pose, without /tf
