@@ -271,3 +271,69 @@ def test_layout_opens_the_recorded_reference_bag():
     for p in layout_paths(foxglove_layout("/quad")):
         _resolve_path(p, in_bag)  # the topic is recorded and the field path exists in its type
     assert "/quad/odom" in in_bag  # the 3-D panel's pose, without /tf
+
+
+# ---- a tiny demo: a ROS listener feeds the view (what `quad-sitl run --foxglove` will do) -----
+
+def test_demo_a_ros_listener_feeds_the_view(view):
+    import threading
+    import time
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from quad_common.ros.convert import peek_stamp_ns
+    from quad_sitl.testing import private_domain_id
+
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=private_domain_id())
+    talker = rclpy.create_node("fg_demo_talker", context=ctx)
+    listener = rclpy.create_node("fg_demo_listener", context=ctx)
+    topic = "/quad/odom"
+    view.add_channel(topic, "nav_msgs/msg/Odometry")
+
+    def on_odom(data):  # raw CDR, as the launcher's listener receives it
+        t_ns = peek_stamp_ns(data)
+        view.publish(topic, data, t_ns)
+        view.set_time(t_ns)
+
+    listener.create_subscription(Odometry, topic, on_odom, itf.CONTROL_QOS, raw=True)
+    pub = talker.create_publisher(Odometry, topic, itf.CONTROL_QOS)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(talker)
+    ex.add_node(listener)
+    stop = threading.Event()
+    def spin():
+        while not stop.is_set():
+            ex.spin_once(timeout_sec=0.05)
+
+    spinner = threading.Thread(target=spin, daemon=True)
+    spinner.start()
+    sent = [_odom(1_000_000_000 + 2_000_000 * k) for k in range(5)]
+    try:
+        deadline = time.monotonic() + 10
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)
+
+        async def session():
+            async with websockets.connect(view.url(), subprotocols=[SUBPROTOCOL]) as ws:
+                c = Client(ws)
+                await c.until(lambda: topic in c.channels)
+                await c.subscribe([(1, topic)])
+                await asyncio.sleep(0.2)
+                for m in sent:
+                    pub.publish(m)
+                await c.until(lambda: len(c.data) == len(sent) and len(c.times) >= len(sent))
+                return c
+
+        c = asyncio.run(asyncio.wait_for(session(), 30))
+    finally:
+        stop.set()
+        spinner.join(5)
+        ex.shutdown()
+        talker.destroy_node()
+        listener.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    assert [deserialize_message(p, Odometry) for _, _, p in c.data] == sent
+    assert [t for _, t, _ in c.data] == [1_000_000_000 + 2_000_000 * k for k in range(5)]
+    assert c.times[-1] == 1_008_000_000
