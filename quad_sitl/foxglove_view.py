@@ -31,6 +31,19 @@ FOXGLOVE_MISSING = ("the Foxglove live view needs the foxglove-sdk package: "
 DEFAULT_PORT = 8765
 
 
+def tf_schema_text() -> str:
+    """The ``ros2msg`` schema text of TFMessage as rosbag2 writes it (quad_sitl.bag.msgdefs):
+    from the installed tf2_msgs, else composed from :data:`quad_common.ros.tf.TF_MSG_TEXT` and
+    geometry_msgs' own definitions (the same text: TFMessage's one dependency is
+    TransformStamped)."""
+    from quad_sitl.bag.msgdefs import SCHEMA_SEPARATOR, BagError, get_message_definition
+    try:
+        return get_message_definition(tf.TF_TYPE).text
+    except BagError:
+        dep = get_message_definition("geometry_msgs/msg/TransformStamped").text
+        return f"{tf.TF_MSG_TEXT}\n{SCHEMA_SEPARATOR}\nMSG: geometry_msgs/TransformStamped\n{dep}"
+
+
 class FoxgloveMissing(RuntimeError):
     """foxglove-sdk is not installed (the message says how to get it)."""
 
@@ -95,7 +108,7 @@ class FoxgloveView:
         if topic in self._channels:
             return
         if schema_text is None:
-            schema_text = (tf.tf_schema_text() if type_name == tf.TF_TYPE
+            schema_text = (tf_schema_text() if type_name == tf.TF_TYPE
                            else get_message_definition(type_name).text)
         schema = self._fg.Schema(name=type_name, encoding="ros2msg",
                                  data=schema_text.encode("utf-8"))

@@ -21,7 +21,7 @@ from quad_common.frames import quaternion_from_euler  # noqa: E402
 from quad_common.ros import interface as itf  # noqa: E402
 from quad_common.ros import tf  # noqa: E402
 from quad_sitl.bag.msgdefs import get_message_definition  # noqa: E402
-from quad_sitl.foxglove_view import FoxgloveView  # noqa: E402
+from quad_sitl.foxglove_view import FoxgloveView, tf_schema_text  # noqa: E402
 
 SUBPROTOCOL = "foxglove.sdk.v1"  # what foxglove-sdk serves (its tests use it too)
 OP_MESSAGE_DATA, OP_TIME = 0x01, 0x02
@@ -141,7 +141,7 @@ def test_a_websocket_client_gets_info_channels_time_and_messages(view):
         assert ch["schemaName"] == type_name
         assert ch["schema"] == get_message_definition(type_name).text
     assert c.channels["/tf"]["schemaName"] == "tf2_msgs/msg/TFMessage"
-    assert c.channels["/tf"]["schema"] == tf.tf_schema_text()
+    assert c.channels["/tf"]["schema"] == tf_schema_text()
     data = {sub: (t, payload) for sub, t, payload in c.data}
     assert 6 not in data and all(s in (1, 2, 3, 4, 5) for s, _, _ in c.data)
     # odom: the bytes published, decoded equal
@@ -337,3 +337,24 @@ def test_demo_a_ros_listener_feeds_the_view(view):
     assert [deserialize_message(p, Odometry) for _, _, p in c.data] == sent
     assert [t for _, t, _ in c.data] == [1_000_000_000 + 2_000_000 * k for k in range(5)]
     assert c.times[-1] == 1_008_000_000
+
+
+def test_tf_schema_text_without_tf2_msgs_is_the_same(monkeypatch):
+    import os
+    ok, reason = tf.tf_available()  # compares with the built tf2_msgs: required on CI
+    if not ok:
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(f"CI: the tf2_msgs build is missing: {reason}")
+        pytest.skip(reason)
+    from quad_sitl.bag import msgdefs
+    real = tf_schema_text()
+    assert real == get_message_definition(tf.TF_TYPE).text
+    orig = msgdefs.get_message_definition
+
+    def no_tf2(type_name):
+        if type_name.startswith("tf2_msgs"):
+            raise msgdefs.BagError("unknown message type")
+        return orig(type_name)
+
+    monkeypatch.setattr(msgdefs, "get_message_definition", no_tf2)
+    assert tf_schema_text() == real

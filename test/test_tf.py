@@ -302,19 +302,3 @@ def test_tf_cdr_equals_rclpy_serialization():
     assert len(ours) == len(theirs)
     assert deserialize_message(ours, TFMessage) == msg
     assert tf.tf_cdr([]) == bytes(serialize_message(tf.tf_message([])))
-
-
-def test_tf_schema_text_without_tf2_msgs_is_the_same(monkeypatch):
-    require_tf2_msgs()
-    from quad_sitl.bag import msgdefs
-    real = tf.tf_schema_text()
-    assert real == get_message_definition(tf.TF_TYPE).text
-    orig = msgdefs.get_message_definition
-
-    def no_tf2(type_name):
-        if type_name.startswith("tf2_msgs"):
-            raise msgdefs.BagError("unknown message type")
-        return orig(type_name)
-
-    monkeypatch.setattr(msgdefs, "get_message_definition", no_tf2)
-    assert tf.tf_schema_text() == real

@@ -99,20 +99,9 @@ def warn_tf_off(log=None) -> bool:
 
 # ---- TFMessage as CDR without tf2_msgs ------------------------------------------------------
 
-#: tf2_msgs/msg/TFMessage.msg (geometry2, Jazzy): the whole root text of its ros2msg schema
+#: tf2_msgs/msg/TFMessage.msg (geometry2, Jazzy): the root text of its ros2msg schema (the rest
+#: is geometry_msgs/TransformStamped's: quad_sitl.foxglove_view.tf_schema_text)
 TF_MSG_TEXT = "geometry_msgs/TransformStamped[] transforms\n"
-
-
-def tf_schema_text() -> str:
-    """The ``ros2msg`` schema text of TFMessage as rosbag2 writes it (quad_sitl.bag.msgdefs):
-    from the installed tf2_msgs, else composed from :data:`TF_MSG_TEXT` and geometry_msgs' own
-    definitions (the same text: TFMessage's one dependency is TransformStamped)."""
-    from quad_sitl.bag.msgdefs import SCHEMA_SEPARATOR, BagError, get_message_definition
-    try:
-        return get_message_definition(TF_TYPE).text
-    except BagError:
-        dep = get_message_definition("geometry_msgs/msg/TransformStamped").text
-        return f"{TF_MSG_TEXT}\n{SCHEMA_SEPARATOR}\nMSG: geometry_msgs/TransformStamped\n{dep}"
 
 
 def tf_cdr(transforms) -> bytes:
