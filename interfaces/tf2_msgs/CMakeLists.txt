@@ -18,16 +18,15 @@ set(BUILD_TESTING OFF CACHE BOOL "" FORCE)
 
 # The interpreter pip builds for (its prefix holds the ROS wheels' share/ and lib/ trees). In
 # pip's isolated build env the build requirements live in an overlay prefix: search both.
-if(DEFINED SKBUILD)
+if(DEFINED SKBUILD AND DEFINED PYTHON_EXECUTABLE)
   set(Python3_EXECUTABLE "${PYTHON_EXECUTABLE}")
 endif()
 find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module NumPy)
 execute_process(
   COMMAND "${Python3_EXECUTABLE}" -c
-    "import sys, sysconfig, os; print(';'.join(dict.fromkeys([os.path.normpath(os.path.join(p, '..', '..', '..')) for p in sys.path if p.endswith('site-packages')] + [sys.prefix])))"
+    "import sys, os; print(';'.join(dict.fromkeys([os.path.normpath(os.path.join(p, '..', '..', '..')) for p in sys.path if p.endswith('site-packages')] + [sys.prefix])))"
   OUTPUT_VARIABLE _ros_prefixes OUTPUT_STRIP_TRAILING_WHITESPACE)
 list(PREPEND CMAKE_PREFIX_PATH ${_ros_prefixes})
-set(ENV{AMENT_PREFIX_PATH} "${_ros_prefixes}")
 string(REPLACE ";" ":" _ros_prefixes_env "${_ros_prefixes}")
 set(ENV{AMENT_PREFIX_PATH} "${_ros_prefixes_env}")
 # the ROS wheels' cmake modules run python code of theirs (ament_package, rosidl_*): the
