@@ -13,6 +13,7 @@ set_time` broadcasts sim time, so panels follow the simulation in lockstep.
     view.set_time(t_ns)                               # /clock
     view.add_vehicle("/quad")                         # /tf, /tf_static, marker, path
     view.publish_pose(t_ns, pos, quat)                # world -> quad/base_link, flown path
+    view.publish_reference(t_ns, ref)                 # the reference path
     view.close()
 
 Topics of transient-local QoS (payload events, /tf_static, the marker) are latched: a client
@@ -51,6 +52,7 @@ class FoxgloveMissing(RuntimeError):
 def _import_foxglove():
     try:
         import foxglove
+        import foxglove.websocket
         from foxglove.websocket import Capability
     except ImportError:
         raise FoxgloveMissing(FOXGLOVE_MISSING) from None
@@ -78,7 +80,7 @@ class FoxgloveView:
         self._vehicle = None
         view = self
 
-        class Listener:  # foxglove.websocket.ServerListener
+        class Listener(foxglove.websocket.ServerListener):  # the other callbacks: no-ops
             def on_subscribe(self, client, channel):
                 view._resend_latched(client, channel)
 
@@ -169,11 +171,14 @@ class FoxgloveView:
         self.add_channel(itf.TF_STATIC, tf.TF_TYPE, latched=True)
         self.add_channel(marker_topic, "visualization_msgs/msg/MarkerArray", latched=True)
         self.add_channel(path_topic, "nav_msgs/msg/Path")
+        self.add_channel(itf.resolve(namespace, itf.REFERENCE_PATH), "nav_msgs/msg/Path")
         static = [(0, tf.frame(namespace), tf.rotor_frame(namespace, i + 1), off,
                    (1.0, 0.0, 0.0, 0.0)) for i, off in enumerate(tf.rotor_offsets(g.arm_length_m))]
         self.publish(itf.TF_STATIC, tf.tf_cdr(static), 0)
         self.publish(marker_topic, serialize_message(tf.vehicle_markers(0, namespace, g)), 0)
         self._vehicle = (namespace, path_topic, tf.PathTrail(), int(path_period_s * 1e9), [None])
+        self._reference = (itf.resolve(namespace, itf.REFERENCE_PATH), tf.PathTrail(),
+                           int(path_period_s * 1e9), [None])
 
     def publish_pose(self, t_ns: int, pos, quat) -> None:
         """The vehicle of :meth:`add_vehicle` at ``t_ns``: position (m, world), attitude (w, x,
@@ -187,6 +192,18 @@ class FoxgloveView:
             from rclpy.serialization import serialize_message
             next_ns[0] = int(t_ns) + period_ns
             self.publish(path_topic, serialize_message(trail.message(t_ns)), t_ns)
+
+    def publish_reference(self, t_ns: int, ref) -> None:
+        """A reference (:class:`quad_common.reference.Reference`) of the vehicle of
+        :meth:`add_vehicle` at ``t_ns``: ``<ns>/reference_path`` every ``path_period_s``."""
+        if self._vehicle is None:
+            raise RuntimeError("publish_reference before add_vehicle")
+        topic, trail, period_ns, next_ns = self._reference
+        trail.add(t_ns, *tf.reference_pose(ref))
+        if next_ns[0] is None or t_ns >= next_ns[0]:
+            from rclpy.serialization import serialize_message
+            next_ns[0] = int(t_ns) + period_ns
+            self.publish(topic, serialize_message(trail.message(t_ns)), t_ns)
 
     def close(self) -> None:
         """Stop the server and close every channel (idempotent)."""

@@ -18,6 +18,7 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 from std_msgs.msg import String  # noqa: E402
 
 from quad_common.frames import quaternion_from_euler  # noqa: E402
+from quad_common.reference import Reference  # noqa: E402
 from quad_common.ros import interface as itf  # noqa: E402
 from quad_common.ros import tf  # noqa: E402
 from quad_sitl.bag.msgdefs import get_message_definition  # noqa: E402
@@ -121,15 +122,17 @@ def test_a_websocket_client_gets_info_channels_time_and_messages(view):
             await c.until(lambda: c.times)
             await c.subscribe([(1, "/quad/odom"), (2, "/tf"), (3, "/tf_static"),
                                (4, "/quad/payload/event"), (5, "/quad/vehicle_marker"),
-                               (6, "/quad/tracking_error")])
+                               (6, "/quad/tracking_error"), (8, "/quad/reference_path")])
             # the latched ones arrive on subscription
             await c.until(lambda: {3, 4, 5} <= {d[0] for d in c.data})
             await asyncio.sleep(0.2)  # the subscription is in place server-side
             view.publish("/quad/odom", serialize_message(odom), 5_250_000_000)
             view.publish_pose(5_250_000_000, (1.0, -2.0, 3.0), q)
+            view.publish_reference(5_250_000_000, Reference((1.0, -2.0, 3.1), (0, 0, 0),
+                                                            (0, 0, 0), yaw_rad=0.5))
             view.publish("/quad/mass_estimate", b"\x00\x01\x00\x00" + bytes(8), 1)  # no sub
             view.set_time(5_250_000_000)
-            await c.until(lambda: {1, 2} <= {d[0] for d in c.data} and len(c.times) >= 2)
+            await c.until(lambda: {1, 2, 8} <= {d[0] for d in c.data} and len(c.times) >= 2)
             return c
 
     c = asyncio.run(asyncio.wait_for(session(), 30))
@@ -143,7 +146,11 @@ def test_a_websocket_client_gets_info_channels_time_and_messages(view):
     assert c.channels["/tf"]["schemaName"] == "tf2_msgs/msg/TFMessage"
     assert c.channels["/tf"]["schema"] == tf_schema_text()
     data = {sub: (t, payload) for sub, t, payload in c.data}
-    assert 6 not in data and all(s in (1, 2, 3, 4, 5) for s, _, _ in c.data)
+    assert 6 not in data and all(s in (1, 2, 3, 4, 5, 8) for s, _, _ in c.data)
+    from nav_msgs.msg import Path
+    (ref_pose,) = deserialize_message(data[8][1], Path).poses
+    assert ref_pose.header.frame_id == "world" and ref_pose.pose.position.z == 3.1
+    assert ref_pose.pose.orientation.z == pytest.approx(quaternion_from_euler(0, 0, 0.5)[3])
     # odom: the bytes published, decoded equal
     t, payload = data[1]
     assert t == 5_250_000_000 and deserialize_message(payload, Odometry) == odom
@@ -192,6 +199,8 @@ def test_two_clients_and_a_late_one_get_the_latched_static_frames(view):
 def test_publish_pose_needs_a_vehicle(view):
     with pytest.raises(RuntimeError, match="add_vehicle"):
         view.publish_pose(0, (0, 0, 0), (1, 0, 0, 0))
+    with pytest.raises(RuntimeError, match="add_vehicle"):
+        view.publish_reference(0, Reference((0, 0, 0), (0, 0, 0), (0, 0, 0)))
     view.publish("/not/added", b"", 0)  # ignored
     view.close()
     view.close()  # idempotent

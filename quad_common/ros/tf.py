@@ -208,6 +208,13 @@ def path(t_ns: int, poses, frame_id: str = WORLD):
     return m
 
 
+def reference_pose(ref):
+    """``(pos, quat)`` of a :class:`quad_common.reference.Reference` (position, heading
+    ``yaw_rad`` as a quaternion): a pose of the reference path."""
+    from quad_common.frames import quaternion_from_euler
+    return tuple(ref.pos_m), quaternion_from_euler(0.0, 0.0, ref.yaw_rad)
+
+
 class PathTrail:
     """A path that grows as the vehicle flies: keeps a pose when it is at least ``min_dist_m``
     from the last kept one or ``min_dt_s`` after it, and the last ``max_poses`` (a Path of
