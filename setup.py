@@ -16,6 +16,7 @@ setup(
         (f"share/{package_name}", ["package.xml"]),
         (f"share/{package_name}/config", glob("config/*.yaml") + glob("config/*.xml")),
         (f"share/{package_name}/config/scenarios", glob("config/scenarios/*.yaml")),
+        (f"share/{package_name}/config/foxglove", glob("config/foxglove/*.json")),
     ],
     install_requires=["setuptools"],
     # heavy optional run-time parts: `pip install 'quad_control[foxglove]'`
