@@ -15,8 +15,8 @@ $(VENV)/.installed: requirements.txt requirements-dev.txt setup.py $(TF2_MSGS)/p
 		$(TF2_MSGS)/CMakeLists.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --disable-pip-version-check -q -r requirements-dev.txt
-	@# tf2_msgs is no wheel: built here from its .msg files (cmake, C++ compiler; ~70 s of CPU). Without
-	@# it the stack runs with /tf off (quad_common.ros.tf.tf_available says why)
+	@# tf2_msgs is no wheel: built here from its .msg files (cmake, C++ compiler; ~70 s of
+	@# CPU). Without it the stack runs with /tf off (quad_common.ros.tf.tf_available says why)
 	@echo "make venv: building tf2_msgs ($(TF2_MSGS), 1-5 min)"
 	$(PY) -m pip install --disable-pip-version-check -q ./$(TF2_MSGS) \
 	  || echo "make venv: tf2_msgs could not be built: /tf is off (see the pip output above)"
