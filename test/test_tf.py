@@ -302,3 +302,36 @@ def test_tf_cdr_equals_rclpy_serialization():
     assert len(ours) == len(theirs)
     assert deserialize_message(ours, TFMessage) == msg
     assert tf.tf_cdr([]) == bytes(serialize_message(tf.tf_message([])))
+
+
+def test_tf_is_recorded_in_a_bag_with_the_jazzy_hash(tmp_path):
+    """/tf and /tf_static in a bag of ours: the built type's schema and hash go into the MCAP
+    file and metadata.yaml, and an independent reader (rosbags) decodes the transforms."""
+    require_tf2_msgs()
+    import yaml
+    from rclpy.serialization import serialize_message
+
+    from quad_sitl.bag.reader import BagReader
+    from quad_sitl.bag.writer import BagWriter
+    bag = tmp_path / "tf_bag"
+    with BagWriter(bag) as w:
+        w.create_topic(itf.TF, tf.TF_TYPE, itf.TF_QOS)
+        w.create_topic(itf.TF_STATIC, tf.TF_TYPE, itf.TF_STATIC_QOS)
+        w.write(itf.TF_STATIC, serialize_message(tf.tf_message(tf.static_transforms("/quad"))), 0)
+        for k in range(3):
+            m = tf.tf_message([tf.base_link_transform(k * 10_000_000, (k, 0, 1), (1, 0, 0, 0))])
+            w.write(itf.TF, serialize_message(m), k * 10_000_000)
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    hashes = {t["topic_metadata"]["name"]: t["topic_metadata"]["type_description_hash"]
+              for t in meta["topics_with_message_count"]}
+    assert hashes == {"/tf": tf.TF_TYPE_HASH, "/tf_static": tf.TF_TYPE_HASH}
+    with BagReader(bag) as r:
+        msgs = [m.deserialize() for m in r.messages("/tf")]
+    assert [t.transforms[0].transform.translation.x for t in msgs] == [0.0, 1.0, 2.0]
+    from rosbags.highlevel import AnyReader
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/tf_static"]
+        (_, _, raw), = list(reader.messages(connections=conns))
+        static = reader.deserialize(raw, conns[0].msgtype)
+    assert [t.child_frame_id for t in static.transforms] == [
+        f"quad/rotor_{i}" for i in (1, 2, 3, 4)]
