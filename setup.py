@@ -18,8 +18,11 @@ setup(
         (f"share/{package_name}/config/scenarios", glob("config/scenarios/*.yaml")),
         # per-node ros__parameters files (python -m quad_sitl.nodeparams writes them)
         (f"share/{package_name}/config/nodes", glob("config/nodes/*.yaml")),
+        (f"share/{package_name}/config/foxglove", glob("config/foxglove/*.json")),
     ],
     install_requires=["setuptools"],
+    # heavy optional run-time parts: `pip install 'quad_control[foxglove]'`
+    extras_require={"foxglove": ["foxglove-sdk"]},
     zip_safe=True,
     maintainer="quad_control developers",
     maintainer_email="dev@quad-control.local",
