@@ -47,10 +47,8 @@ def run_one(job):
 
     sc = scenario.load("realistic", _overrides(factor, value))
     tr = sim.run(sc, duration_s=duration)
-    m = sc.metrics
     ev = [e.t_s for e in sc.events if e.t_s < duration]
-    res = metrics.compute(tr.data, ev, steady_start_s=m.steady_start_s,
-                          exclude_after_event_s=m.exclude_after_event_s)
+    res = metrics.compute_for(tr.data, ev, sc.metrics)
     ss = res["steady_state"]
     out = {a: float(ss["max_abs_error_m"][a]) for a in "xyz"}
     out["att"] = float(ss["max_attitude_error_deg"])

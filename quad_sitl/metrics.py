@@ -96,6 +96,15 @@ def compute(data: dict, event_times, *, steady_start_s=15.0, exclude_after_event
     return out
 
 
+def compute_for(data: dict, event_times, windows, real_time_factor=None) -> dict:
+    """:func:`compute` with the windows of a scenario's ``metrics`` section (a
+    :class:`quad_sitl.scenario.MetricsParams`: steady_start_s, exclude_after_event_s,
+    settle_band)."""
+    return compute(data, event_times, steady_start_s=windows.steady_start_s,
+                   exclude_after_event_s=windows.exclude_after_event_s,
+                   settle_band=windows.settle_band, real_time_factor=real_time_factor)
+
+
 def _settle_time(t, ok, t0):
     """Time after t0 from which ``ok`` holds to the end of the segment (NaN if never)."""
     if t.size == 0:

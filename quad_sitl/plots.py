@@ -9,7 +9,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def _mpl():
+def pyplot():
+    """matplotlib.pyplot on the Agg back-end (files, no display); imported on first use, so that
+    the tools that do not plot do not load matplotlib."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -18,14 +20,15 @@ def _mpl():
     return plt
 
 
-def _mark_events(ax, event_times):
+def mark_events(ax, event_times, color="0.4"):
+    """A dashed vertical line at each payload event."""
     for te in event_times:
-        ax.axvline(te, color="0.4", ls="--", lw=0.8)
+        ax.axvline(te, color=color, ls="--", lw=0.8)
 
 
 def overview(data: dict, event_times, path, title="quad_control"):
     """One PNG: 3-D path vs reference, position errors, attitude, mass, thrust and torques."""
-    plt = _mpl()
+    plt = pyplot()
     fig = overview_figure(data, event_times, title)
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -34,7 +37,7 @@ def overview(data: dict, event_times, path, title="quad_control"):
 
 def overview_figure(data: dict, event_times, title="quad_control"):
     """The figure of :func:`overview` (the caller saves and closes it)."""
-    plt = _mpl()
+    plt = pyplot()
     t = np.asarray(data["t_s"])
     fig = plt.figure(figsize=(15, 10), constrained_layout=True)
     fig.suptitle(title)
@@ -57,7 +60,7 @@ def overview_figure(data: dict, event_times, title="quad_control"):
     for i, a in enumerate("xyz"):
         ax.plot(t, np.asarray(data[f"{a}_m"]) - np.asarray(data[f"{a}_ref_m"]), f"C{i}",
                 lw=0.9, label=f"e_{a}")
-    _mark_events(ax, event_times)
+    mark_events(ax, event_times)
     ax.set_ylabel("position error [m]")
     ax.set_title("tracking error (dashed: payload events)")
     ax.legend(ncol=3)
@@ -66,7 +69,7 @@ def overview_figure(data: dict, event_times, title="quad_control"):
     ax = fig.add_subplot(gs[0, 2])
     for i, a in enumerate("xyz"):
         ax.plot(t, np.asarray(data[f"{a}_m"]) - np.asarray(data[f"{a}_ref_m"]), f"C{i}", lw=0.9)
-    _mark_events(ax, event_times)
+    mark_events(ax, event_times)
     ax.set_xlim(15.0, t[-1] if t.size else 1.0)
     mask = t >= 15.0
     if mask.any():
@@ -81,7 +84,7 @@ def overview_figure(data: dict, event_times, title="quad_control"):
     for i, a in enumerate(("roll", "pitch", "yaw")):
         ax.plot(t, np.degrees(data[f"{a}_rad"]), f"C{i}", lw=0.9, label=a)
         ax.plot(t, np.degrees(data[f"{a}_ref_rad"]), f"C{i}--", lw=0.8)
-    _mark_events(ax, event_times)
+    mark_events(ax, event_times)
     ax.set_ylabel("angle [deg]")
     ax.set_title("attitude (solid) vs setpoint (dashed)")
     ax.legend(ncol=3)
@@ -90,7 +93,7 @@ def overview_figure(data: dict, event_times, title="quad_control"):
     ax = fig.add_subplot(gs[1, 2])
     ax.plot(t, data["mass_kg"], "k", lw=1.2, label="true m")
     ax.plot(t, data["mass_est_kg"], "C3", lw=1.0, label="estimate m_hat")
-    _mark_events(ax, event_times)
+    mark_events(ax, event_times)
     ax.set_ylabel("mass [kg]")
     ax.set_title("total mass")
     ax.legend()
@@ -98,7 +101,7 @@ def overview_figure(data: dict, event_times, title="quad_control"):
 
     ax = fig.add_subplot(gs[2, 0])
     ax.plot(t, data["thrust_n"], "C0", lw=0.9)
-    _mark_events(ax, event_times)
+    mark_events(ax, event_times)
     ax.set_ylabel("thrust T [N]")
     ax.set_xlabel("t [s]")
     ax.set_title("collective thrust")
@@ -107,7 +110,7 @@ def overview_figure(data: dict, event_times, title="quad_control"):
     ax = fig.add_subplot(gs[2, 1])
     for i, a in enumerate("xyz"):
         ax.plot(t, data[f"tau_{a}_nm"], f"C{i}", lw=0.8, label=f"tau_{a}")
-    _mark_events(ax, event_times)
+    mark_events(ax, event_times)
     ax.set_ylabel("torque [N m]")
     ax.set_xlabel("t [s]")
     ax.set_title("control torques (body)")
@@ -121,7 +124,7 @@ def overview_figure(data: dict, event_times, title="quad_control"):
         ax.set_ylabel("ESO total disturbance [rad/s^2]")
         ax.set_title("ESO disturbance estimates")
         ax.legend(ncol=3)
-    _mark_events(ax, event_times)
+    mark_events(ax, event_times)
     ax.set_xlabel("t [s]")
     ax.grid(alpha=0.3)
     return fig

@@ -75,11 +75,7 @@ def run_grid(scenario, grid, duration_s=None, progress=None):
         _apply(params, key, cols[:, j].copy())
     tr = sim.run(scenario, asmc_params=params["asmc"], adrc_params=params["adrc"], batch=n,
                  duration_s=duration_s, progress=progress)
-    mp = scenario.metrics
-    res = metrics.compute(tr.data, [e.t_s for e in scenario.events],
-                          steady_start_s=mp.steady_start_s,
-                          exclude_after_event_s=mp.exclude_after_event_s,
-                          settle_band=mp.settle_band)
+    res = metrics.compute_for(tr.data, [e.t_s for e in scenario.events], scenario.metrics)
     return keys, combos, res, tr
 
 

@@ -31,9 +31,7 @@ def realistic_graph():
 def realistic_inprocess():
     sc = scenario.load("realistic")
     tr = sim.run(sc, duration_s=DURATION_S)
-    m = sc.metrics
-    return metrics.compute(tr.data, [e.t_s for e in sc.events], steady_start_s=m.steady_start_s,
-                           exclude_after_event_s=m.exclude_after_event_s), tr
+    return metrics.compute_for(tr.data, [e.t_s for e in sc.events], sc.metrics), tr
 
 
 def test_realistic_graph_meets_the_figures(realistic_graph):

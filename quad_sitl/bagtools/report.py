@@ -30,10 +30,11 @@ from pathlib import Path
 import numpy as np
 
 from quad_common.ros import interface
-from quad_sitl import metrics
+from quad_sitl import metrics, plots
 from quad_sitl.bag import BagError
 from quad_sitl.bagtools.source import BagSource
 from quad_sitl.launch import monitor as monitor_mod
+from quad_sitl.scenario import MetricsParams
 
 #: Topics the trace needs (relative names).
 REQUIRED = (interface.ODOM, interface.REFERENCE, interface.ATTITUDE_SETPOINT,
@@ -83,12 +84,8 @@ def build(src: BagSource, sc=None):
 
 
 def compute_results(data, events, sc=None, real_time_factor=None):
-    from quad_sitl.scenario import MetricsParams
-
-    mp = sc.metrics if sc is not None else MetricsParams()
-    res = metrics.compute(data, events, steady_start_s=mp.steady_start_s,
-                          exclude_after_event_s=mp.exclude_after_event_s,
-                          settle_band=mp.settle_band, real_time_factor=real_time_factor)
+    res = metrics.compute_for(data, events, sc.metrics if sc is not None else MetricsParams(),
+                              real_time_factor=real_time_factor)
     if real_time_factor is None:
         res["real_time_factor"] = None
     return res
@@ -144,18 +141,8 @@ def _lines(summary: dict) -> list[str]:
 
 
 # -- figures -------------------------------------------------------------------------------------
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _events(ax, events):
-    for te in events:
-        ax.axvline(te, color="0.45", ls="--", lw=0.8)
+    plots.mark_events(ax, events, color="0.45")
 
 
 def _finish(fig, path, plt):
@@ -166,9 +153,7 @@ def _finish(fig, path, plt):
 
 def figures(data, events, out: Path, title: str) -> list[Path]:
     """The overview and one PNG per subject into ``out``; returns the paths."""
-    from quad_sitl import plots
-
-    plt = _plt()
+    plt = plots.pyplot()
     t = np.asarray(data["t_s"])
     paths = [Path(plots.overview(data, events, out / "overview.png", title=title))]
     ev_txt = ("dashed: payload events at " + ", ".join(f"{te:g} s" for te in events)
