@@ -77,10 +77,11 @@ def cmd_sim(args):
 
 
 def cmd_sweep(args):
-    from quad_sitl import scenario, sweep
+    from quad_sitl import overrides, scenario, sweep
 
     sc = scenario.load(args.scenario)
-    grid = [sweep.parse_grid_item(g) for g in args.grid] if args.grid else list(sweep.DEFAULT_GRID)
+    grid = ([overrides.parse_grid_item(g) for g in args.grid] if args.grid
+            else list(sweep.DEFAULT_GRID))
     n = 1
     for _, v in grid:
         n *= len(v)

@@ -1,21 +1,18 @@
 """Gain sweeps: a grid of ASMC/ADRC parameters flown as one vectorised (batched) simulation.
 
 Grid keys name a Params field, ``asmc.gamma2`` or ``adrc.omega_c_rad_s``; for a vector field the
-value applies to every component unless components are named: ``asmc.lambda_[0,1]`` (x and y).
+value applies to every component unless components are named: ``asmc.lambda_[0,1]`` (x and y)
+(the grammar of quad_sitl.overrides).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
-import re
 
 import numpy as np
 
-from quad_common.params import ParamError, check_value
 from quad_sitl import metrics, sim
-
-_KEY = re.compile(r"^(asmc|adrc)\.([a-z_0-9]+)(?:\[([0-9, ]+)\])?$")
+from quad_sitl.overrides import apply_column
 
 DEFAULT_GRID = (
     ("asmc.lambda_[0,1]", (1.0, 2.0, 3.0, 4.0)),
@@ -23,45 +20,6 @@ DEFAULT_GRID = (
     ("asmc.gamma1", (2.0, 5.0, 10.0, 20.0)),
     ("asmc.gamma2", (0.25, 0.5, 1.0, 2.0)),
 )
-
-
-def parse_grid_item(text: str):
-    """'asmc.k[0,1]=2,4,6' -> ('asmc.k[0,1]', (2.0, 4.0, 6.0))."""
-    if "=" not in text:
-        raise ParamError(f"--grid {text!r}: expected KEY=V1,V2,...")
-    key, vals = text.split("=", 1)
-    try:
-        values = tuple(float(v) for v in vals.split(",") if v.strip())
-    except ValueError:
-        raise ParamError(f"--grid {text!r}: values must be numbers") from None
-    if not values:
-        raise ParamError(f"--grid {text!r}: no values")
-    return key.strip(), values
-
-
-def _apply(params_by_section, key, column):
-    m = _KEY.match(key)
-    if not m:
-        raise ParamError(f"--grid {key!r}: expected asmc.FIELD or adrc.FIELD[comps]")
-    section, name, comps = m.groups()
-    p = params_by_section[section]
-    fields = {f.name: f for f in dataclasses.fields(p)}
-    if name not in fields:
-        raise ParamError(f"--grid {section}.{name}: unknown key (allowed: {', '.join(fields)})")
-    f = fields[name]
-    current = getattr(p, name)
-    for v in (column.min(), column.max()):
-        check_value(f"{section}.{name}", float(v) if not isinstance(current, tuple) else
-                    tuple(float(v) for _ in current), current, f.metadata)
-    if isinstance(current, tuple):
-        idx = range(len(current)) if comps is None else [int(c) for c in comps.split(",")]
-        new = list(current)
-        for i in idx:
-            new[i] = column
-        value = tuple(new)
-    else:
-        value = column
-    params_by_section[section] = dataclasses.replace(p, **{name: value})
 
 
 def run_grid(scenario, grid, duration_s=None, progress=None):
@@ -72,7 +30,7 @@ def run_grid(scenario, grid, duration_s=None, progress=None):
     cols = np.asarray(combos, dtype=float).reshape(n, len(keys))
     params = {"asmc": scenario.asmc, "adrc": scenario.adrc}
     for j, key in enumerate(keys):
-        _apply(params, key, cols[:, j].copy())
+        apply_column(params, key, cols[:, j].copy())
     tr = sim.run(scenario, asmc_params=params["asmc"], adrc_params=params["adrc"], batch=n,
                  duration_s=duration_s, progress=progress)
     res = metrics.compute_for(tr.data, [e.t_s for e in scenario.events], scenario.metrics)

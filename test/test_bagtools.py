@@ -25,7 +25,7 @@ import yaml
 pytest.importorskip("rclpy")
 pytest.importorskip("mcap")
 
-from quad_sitl import cli  # noqa: E402
+from quad_sitl import cli, overrides  # noqa: E402
 from quad_sitl.bag import BagReader, BagWriter  # noqa: E402
 from quad_sitl.testing import child_pids as _children  # noqa: E402
 from quad_sitl.testing import private_domain_id  # noqa: E402
@@ -387,7 +387,7 @@ def test_replay_check_with_a_changed_gain_fails_with_a_readable_diff(ref_source)
     from quad_sitl.bagtools import replay
 
     sc = ref_source.scenario()
-    asmc_p, adrc_p = replay.apply_overrides(sc.asmc, sc.adrc, ["adrc.omega_c_rad_s[0]=19"])
+    asmc_p, adrc_p = overrides.apply_overrides(sc.asmc, sc.adrc, ["adrc.omega_c_rad_s[0]=19"])
     rep = replay.replay_cores(ref_source, asmc_p, adrc_p, 100, 500)
     diffs = {d.topic: d for d in replay.compare(ref_source, rep, 1e-9)}
     assert diffs["/quad/attitude_setpoint"].ok  # the outer loop does not see the inner gain

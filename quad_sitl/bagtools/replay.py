@@ -45,7 +45,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import re
 import sys
 import threading
 import time
@@ -53,7 +52,7 @@ from dataclasses import dataclass, field
 from types import SimpleNamespace
 
 from quad_common.frames import quaternion_from_euler
-from quad_common.params import ParamError, check_value
+from quad_common.params import ParamError
 from quad_common.ros import interface
 from quad_common.ros.convert import (
     all_finite,
@@ -67,6 +66,7 @@ from quad_control.core import adrc as adrc_core
 from quad_control.core import asmc as asmc_core
 from quad_sitl.bag import BagError
 from quad_sitl.bagtools.source import BagSource
+from quad_sitl.overrides import apply_overrides
 
 q = interface
 #: Output topic -> (fields compared, how to read them from a message).
@@ -94,54 +94,6 @@ def vehicle_inputs(adrc_p, feedforward: bool) -> tuple:
     ``feedforward_payload``)."""
     return (((q.WRENCH_APPLIED,) if adrc_p.use_applied_torque else ())
             + ((q.PAYLOAD_INERTIA,) if feedforward else ()))
-
-_KEY = re.compile(r"^(asmc|adrc)\.([a-z_0-9]+)(?:\[([0-9, ]+)\])?$")
-
-
-def apply_overrides(asmc_p, adrc_p, items):
-    """``['asmc.gamma2=0.5', 'adrc.omega_c_rad_s=20,20,15', 'asmc.k[2]=12']`` applied to the
-    Params; raises ParamError naming a bad key or value."""
-    params = {"asmc": asmc_p, "adrc": adrc_p}
-    for item in items or ():
-        if "=" not in item:
-            raise ParamError(f"--set {item!r}: expected KEY=VALUE")
-        key, text = (x.strip() for x in item.split("=", 1))
-        m = _KEY.match(key)
-        if not m:
-            raise ParamError(f"--set {key!r}: expected asmc.FIELD, adrc.FIELD or FIELD[i]")
-        section, name, comps = m.groups()
-        p = params[section]
-        fields = {f.name: f for f in dataclasses.fields(p)}
-        if name not in fields:
-            raise ParamError(f"--set {section}.{name}: unknown key "
-                             f"(allowed: {', '.join(fields)})")
-        try:
-            values = [float(v) for v in text.split(",") if v.strip()]
-        except ValueError:
-            raise ParamError(f"--set {item!r}: values must be numbers") from None
-        current = getattr(p, name)
-        if isinstance(current, tuple):
-            new = list(current)
-            idx = range(len(new)) if comps is None else [int(c) for c in comps.split(",")]
-            if len(values) == 1:
-                values = values * len(idx)
-            if len(values) != len(idx) or any(i >= len(new) for i in idx):
-                raise ParamError(f"--set {item!r}: give 1 or {len(idx)} values for "
-                                 f"components {list(idx)} of {len(new)}")
-            for i, v in zip(idx, values):
-                new[i] = v
-            value = tuple(new)
-        else:
-            if comps is not None or len(values) != 1:
-                raise ParamError(f"--set {item!r}: {section}.{name} takes one number")
-            value = values[0] if not isinstance(current, int) else int(values[0])
-        value = check_value(f"{section}.{name}", value, current, fields[name].metadata)
-        try:
-            params[section] = dataclasses.replace(p, **{name: value})
-        except ValueError as exc:
-            raise ParamError(f"--set {item!r}: {exc}") from None
-    return params["asmc"], params["adrc"]
-
 
 # -- in-process replay ---------------------------------------------------------------------------
 @dataclass
