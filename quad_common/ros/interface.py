@@ -39,38 +39,36 @@ TRACKING_ERROR = "tracking_error"
 ESO_DISTURBANCE = "adrc/disturbance_estimate"
 RATE_SETPOINT = "adrc/euler_rate_setpoint"
 
+def qos(depth: int, *, reliable: bool = True, transient_local: bool = False) -> QoSProfile:
+    """A keep-last ``depth`` profile, reliable or best effort, volatile or transient-local: the
+    one shape of every profile of the contract."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=(ReliabilityPolicy.RELIABLE if reliable
+                                   else ReliabilityPolicy.BEST_EFFORT),
+                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if transient_local
+                                  else DurabilityPolicy.VOLATILE))
+
+
 #: Streams on the control path: reliable, keep last 5000. In lockstep nothing may be lost; the deep
 #: history lets a recorder that falls behind by up to 5000 messages (10 s of odometry) catch up
 #: without a loss (a reliable KEEP_LAST writer overwrites what a slow reader has not acknowledged).
-CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
+CONTROL_QOS = qos(5000)
 #: Telemetry for plots and tests: reliable, deeper queue so a busy subscriber does not lose any.
-TELEMETRY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
-                           reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.VOLATILE)
+TELEMETRY_QOS = qos(5000)
 #: Payload events: reliable and transient-local, so a late subscriber still sees what happened.
-EVENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
+EVENT_QOS = qos(20, transient_local=True)
+#: /clock: reliable, keep last 5000.
+CLOCK_QOS = qos(5000)
 #: The same streams in realtime mode: best effort, keep last 1. A realtime loop wants the latest
 #: sample, not every one: a reliable reader holds back everything after a lost packet until the
-#: writer's next heartbeat brings the repair (measured across a 2 %-loss link: wrench_cmd stalls
-#: of 1.5-1.8 s with Fast DDS's default 3 s heartbeat, 0.09-0.16 s with 50 ms; README "Realtime
-#: across two hosts"); a best-effort reader just takes the next sample, 2 ms later at 500 Hz. A
-#: lost odom or wrench costs one inner tick, counted on /diagnostics (quad_common.ros.loss).
-REALTIME_CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                                  reliability=ReliabilityPolicy.BEST_EFFORT,
-                                  durability=DurabilityPolicy.VOLATILE)
+#: writer's next heartbeat brings the repair (docs/performance.md has the stalls measured across
+#: a lossy link); a best-effort reader just takes the next sample, one inner tick later. A lost
+#: odom or wrench costs one inner tick, counted on /diagnostics (quad_common.ros.loss).
+REALTIME_CONTROL_QOS = qos(1, reliable=False)
 #: What a recorder (the launcher's listener) subscribes the realtime control streams with: best
 #: effort (a reliable reader does not match a best-effort writer), a deep queue so that a busy
 #: listener does not overwrite what it has not read.
-REALTIME_LISTENER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
-                                   reliability=ReliabilityPolicy.BEST_EFFORT,
-                                   durability=DurabilityPolicy.VOLATILE)
+REALTIME_LISTENER_QOS = qos(5000, reliable=False)
 #: Topics whose QoS depends on the mode (:func:`control_qos`).
 CONTROL_STREAMS = (ODOM, ODOM_OUTER, REFERENCE, ATTITUDE_SETPOINT, THRUST_SETPOINT, WRENCH_CMD)
 
