@@ -48,3 +48,21 @@ def body_to_world(eta, v):
     return ((ct * cp) * x + (sf * st * cp - cf * sp) * y + (cf * st * cp + sf * sp) * z,
             (ct * sp) * x + (sf * st * sp + cf * cp) * y + (cf * st * sp - sf * cp) * z,
             (-st) * x + (sf * ct) * y + (cf * ct) * z)
+
+
+def rotate(q, v):
+    """``v`` rotated by the unit quaternion ``q`` = (w, x, y, z): a body-frame vector in world
+    coordinates when ``q`` is the attitude (body -> world)."""
+    w, x, y, z = q
+    vx, vy, vz = v
+    # t = 2 q_vec x v; v' = v + w t + q_vec x t
+    tx, ty, tz = 2 * (y * vz - z * vy), 2 * (z * vx - x * vz), 2 * (x * vy - y * vx)
+    return (vx + w * tx + y * tz - z * ty, vy + w * ty + z * tx - x * tz,
+            vz + w * tz + x * ty - y * tx)
+
+
+def rotate_inverse(q, v):
+    """``v`` rotated by the inverse of the unit quaternion ``q``: a world-frame vector in the
+    body frame of attitude ``q``."""
+    w, x, y, z = q
+    return rotate((w, -x, -y, -z), v)

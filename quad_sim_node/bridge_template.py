@@ -28,7 +28,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from quad_common.frames import quaternion_from_euler
+from quad_common.frames import quaternion_from_euler, rotate_inverse
 from quad_common.ros import interface
 from quad_common.ros.params import declare_simple
 from quad_common.ros.runtime import main_for
@@ -174,7 +174,7 @@ class BridgeTemplate(Node):
         pp.position.x, pp.position.y, pp.position.z = ned_to_enu(p_ned)
         pp.orientation.w, pp.orientation.x, pp.orientation.y, pp.orientation.z = q
         # nav_msgs/Odometry: the twist is in child_frame_id (body FLU)
-        vb = _rotate_inv(q, v_enu)
+        vb = rotate_inverse(q, v_enu)
         tw = m.twist.twist
         tw.linear.x, tw.linear.y, tw.linear.z = vb
         tw.angular.x, tw.angular.y, tw.angular.z = frd_to_flu(w_frd)
@@ -182,20 +182,6 @@ class BridgeTemplate(Node):
         self.n += 1
         if self.n % 5 == 0:
             self.pub_mass.publish(Float64(data=float(self.vehicle.mass_kg())))
-
-
-def _rotate_inv(q, v):
-    """v (world) into the body frame of attitude q (body -> world)."""
-    w, x, y, z = q
-    return _rotate((w, -x, -y, -z), v)
-
-
-def _rotate(q, v):
-    w, x, y, z = q
-    vx, vy, vz = v
-    tx, ty, tz = 2 * (y * vz - z * vy), 2 * (z * vx - x * vz), 2 * (x * vy - y * vx)
-    return (vx + w * tx + y * tz - z * ty, vy + w * ty + z * tx - x * tz,
-            vz + w * tz + x * ty - y * tx)
 
 
 main = main_for(BridgeTemplate)

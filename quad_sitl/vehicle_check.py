@@ -38,6 +38,8 @@ import threading
 import time
 from dataclasses import dataclass, field
 
+from quad_common.frames import rotate
+
 G_TOL = 0.10  #: free fall and hover: |a - expected| <= 10 % of g (a 1 N wind on 3.9 kg is 2.6 %)
 RATIO_RANGE = (0.8, 1.25)  #: thrust step: measured / expected acceleration
 ANG_RATIO_RANGE = (0.7, 1.4)  #: torque steps: measured / expected angular acceleration
@@ -116,16 +118,6 @@ def _slope(ts, ys):
     return sum((t - mt) * (y - my) for t, y in zip(ts, ys)) / den if den > 0 else math.nan
 
 
-def _rotate(q, v):
-    """v rotated by the unit quaternion q = (w, x, y, z) (body -> world)."""
-    w, x, y, z = q
-    vx, vy, vz = v
-    # t = 2 q_vec x v; v' = v + w t + q_vec x t
-    tx, ty, tz = 2 * (y * vz - z * vy), 2 * (z * vx - x * vz), 2 * (x * vy - y * vx)
-    return (vx + w * tx + y * tz - z * ty, vy + w * ty + z * tx - x * tz,
-            vz + w * tz + x * ty - y * tx)
-
-
 @dataclass
 class Sample:
     t_ns: int
@@ -151,7 +143,7 @@ def accel_w(samples, t0_ns, name):
     """World-frame linear acceleration (m/s^2) over window ``name``."""
     ws = window(samples, t0_ns, name)
     ts = [(s.t_ns - t0_ns) * 1e-9 for s in ws]
-    vw = [_rotate(s.quat, s.v_body) for s in ws]
+    vw = [rotate(s.quat, s.v_body) for s in ws]
     return tuple(_slope(ts, [v[i] for v in vw]) for i in range(3))
 
 
