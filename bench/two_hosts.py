@@ -1,4 +1,4 @@
-"""The realtime graph across two "hosts" (network namespaces, quad_sitl.launch.twohost): stall,
+"""The realtime graph across two "hosts" (network namespaces, bench/twohost.py): stall,
 loss and tracking figures for the README, per QoS / Fast DDS profile / packet loss (not a test;
 test/test_netns.py asserts on the first two rows).
 
@@ -36,7 +36,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from quad_sitl.launch import twohost  # noqa: E402
+from bench import twohost  # noqa: E402
 from quad_sitl.testing import private_domain_id  # noqa: E402
 
 

@@ -1,7 +1,7 @@
 """Realtime mode across two hosts: the vehicle on one, the controllers on the other, a lossy link.
 
 ``test_two_hosts_realtime`` (marked ``graph``; needs root) makes two network namespaces joined by
-a veth pair (quad_sitl.launch.twohost), runs ``quad-sitl run --mode realtime --nodes vehicle``
+a veth pair (bench/twohost.py), runs ``quad-sitl run --mode realtime --nodes vehicle``
 in one and ``--nodes controllers`` in the other (each with its own listener), and flies the first
 15 s of the paper scenario twice: without loss, and with 2 % random packet loss each way (an
 iptables ``statistic`` rule on each side's INPUT; netem is not in this kernel). Discovery crosses
@@ -42,9 +42,10 @@ import json
 
 import pytest
 
+from bench import twohost
 from quad_common.ros import interface
 from quad_common.ros.loss import StreamLoss
-from quad_sitl.launch import graph, realtime_stats, twohost
+from quad_sitl.launch import graph, realtime_stats
 
 DURATION_S = 15.0
 LOSS = 0.02

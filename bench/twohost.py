@@ -4,7 +4,8 @@
 optional random packet loss each way (an iptables ``statistic`` rule on each side's INPUT, since
 netem is not in every kernel); :func:`fly_split` runs ``quad-sitl run --mode realtime --nodes
 vehicle`` in one and ``--nodes controllers`` in the other and returns both sides' realtime
-results (quad_sitl.launch.realtime_stats) with the veth packet counters.
+results (quad_sitl.launch.realtime_stats) with the veth packet counters. A test and benchmark
+harness, not part of the launcher.
 
 Inside the namespaces DDS discovery is ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` with the peer's
 address in ``ROS_STATIC_PEERS``, and Fast DDS loads ``config/fastdds_udp.xml`` (UDPv4 only): a
@@ -31,7 +32,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 FASTDDS_PROFILE = ROOT / "config" / "fastdds_udp.xml"
 #: how much longer the vehicle side's run lasts than the controllers' (fly_split)
 VEHICLE_EXTRA_S = 3.0
