@@ -12,14 +12,14 @@ Measured in one run on this machine and printed as a plain-text table:
 4. the floor that DDS sets: a bare ping-pong between two processes with the graph's message types
    (nav_msgs/Odometry one way, geometry_msgs/WrenchStamped back), the same executor
    (quad_common.ros.runtime), the same QoS (``interface.CONTROL_QOS``), the same environment
-   (``graph.child_env``: synchronous publication) and scheduling (``graph.rt_priority``), and
+   (``graph.child_env``: synchronous publication) and scheduling (``sched.rt_priority``), and
    the same raw-CDR path as the nodes (quad_common.ros.convert). Each round trip counts as 2 ms
    of simulated time (one 500 Hz inner-loop tick);
 5. the same ping-pong with rclpy message objects both ways (what the nodes did before), to show
    what the conversions cost.
 
 The graph runs as ``quad-sitl run`` runs it: in lockstep the sim, the ADRC and the ASMC share one
-CPU (``graph.cpu_plan``) at SCHED_BATCH (``graph.pin_policy``), and the floor ping-pong's two
+CPU (``sched.cpu_plan``) at SCHED_BATCH (``sched.pin_policy``), and the floor ping-pong's two
 processes share one CPU the same way. The
 "unpinned" rows are the same with ``QUAD_CPU_PIN=off``: what the pinning buys, side by side; the
 "SCHED_OTHER" row the pinned graph with ``QUAD_PIN_SCHED=other``: what SCHED_BATCH buys.
@@ -127,8 +127,8 @@ def bench_inprocess(scenario_name, duration_s):
 
 # ---------------------------------------------------------------------------- 2. the graph
 def bench_graph(scenario_name, duration_s, pin=True, policy=None):
-    """``pin`` False: the same with QUAD_CPU_PIN=off (no CPU pinning, graph.cpu_plan);
-    ``policy``: QUAD_PIN_SCHED for the pinned graph (graph.pin_policy; default batch)."""
+    """``pin`` False: the same with QUAD_CPU_PIN=off (no CPU pinning, sched.cpu_plan);
+    ``policy``: QUAD_PIN_SCHED for the pinned graph (sched.pin_policy; default batch)."""
     env = {"QUAD_CPU_PIN": None if pin else "off", "QUAD_PIN_SCHED": policy}
     saved = {k: os.environ.get(k) for k in env}
     for k, v in env.items():
@@ -145,10 +145,11 @@ def bench_graph(scenario_name, duration_s, pin=True, policy=None):
 
 
 def _bench_graph(scenario_name, duration_s):
-    from quad_sitl.launch.run import Runner
+    from quad_sitl.launch.run import Runner, RunOptions
     from quad_sitl.testing import private_domain_id
 
-    runner = Runner(scenario_name, duration_s=duration_s, domain_id=private_domain_id())
+    runner = Runner(scenario_name, RunOptions(duration_s=duration_s,
+                                              domain_id=private_domain_id()))
     graph = runner.graph
     first, last = {}, {}
     stop_orig = graph.stop
@@ -235,10 +236,10 @@ def _pingpong_child(role, rounds, objects, realtime):
     from quad_common.ros import convert as cv
     from quad_common.ros import interface as q
     from quad_common.ros.runtime import make_executor, spin
-    from quad_sitl.launch import graph
+    from quad_sitl.launch import sched
 
     if realtime:  # the scheduling the launcher gives the node this side plays
-        graph.set_realtime(graph.rt_priority("quad_sim_node" if role == "ping"
+        sched.set_realtime(sched.rt_priority("quad_sim_node" if role == "ping"
                                              else "adrc_attitude_node"))
     rclpy.init()
     node = Node(f"bench_{role}", namespace="/bench")
@@ -325,9 +326,10 @@ def _pingpong_child(role, rounds, objects, realtime):
 
 
 def bench_pingpong(rounds, objects=False, realtime=False, timeout_s=600.0, pin=True):
-    """``pin``: both sides on the one CPU the graph's critical path gets (graph.cpu_plan), as
+    """``pin``: both sides on the one CPU the graph's critical path gets (sched.cpu_plan), as
     the sim and the ADRC are; False: wherever the kernel puts them."""
-    from quad_sitl.launch.graph import child_env, cpu_plan, pin_policy, set_pinned_policy
+    from quad_sitl.launch.graph import child_env
+    from quad_sitl.launch.sched import cpu_plan, pin_policy, set_pinned_policy
     from quad_sitl.testing import private_domain_id
 
     env = child_env(private_domain_id())
@@ -337,7 +339,7 @@ def bench_pingpong(rounds, objects=False, realtime=False, timeout_s=600.0, pin=T
         plan.release()
     policy = pin_policy()
 
-    def pinned():  # the graph's pinned nodes' CPU and scheduling (graph._child_setup)
+    def pinned():  # the graph's pinned nodes' CPU and scheduling (sched.child_scheduling)
         os.sched_setaffinity(0, cpus)
         set_pinned_policy(policy)
 
@@ -401,9 +403,10 @@ def main(argv=None):
     skip = set(filter(None, args.skip.split(",")))
 
     from quad_sitl.launch import graph as graph_mod
+    from quad_sitl.launch import sched
 
     env = graph_mod.child_env(0)
-    rt = {n: graph_mod.rt_priority(n) for n in graph_mod.RT_NODES}
+    rt = {n: sched.rt_priority(n) for n in sched.RT_NODES}
     print("quad_control graph benchmark" + (" (--quick)" if args.quick else ""))
     print(f"machine: {platform.machine()}, {os.cpu_count()} CPUs, Python "
           f"{platform.python_version()}; {load_note()}")
@@ -413,15 +416,15 @@ def main(argv=None):
         f"{k}={env[k]}" for k in sorted(env) if k.startswith(("RMW_", "FASTRTPS", "FASTDDS",
                                                                "QUAD_", "ROS_AUTOMATIC"))))
     print("real-time priority (SCHED_FIFO) of the graph's critical-path nodes and listener "
-          "when not pinned (pinned: no real-time, graph.pin_policy instead): "
+          "when not pinned (pinned: no real-time, sched.pin_policy instead): "
           + (", ".join(f"{n} {p}" for n, p in rt.items()) if any(rt.values())
              else "off (QUAD_RT_PRIORITY=0)")
           + "; the unpinned floor ping-pong runs with normal scheduling (faster there)")
-    plan = graph_mod.cpu_plan("lockstep", claim=False)
-    print("CPU pinning (QUAD_CPU_PIN, graph.cpu_plan): " + (
-        f"{', '.join(graph_mod.CPU_PIN_NODES)} on one CPU (e.g. {plan.critical}), the "
+    plan = sched.cpu_plan("lockstep", claim=False)
+    print("CPU pinning (QUAD_CPU_PIN, sched.cpu_plan): " + (
+        f"{', '.join(sched.CPU_PIN_NODES)} on one CPU (e.g. {plan.critical}), the "
         f"trajectory node and the listener on the others; the floor ping-pong on one CPU too; "
-        f"all of them {_policy_name(graph_mod.pin_policy())} (QUAD_PIN_SCHED); "
+        f"all of them {_policy_name(sched.pin_policy())} (QUAD_PIN_SCHED); "
         f"'unpinned' rows: QUAD_CPU_PIN=off" if plan is not None else "off"))
     print()
     kinds = [("in-process (sim.run)", bench_inprocess, (args.scenario, dur), "inprocess"),

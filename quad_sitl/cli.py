@@ -9,76 +9,30 @@ Exit codes: 0 success, 1 a run failed (a node died, a check did not pass), 2 bad
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 
 from quad_common.params import ParamError
-
-
-def _progress_printer(total_s, stream=sys.stderr, label="sim"):
-    tty = stream.isatty()
-    last = [0.0]
-
-    def show(t_s, wall_s):
-        now = time.monotonic()
-        if not tty and t_s < total_s and now - last[0] < 10.0:
-            return
-        last[0] = now
-        frac = min(max(t_s / total_s, 0.0), 1.0) if total_s > 0 else 1.0
-        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
-        rtf = t_s / wall_s if wall_s > 0 else 0.0
-        end = "\n" if (t_s >= total_s or not tty) else ""
-        stream.write(f"\r{label} [{bar}] {t_s:6.1f}/{total_s:.0f} s  {rtf:5.1f}x real time{end}")
-        stream.flush()
-
-    return show
-
-
-def _results(trace, sc):
-    from quad_sitl import metrics
-
-    mp = sc.metrics
-    return metrics.compute(trace.data, [e.t_s for e in sc.events if e.t_s < trace.sim_s],
-                           steady_start_s=mp.steady_start_s,
-                           exclude_after_event_s=mp.exclude_after_event_s,
-                           settle_band=mp.settle_band, real_time_factor=trace.real_time_factor)
-
-
-def write_outputs(results, data, sc, args, title):
-    from quad_sitl import metrics
-
-    print(metrics.format_table(results, title))
-    if getattr(args, "json", None):
-        with open(args.json, "w") as f:
-            json.dump({"scenario": sc.name, **results}, f, indent=2, allow_nan=True)
-        print(f"wrote {args.json}")
-    if getattr(args, "plot", None):
-        from quad_sitl import plots
-
-        plots.overview(data, [e.t_s for e in sc.events], args.plot,
-                       title=f"{sc.name}: {title}")
-        print(f"wrote {args.plot}")
+from quad_sitl import overrides, scenario, sim, sweep, vehicle_check
+from quad_sitl.bag import BagError
+from quad_sitl.progress import progress_printer
+from quad_sitl.results import trace_results, write_outputs
 
 
 def cmd_sim(args):
-    from quad_sitl import scenario, sim
-
     sc = scenario.load(args.scenario)
     dur = args.duration or sc.duration_s
-    prog = None if args.quiet else _progress_printer(dur)
+    prog = None if args.quiet else progress_printer(dur)
     trace = sim.run(sc, duration_s=args.duration, progress=prog)
-    res = _results(trace, sc)
+    res = trace_results(trace, sc)
     if args.trace:
         trace.write_csv(args.trace)
         print(f"wrote {args.trace}")
-    write_outputs(res, trace.data, sc, args, "in-process")
+    write_outputs(res, trace.data, sc, "in-process", json_path=args.json, plot_path=args.plot)
     return 0
 
 
 def cmd_sweep(args):
-    from quad_sitl import overrides, scenario, sweep
-
     sc = scenario.load(args.scenario)
     grid = ([overrides.parse_grid_item(g) for g in args.grid] if args.grid
             else list(sweep.DEFAULT_GRID))
@@ -88,7 +42,7 @@ def cmd_sweep(args):
     dur = args.duration or sc.duration_s
     print(f"sweep: {n} combinations of {', '.join(k for k, _ in grid)} over {sc.name} "
           f"({dur:g} s each, one batched simulation)")
-    prog = None if args.quiet else _progress_printer(dur, label=f"sweep N={n}")
+    prog = None if args.quiet else progress_printer(dur, label=f"sweep N={n}")
     t0 = time.perf_counter()
     keys, combos, res, tr = sweep.run_grid(sc, grid, duration_s=args.duration, progress=prog)
     wall = time.perf_counter() - t0
@@ -229,28 +183,48 @@ def build_parser():
     return p
 
 
+# run, play, report and replay-check need rclpy (their modules import it): imported when they
+# run, so that the other commands start without it.
 def cmd_run(args):
-    from quad_sitl.launch.run import main_run
+    if args.compose:
+        from quad_sitl.launch.compose import main_composed
 
-    return main_run(args)
+        if args.mode != "lockstep" or args.record is not None:
+            print("quad-sitl run: error: --compose runs lockstep only, without --record",
+                  file=sys.stderr)
+            return 2
+        return main_composed(args.scenario, duration_s=args.duration, namespace=args.namespace,
+                             domain_id=args.domain_id, quiet=args.quiet, json_path=args.json,
+                             plot_path=args.plot)
+    from quad_sitl.launch.run import RunOptions, main_run
+
+    opts = RunOptions(namespace=args.namespace, domain_id=args.domain_id, mode=args.mode,
+                      duration_s=args.duration, workdir=args.workdir, vehicle=args.vehicle,
+                      nodes=args.nodes, plots=bool(args.plot))
+    return main_run(args.scenario, opts, json_path=args.json, plot_path=args.plot,
+                    quiet=args.quiet, record=args.record, record_topics=args.record_topics,
+                    report_bag=not args.no_report)
 
 
 def cmd_vehicle(args):
-    from quad_sitl.vehicle_check import main_vehicle
-
-    return main_vehicle(args)
+    return vehicle_check.main_vehicle(args.vehicle, args.scenario, namespace=args.namespace,
+                                      domain_id=args.domain_id, mode=args.mode,
+                                      duration_s=args.duration, workdir=args.workdir)
 
 
 def cmd_check_vehicle(args):
-    from quad_sitl.vehicle_check import main_check
-
-    return main_check(args)
+    return vehicle_check.main_check(args.namespace, domain_id=args.domain_id,
+                                    scenario=args.scenario, rate_hz=args.rate_hz,
+                                    timeout_s=args.timeout)
 
 
 def cmd_play(args):
-    from quad_sitl.bagtools import play
+    from quad_sitl.bagtools.play import main_play
 
-    return play.main_play(args)
+    return main_play(args.bag, rate=args.rate, start_offset=args.start_offset,
+                     topics=args.topics, loop=args.loop, clock=args.clock, delay=args.delay,
+                     wait_for_subscribers=args.wait_for_subscribers, domain_id=args.domain_id,
+                     quiet=args.quiet)
 
 
 def cmd_report(args):
@@ -261,14 +235,14 @@ def cmd_report(args):
 
 
 def cmd_replay_check(args):
-    from quad_sitl.bagtools import replay
+    from quad_sitl.bagtools.replay import main_replay_check
 
-    return replay.main_replay_check(args)
+    return main_replay_check(args.bag, scenario=args.scenario, overrides=args.set,
+                             tolerance=args.tolerance, nodes=args.nodes,
+                             namespace=args.namespace, domain_id=args.domain_id)
 
 
 def main(argv=None):
-    from quad_sitl.bag import BagError
-
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

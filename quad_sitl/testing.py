@@ -38,9 +38,12 @@ from __future__ import annotations
 
 import contextlib
 import os
+from pathlib import Path
 
 from quad_common.ros import interface
-from quad_sitl.launch.run import GraphDied, Runner, RunResult  # noqa: F401 - re-exported
+from quad_sitl import vehicle_check as vc
+from quad_sitl.launch.run import GraphDied, Runner, RunOptions, RunResult  # noqa: F401
+from quad_sitl.launch.sched import claim_lock
 
 _counter = [0]
 _claimed: list = []  # open lock files: one per domain id this process holds
@@ -58,8 +61,6 @@ def private_domain_id() -> int:
     share a domain. The search starts at a pid-dependent offset, so that even without the
     lock directory two processes rarely try the same id first.
     """
-    from quad_sitl.launch.graph import claim_lock
-
     if len(_claimed) >= _MAX_HELD:  # long sessions: give back the oldest (its graph is gone)
         os.close(_claimed.pop(0)[1])
     _counter[0] += 1
@@ -79,8 +80,6 @@ def private_domain_id() -> int:
 
 def child_pids(pid: int) -> list:
     """The pids of the direct children of process ``pid`` (every thread's, from /proc)."""
-    from pathlib import Path
-
     out = []
     for task in os.listdir(f"/proc/{pid}/task"):
         try:
@@ -111,8 +110,7 @@ def launched_graph(scenario="paper", *, duration_s=None, namespace="/quad", mode
     The listener takes every topic of the contract, the 500 Hz ones too (``listen_all=True``;
     pass ``listen_all=False`` for the launcher's faster results-only listener)."""
     kw.setdefault("listen_all", True)
-    g = LaunchedGraph(scenario, namespace=namespace, mode=mode, duration_s=duration_s,
-                      domain_id=private_domain_id() if domain_id is None else domain_id, **kw)
+    g = _runner(LaunchedGraph, scenario, namespace, mode, duration_s, domain_id, kw)
     with g:
         yield g
 
@@ -123,9 +121,17 @@ def run_scenario(scenario="paper", *, duration_s=None, namespace="/quad", mode="
 
     As ``quad-sitl run``, the listener leaves out odom and wrench_cmd (the results come from
     ``ground_truth/odom`` and ``wrench_applied``); pass ``listen_all=True`` to keep them."""
-    r = Runner(scenario, namespace=namespace, mode=mode, duration_s=duration_s,
-               domain_id=private_domain_id() if domain_id is None else domain_id, **kw)
-    return r.run()
+    return _runner(Runner, scenario, namespace, mode, duration_s, domain_id, kw).run()
+
+
+def _runner(cls, scenario, namespace, mode, duration_s, domain_id, kw: dict):
+    """A ``cls`` (:class:`Runner`) of a test graph in a private domain unless one is given;
+    ``kw``: :class:`RunOptions` fields, ``progress`` and ``sink``."""
+    kw = dict(kw)
+    hooks = {k: kw.pop(k) for k in ("progress", "sink") if k in kw}
+    opts = RunOptions(namespace=namespace, mode=mode, duration_s=duration_s,
+                      domain_id=private_domain_id() if domain_id is None else domain_id, **kw)
+    return cls(scenario, opts, **hooks)
 
 
 def check_vehicle(vehicle="sim", scenario="check", *, namespace="/quad", mode="lockstep",
@@ -133,8 +139,6 @@ def check_vehicle(vehicle="sim", scenario="check", *, namespace="/quad", mode="l
     """Start ``vehicle`` alone in a private domain, run ``check-vehicle`` against it, stop it;
     returns the :class:`quad_sitl.vehicle_check.Report` (``.passed``, ``.item(name)``,
     ``.format()``). ``env`` adds environment variables for the vehicle process."""
-    from quad_sitl import vehicle_check as vc
-
     g = vc.vehicle_alone_graph(vehicle, scenario, namespace=namespace,
                                domain_id=private_domain_id(), mode=mode, env=env)
     with g:

@@ -32,13 +32,19 @@ them, else from the scenario's vehicle and initial payload.
 from __future__ import annotations
 
 import math
-import os
+import signal
 import sys
 import threading
 import time
 from dataclasses import dataclass, field
 
 from quad_common.frames import rotate
+from quad_sim_node.core import plant
+from quad_sitl import scenario as scenario_mod
+from quad_sitl.launch import graph as graph_mod
+from quad_sitl.launch import vehicles
+from quad_sitl.launch.graph import domain_from_env
+from quad_sitl.launch.specs import node_specs
 
 G_TOL = 0.10  #: free fall and hover: |a - expected| <= 10 % of g (a 1 N wind on 3.9 kg is 2.6 %)
 RATIO_RANGE = (0.8, 1.25)  #: thrust step: measured / expected acceleration
@@ -385,15 +391,13 @@ def check(namespace="/quad", *, domain_id=None, scenario=None, rate_hz=None,
     from rclpy.signals import SignalHandlerOptions
 
     from quad_common.ros.runtime import make_executor
-    from quad_sitl import scenario as scenario_mod
 
     sc = scenario_mod.load(scenario or "check")
     veh = sc.vehicle
     g = float(veh.gravity_m_s2)
     rate = float(rate_hz or sc.rates.inner_hz)
     ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
-    if domain_id is None and os.environ.get("ROS_DOMAIN_ID"):
-        domain_id = int(os.environ["ROS_DOMAIN_ID"])
+    domain_id = domain_from_env(domain_id)
     rep = Report(label or f"namespace {ns or '/'}, ROS_DOMAIN_ID={domain_id or 0}")
     ctx = rclpy.context.Context()
     kw = {"domain_id": int(domain_id)} if domain_id is not None else {}
@@ -403,8 +407,6 @@ def check(namespace="/quad", *, domain_id=None, scenario=None, rate_hz=None,
     ex.add_node(node)
     try:
         chk = _Checker(node, ns, g)
-        from quad_sim_node.core import plant
-
         st0 = plant.initial_state(veh, sc.payload.initial_kg, sc.payload.offset_b_m)
         chk.fallback_mass = float(st0.mass_kg(veh))
         deadline = time.monotonic() + timeout_s
@@ -438,9 +440,11 @@ def check(namespace="/quad", *, domain_id=None, scenario=None, rate_hz=None,
     return rep
 
 
-def main_check(args) -> int:
-    rep = check(args.namespace, domain_id=args.domain_id, scenario=args.scenario,
-                rate_hz=args.rate_hz, timeout_s=args.timeout)
+def main_check(namespace="/quad", *, domain_id=None, scenario=None, rate_hz=None,
+               timeout_s=60.0) -> int:
+    """``quad-sitl check-vehicle``: :func:`check`, its report printed; the exit code."""
+    rep = check(namespace, domain_id=domain_id, scenario=scenario, rate_hz=rate_hz,
+                timeout_s=timeout_s)
     print(rep.format(), flush=True)
     return 0 if rep.passed else 1
 
@@ -450,37 +454,29 @@ def vehicle_alone_graph(vehicle=None, scenario=None, *, namespace="/quad", domai
                         mode="lockstep", duration_s=None, workdir=None, env=None):
     """A :class:`Graph` with only the vehicle process, its parameters set up for one external
     controller (a checker): one odometry and one /clock subscriber, no step timeout."""
-    from quad_sitl import scenario as scenario_mod
-    from quad_sitl.launch import graph as graph_mod
-    from quad_sitl.launch import vehicles
-
     path = str(scenario_mod.resolve(scenario or "check").resolve())
     sc = scenario_mod.load(path)
     spec = vehicles.resolve(vehicle) if vehicle is None or isinstance(vehicle, str) else vehicle
-    specs = graph_mod.node_specs(sc, path, mode, duration_s or sc.duration_s,
-                                 expected_odom_subscribers=1,
-                                 expected_clock_subscribers=1 if mode == "lockstep" else 0,
-                                 step_timeout_s=3600.0, vehicle=spec)[:1]
+    specs = node_specs(sc, path, mode, duration_s or sc.duration_s,
+                       expected_odom_subscribers=1,
+                       expected_clock_subscribers=1 if mode == "lockstep" else 0,
+                       step_timeout_s=3600.0, vehicle=spec)[:1]
     return graph_mod.Graph(specs, namespace=namespace, domain_id=domain_id, workdir=workdir,
                            env=env)
 
 
-def main_vehicle(args) -> int:
+def main_vehicle(vehicle=None, scenario="check", *, namespace="/quad", domain_id=None,
+                 mode="lockstep", duration_s=None, workdir=None) -> int:
     """``quad-sitl vehicle``: start only the vehicle process; wait for Ctrl-C or its end."""
-    import signal
-
-    domain = args.domain_id
-    if domain is None and os.environ.get("ROS_DOMAIN_ID"):
-        domain = int(os.environ["ROS_DOMAIN_ID"])
-    g = vehicle_alone_graph(args.vehicle, args.scenario, namespace=args.namespace,
-                            domain_id=domain, mode=args.mode, duration_s=args.duration,
-                            workdir=args.workdir)
+    g = vehicle_alone_graph(vehicle, scenario, namespace=namespace,
+                            domain_id=domain_from_env(domain_id), mode=mode,
+                            duration_s=duration_s, workdir=workdir)
     stop = threading.Event()
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, lambda *_: stop.set())
     g.start()
     p = g.procs[0]
-    print(f"quad-sitl vehicle: {args.vehicle or 'sim'} (pid {p.pid}), {args.mode}, namespace "
+    print(f"quad-sitl vehicle: {vehicle or 'sim'} (pid {p.pid}), {mode}, namespace "
           f"{g.namespace}, ROS_DOMAIN_ID={g.domain_id}, log {p.log_path}\n"
           f"  check it with: ROS_DOMAIN_ID={g.domain_id} quad-sitl check-vehicle --namespace "
           f"{g.namespace}", flush=True)

@@ -1,10 +1,10 @@
-"""quad_sitl.launch.graph.cpu_plan: which CPUs a lockstep graph's processes get (no ROS)."""
+"""quad_sitl.launch.sched.cpu_plan: which CPUs a lockstep graph's processes get (no ROS)."""
 
 import os
 
 import pytest
 
-from quad_sitl.launch import graph
+from quad_sitl.launch import sched
 
 CPUS = sorted(os.sched_getaffinity(0))
 many = pytest.mark.skipif(len(CPUS) < 2, reason="needs 2 CPUs or more")
@@ -12,18 +12,18 @@ many = pytest.mark.skipif(len(CPUS) < 2, reason="needs 2 CPUs or more")
 
 def test_off_realtime_and_a_bad_value_give_no_plan(monkeypatch, capfd):
     monkeypatch.setenv("QUAD_CPU_PIN", "off")
-    assert graph.cpu_plan("lockstep") is None
+    assert sched.cpu_plan("lockstep") is None
     monkeypatch.setenv("QUAD_CPU_PIN", "auto")
-    assert graph.cpu_plan("realtime") is None
+    assert sched.cpu_plan("realtime") is None
     monkeypatch.setenv("QUAD_CPU_PIN", "9999")
-    assert graph.cpu_plan("lockstep") is None
+    assert sched.cpu_plan("lockstep") is None
     assert "QUAD_CPU_PIN='9999' is not one of the CPUs" in capfd.readouterr().err
 
 
 @many
 def test_an_explicit_cpu_is_taken(monkeypatch):
     monkeypatch.setenv("QUAD_CPU_PIN", str(CPUS[0]))
-    plan = graph.cpu_plan("lockstep")
+    plan = sched.cpu_plan("lockstep")
     assert plan.critical == CPUS[0] and plan.others == frozenset(CPUS[1:])
     assert plan.cpus_for("quad_sim_node") == {CPUS[0]}
     assert plan.cpus_for("adrc_attitude_node") == plan.cpus_for("asmc_position_node")
@@ -33,14 +33,14 @@ def test_an_explicit_cpu_is_taken(monkeypatch):
 @many
 def test_concurrent_graphs_claim_different_cpus_and_give_them_back(monkeypatch, tmp_path):
     monkeypatch.setenv("QUAD_CPU_PIN", "auto")
-    monkeypatch.setattr(graph, "_CPU_LOCK_DIR", str(tmp_path))
-    plans = [graph.cpu_plan("lockstep") for _ in CPUS]
+    monkeypatch.setattr(sched, "_CPU_LOCK_DIR", str(tmp_path))
+    plans = [sched.cpu_plan("lockstep") for _ in CPUS]
     assert sorted(p.critical for p in plans) == CPUS  # one each, the last CPU first
     assert plans[0].critical == CPUS[-1]
-    extra = graph.cpu_plan("lockstep")  # more graphs than CPUs: shares one, claims none
+    extra = sched.cpu_plan("lockstep")  # more graphs than CPUs: shares one, claims none
     assert extra.critical in CPUS and extra.fd is None
     plans[0].release()
-    again = graph.cpu_plan("lockstep")
+    again = sched.cpu_plan("lockstep")
     assert again.critical == CPUS[-1] and again.fd is not None
     for p in plans[1:] + [again]:
         p.release()
@@ -51,32 +51,32 @@ def test_a_plan_without_claim_takes_no_cpu(monkeypatch, tmp_path):
     """Graph.will_pin asks this way: it used to claim a CPU and give it back, which a graph
     starting at the same moment could see as taken."""
     monkeypatch.setenv("QUAD_CPU_PIN", "auto")
-    monkeypatch.setattr(graph, "_CPU_LOCK_DIR", str(tmp_path))
-    probe = graph.cpu_plan("lockstep", claim=False)
+    monkeypatch.setattr(sched, "_CPU_LOCK_DIR", str(tmp_path))
+    probe = sched.cpu_plan("lockstep", claim=False)
     assert probe is not None and probe.fd is None
-    real = graph.cpu_plan("lockstep")  # the last CPU is still free
+    real = sched.cpu_plan("lockstep")  # the last CPU is still free
     assert real.critical == CPUS[-1] and real.fd is not None
     real.release()
     monkeypatch.setenv("QUAD_CPU_PIN", "off")
-    assert graph.cpu_plan("lockstep", claim=False) is None
+    assert sched.cpu_plan("lockstep", claim=False) is None
 
 
 def test_pin_threads_and_restore(monkeypatch):
     before = os.sched_getaffinity(0), os.sched_getscheduler(0)
-    saved = graph.pin_threads({CPUS[0]}, os.SCHED_BATCH)
+    saved = sched.pin_threads({CPUS[0]}, os.SCHED_BATCH)
     try:
         assert os.sched_getaffinity(0) == {CPUS[0]}
         assert os.sched_getscheduler(0) == os.SCHED_BATCH
     finally:
-        graph.restore_pinned(saved)
+        sched.restore_pinned(saved)
     assert (os.sched_getaffinity(0), os.sched_getscheduler(0)) == before
 
 
 def test_pin_policy_default_switch_and_a_bad_value(monkeypatch, capfd):
     monkeypatch.delenv("QUAD_PIN_SCHED", raising=False)
-    assert graph.pin_policy() == os.SCHED_BATCH
+    assert sched.pin_policy() == os.SCHED_BATCH
     monkeypatch.setenv("QUAD_PIN_SCHED", "other")
-    assert graph.pin_policy() == os.SCHED_OTHER
+    assert sched.pin_policy() == os.SCHED_OTHER
     monkeypatch.setenv("QUAD_PIN_SCHED", "fifo")
-    assert graph.pin_policy() == os.SCHED_BATCH
+    assert sched.pin_policy() == os.SCHED_BATCH
     assert "QUAD_PIN_SCHED='fifo' is not one of batch, other" in capfd.readouterr().err

@@ -405,14 +405,13 @@ def test_a_hung_node_is_named_and_the_launcher_exits_non_zero(graph):
 
 # -- the launcher --------------------------------------------------------------------------------
 def test_sigkilled_node_stops_the_graph_and_the_bag_keeps_everything_before(tmp_path):
-    import argparse
-
     from quad_sitl.bagtools import BagSource
     from quad_sitl.launch import run as run_mod
 
     bag = tmp_path / "killed-node"
-    runner = run_mod.Runner("paper", duration_s=60.0, domain_id=private_domain_id())
-    rec = run_mod._make_recorder(runner, argparse.Namespace(record=str(bag), record_topics=None))
+    runner = run_mod.Runner("paper", run_mod.RunOptions(duration_s=60.0,
+                                                        domain_id=private_domain_id()))
+    rec = run_mod._make_recorder(runner, record=str(bag))
     res = None
     try:
         with runner:

@@ -45,7 +45,8 @@ import pytest
 from bench import twohost
 from quad_common.ros import interface
 from quad_common.ros.loss import StreamLoss
-from quad_sitl.launch import graph, realtime_stats
+from quad_sitl.launch import realtime_stats
+from quad_sitl.launch.specs import NodeSpec, select_nodes
 
 DURATION_S = 15.0
 LOSS = 0.02
@@ -117,15 +118,15 @@ def test_stream_loss_excused_ticks_and_jitter():
 
 
 def test_select_nodes():
-    specs = [graph.NodeSpec(n, "m") for n in ("quad_sim_node", "trajectory_node",
-                                             "asmc_position_node", "adrc_attitude_node")]
-    assert [s.name for s in graph.select_nodes(specs, "vehicle")] == ["quad_sim_node"]
-    assert len(graph.select_nodes(specs, "controllers")) == 3
-    assert graph.select_nodes(specs, "all") == specs
-    assert [s.name for s in graph.select_nodes(specs, "adrc_attitude_node,trajectory_node")] \
+    specs = [NodeSpec(n, "m") for n in ("quad_sim_node", "trajectory_node",
+                                        "asmc_position_node", "adrc_attitude_node")]
+    assert [s.name for s in select_nodes(specs, "vehicle")] == ["quad_sim_node"]
+    assert len(select_nodes(specs, "controllers")) == 3
+    assert select_nodes(specs, "all") == specs
+    assert [s.name for s in select_nodes(specs, "adrc_attitude_node,trajectory_node")] \
         == ["trajectory_node", "adrc_attitude_node"]
     with pytest.raises(ValueError, match="unknown node nope"):
-        graph.select_nodes(specs, "nope")
+        select_nodes(specs, "nope")
 
 
 def test_realtime_qos(monkeypatch):

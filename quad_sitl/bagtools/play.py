@@ -29,6 +29,7 @@ import time
 from quad_common.ros import interface
 from quad_sitl.bag import BagError, default_qos_profile, get_message_class, qos_to_rclpy
 from quad_sitl.bagtools.source import open_bag
+from quad_sitl.progress import progress_printer
 
 
 def plan(reader, topics=None, clock=False):
@@ -69,32 +70,33 @@ def _adapt(profile):
     return p
 
 
-def main_play(args) -> int:
-    from quad_sitl.cli import _progress_printer
-
-    rate = float(args.rate)
-    if not (rate > 0.0) or rate == float("inf"):
-        raise BagError(f"--rate {args.rate!r}: must be a positive number")
-    if not (args.start_offset >= 0.0):
-        raise BagError(f"--start-offset {args.start_offset!r}: must be >= 0")
-    if args.clock is not None and not (args.clock > 0.0):
-        raise BagError(f"--clock {args.clock!r}: the /clock rate must be > 0 Hz")
-    reader = open_bag(args.bag)
+def main_play(bag, *, rate=1.0, start_offset=0.0, topics=None, loop=False, clock=None,
+              delay=0.5, wait_for_subscribers=None, domain_id=None, quiet=False) -> int:
+    """``quad-sitl play``: publish ``bag`` (see the module docstring); ``clock``: the /clock rate
+    in Hz (None: no /clock), ``wait_for_subscribers``: a timeout in s (None: do not wait)."""
+    if not (float(rate) > 0.0) or float(rate) == float("inf"):
+        raise BagError(f"--rate {rate!r}: must be a positive number")
+    rate = float(rate)
+    if not (start_offset >= 0.0):
+        raise BagError(f"--start-offset {start_offset!r}: must be >= 0")
+    if clock is not None and not (clock > 0.0):
+        raise BagError(f"--clock {clock!r}: the /clock rate must be > 0 Hz")
+    reader = open_bag(bag)
     if reader.truncated:
         print(f"quad-sitl play: warning: bag {reader.path} is truncated "
               f"({'; '.join(reader.problems)}): playing its complete messages", file=sys.stderr)
-    selected, start = plan(reader, args.topics, clock=args.clock is not None)
+    selected, start = plan(reader, topics, clock=clock is not None)
     names = [n for n, _, _ in selected]
     # the selected messages, read before playing: decompressing a chunk takes tens of ms, which
     # would show as a hole in the timing if done on the way
-    base_off = int(round(args.start_offset * 1e9))
+    base_off = int(round(start_offset * 1e9))
     msgs = [(m.log_time_ns, m.topic, m.data) for m in reader.messages(names)]
     if start is None:
         start = msgs[0][0] if msgs else 0
     base = start + base_off
     msgs = [m for m in msgs if m[0] >= base]
     if not msgs:
-        raise BagError(f"--start-offset {args.start_offset:g} s: no message of the selected "
+        raise BagError(f"--start-offset {start_offset:g} s: no message of the selected "
                        f"topics from there on in bag {reader.path}")
     end = msgs[-1][0]
 
@@ -103,7 +105,7 @@ def main_play(args) -> int:
     from rclpy.signals import SignalHandlerOptions
     from rosgraph_msgs.msg import Clock
 
-    domain = args.domain_id
+    domain = domain_id
     if domain is None and os.environ.get("ROS_DOMAIN_ID"):
         domain = int(os.environ["ROS_DOMAIN_ID"])
     os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
@@ -123,15 +125,15 @@ def main_play(args) -> int:
             pubs[name] = node.create_publisher(get_message_class(type_str), name,
                                                _adapt(profile))
         pub_clock = None
-        if args.clock is not None:
+        if clock is not None:
             pub_clock = node.create_publisher(Clock, interface.CLOCK, interface.CLOCK_QOS)
         total_s = max(end - base, 0) * 1e-9
-        prog = None if args.quiet else _progress_printer(total_s, label="play")
+        prog = None if quiet else progress_printer(total_s, label="play")
         print(f"quad-sitl play: {reader.path}: {len(pubs)} topics from t = "
               f"{(base - start) * 1e-9:.3f} s, rate {rate:g}"
-              + (f", /clock at {args.clock:g} Hz" if pub_clock else "")
-              + (", looping" if args.loop else ""), flush=True)
-        wait = getattr(args, "wait_for_subscribers", None)
+              + (f", /clock at {clock:g} Hz" if pub_clock else "")
+              + (", looping" if loop else ""), flush=True)
+        wait = wait_for_subscribers
         if wait is not None:
             deadline = time.monotonic() + max(float(wait), 0.0)
             alone = list(pubs)
@@ -141,11 +143,11 @@ def main_play(args) -> int:
             if alone:
                 print(f"quad-sitl play: warning: no subscriber after {wait:g} s on "
                       f"{', '.join(alone)}; playing anyway", file=sys.stderr)
-        if args.delay > 0:
-            stop.wait(args.delay)
+        if delay > 0:
+            stop.wait(delay)
         n_sent, loops, t_wall0, last = 0, 0, time.monotonic(), None
         clock_msg = Clock()
-        period = 1.0 / args.clock if pub_clock else None
+        period = 1.0 / clock if pub_clock else None
         while not stop.is_set():
             loops += 1
             t0 = time.monotonic()
@@ -177,7 +179,7 @@ def main_play(args) -> int:
             if pub_clock is not None and last is not None and not stop.is_set():
                 clock_msg.clock.sec, clock_msg.clock.nanosec = divmod(last, 10**9)
                 pub_clock.publish(clock_msg)
-            if not args.loop:
+            if not loop:
                 break
         wall = time.monotonic() - t_wall0
         if prog is not None and not stop.is_set():

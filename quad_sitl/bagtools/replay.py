@@ -443,8 +443,12 @@ def format_diffs(diffs, tol) -> list[str]:
     return lines
 
 
-def main_replay_check(args) -> int:
-    src = BagSource(args.bag, namespace=args.namespace)
+def main_replay_check(bag, *, scenario=None, overrides=(), tolerance=1e-9, nodes=False,
+                      namespace=None, domain_id=None) -> int:
+    """``quad-sitl replay-check``: ``overrides`` are ``--set`` items (quad_sitl.overrides),
+    ``nodes`` runs the node processes (in ``domain_id``, default $ROS_DOMAIN_ID); prints the
+    result, returns the exit code."""
+    src = BagSource(bag, namespace=namespace)
     if src.truncated:
         print(f"quad-sitl replay-check: warning: bag {src.path} is truncated "
               f"({'; '.join(src.problems)}): checking its complete messages", file=sys.stderr)
@@ -452,22 +456,22 @@ def main_replay_check(args) -> int:
     src.require(INPUTS, "replay-check")
     if not any(src.topic(r) in types for r in OUTPUTS):
         raise BagError(f"bag {src.path} has no controller output topic to compare")
-    sc = src.scenario(args.scenario)
+    sc = src.scenario(scenario)
     if sc is None:
         raise BagError(f"bag {src.path} does not say which gains it was flown with "
                        "(no quad_sitl.scenario_config): pass --scenario")
     if src.custom.get("quad_sitl.mode", "lockstep") != "lockstep":
         raise BagError(f"bag {src.path} is a realtime recording: replay-check needs lockstep")
-    asmc_p, adrc_p = apply_overrides(sc.asmc, sc.adrc, args.set)
-    tol = float(args.tolerance)
+    asmc_p, adrc_p = apply_overrides(sc.asmc, sc.adrc, overrides)
+    tol = float(tolerance)
     if not (tol >= 0.0):
-        raise ParamError(f"--tolerance {args.tolerance!r}: must be >= 0")
+        raise ParamError(f"--tolerance {tolerance!r}: must be >= 0")
     extra = vehicle_inputs(adrc_p, sc.feedforward_payload)
     src.require(extra, f"replay-check with the {sc.name} gains")
     src.load([src.topic(r) for r in (*INPUTS, *extra, *OUTPUTS)])
     t0 = time.perf_counter()
-    if args.nodes:
-        domain = args.domain_id
+    if nodes:
+        domain = domain_id
         if domain is None and os.environ.get("ROS_DOMAIN_ID"):
             domain = int(os.environ["ROS_DOMAIN_ID"])
         rep = replay_nodes(src, sc, asmc_p, adrc_p, domain_id=domain)
@@ -476,7 +480,7 @@ def main_replay_check(args) -> int:
                            feedforward=sc.feedforward_payload)
     wall = time.perf_counter() - t0
     diffs = compare(src, rep, tol)
-    changed = f", with {', '.join(args.set)}" if args.set else ""
+    changed = f", with {', '.join(overrides)}" if overrides else ""
     print(f"replay-check {src.path}: {sc.name} gains{changed}; {rep.asmc_steps} ASMC and "
           f"{rep.adrc_steps} ADRC steps through the {rep.how} in {wall:.1f} s; "
           f"tolerance {tol:g} (absolute)")

@@ -21,7 +21,9 @@ import numpy as np
 
 from quad_common.ros import interface
 from quad_common.ros.convert import peek_stamp_ns
+from quad_sitl import scenario as scenario_mod
 from quad_sitl.bag import BagError, BagReader, BagTruncatedWarning, get_message_class
+from quad_sitl.bagtools.record import stamped_type
 
 #: The interface topics (relative name -> type) the tools decode.
 INTERFACE_TYPES = {n: t for n, t, _ in interface.TOPICS}
@@ -153,8 +155,6 @@ class BagSource:
     def scenario(self, override=None):
         """The Scenario of the run: ``override`` (a name or path) if given, else the one stored
         in the bag's custom_data (``quad_sitl.scenario_config``), else None."""
-        from quad_sitl import scenario as scenario_mod
-
         if override:
             return scenario_mod.load(override)
         raw = self.custom.get("quad_sitl.scenario_config")
@@ -176,8 +176,6 @@ class BagSource:
     def stamps(self, topic: str) -> np.ndarray:
         """Header stamps (ns) of a header-stamped contract topic (or /clock), in log order;
         empty for a topic without a header. Read from the CDR bytes, without deserializing."""
-        from quad_sitl.bagtools.record import stamped_type
-
         if topic not in self.types or not stamped_type(self.types[topic]):
             return np.zeros(0, dtype=np.int64)
         return np.asarray([peek_stamp_ns(d) for _, d in self.raw(topic)], dtype=np.int64)

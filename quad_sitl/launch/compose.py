@@ -2,7 +2,7 @@
 
 ``run_composed("paper", duration_s=...)`` builds the same four node classes as the launcher
 (quad_sim_node, trajectory_node, asmc_position_node, adrc_attitude_node) with the same parameters
-(:func:`quad_sitl.launch.graph.node_specs`), plus the launcher's listener
+(:func:`quad_sitl.launch.specs.node_specs`), plus the launcher's listener
 (:class:`quad_sitl.launch.monitor.Monitor`), all in one private rclpy context and on one
 executor (quad_common.ros.runtime), and flies the scenario to its end. Every message still goes
 through the middleware — same topics, types, QoS, and anything outside the process can listen —
@@ -10,12 +10,13 @@ but Fast DDS delivers between endpoints of one process without a transport or a 
 lockstep tick costs no context switch (docs/performance.md). The messages, and so the results,
 are those of the four-process graph, bit for bit.
 
-Returns a :class:`quad_sitl.launch.run.RunResult` like ``Runner.run()``; ``exit_codes`` has one
+Returns a :class:`quad_sitl.launch.result.RunResult` like ``Runner.run()``; ``exit_codes`` has one
 entry per node (0, or the code of the :class:`NodeExit` that stopped it).
 """
 
 from __future__ import annotations
 
+import importlib
 import os
 import sys
 import time
@@ -26,9 +27,12 @@ from rclpy.signals import SignalHandlerOptions
 
 from quad_common.ros.runtime import NodeExit, make_executor
 from quad_sitl import scenario as scenario_mod
-from quad_sitl.launch import graph as graph_mod
 from quad_sitl.launch import monitor as monitor_mod
-from quad_sitl.launch.run import RunResult, fill_results
+from quad_sitl.launch.graph import domain_from_env, free_domain_id
+from quad_sitl.launch.result import RunResult, fill_results, print_end
+from quad_sitl.launch.specs import node_specs
+from quad_sitl.progress import progress_printer
+from quad_sitl.results import write_outputs
 
 NODE_CLASSES = {  # spec name -> "module:Class"
     "quad_sim_node": "quad_sim_node.node:QuadSimNode",
@@ -39,8 +43,6 @@ NODE_CLASSES = {  # spec name -> "module:Class"
 
 
 def _node_class(path):
-    import importlib
-
     mod, cls = path.split(":")
     return getattr(importlib.import_module(mod), cls)
 
@@ -61,13 +63,12 @@ def run_composed(scenario_name=None, duration_s=None, *, namespace="/quad", doma
     ns = "/" + namespace.strip("/")
     duration = float(duration_s or sc.duration_s)
     end_ns = int(round(duration * 1e9))
-    specs = graph_mod.node_specs(sc, scenario_path, "lockstep", duration,
-                                 expected_odom_subscribers=2, expected_clock_subscribers=5,
-                                 step_timeout_s=step_timeout_s)
+    specs = node_specs(sc, scenario_path, "lockstep", duration, expected_odom_subscribers=2,
+                       expected_clock_subscribers=5, step_timeout_s=step_timeout_s)
     for s in specs:
         if s.name == "quad_sim_node":
             s.params["start_timeout_s"] = float(start_timeout_s)
-    domain = graph_mod.free_domain_id() if domain_id is None else int(domain_id)
+    domain = free_domain_id() if domain_id is None else int(domain_id)
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
     nodes, executor, mon = {}, None, None
@@ -140,3 +141,23 @@ def _wall(mon):
     if mon.first_clock_wall is None:
         return 0.0
     return (mon.clock_wall or time.monotonic()) - mon.first_clock_wall
+
+
+def main_composed(scenario=None, *, duration_s=None, namespace="/quad", domain_id=None,
+                  quiet=False, json_path=None, plot_path=None) -> int:
+    """``quad-sitl run --compose``: :func:`run_composed`, printed and written as ``quad-sitl run``
+    does; returns the exit code."""
+    sc = scenario_mod.load(scenario_mod.resolve(scenario))
+    dur = float(duration_s or sc.duration_s)
+    print(f"quad-sitl run: {sc.name}, lockstep, composed in one process, namespace "
+          f"{namespace}", flush=True)
+    res = run_composed(scenario, duration_s=dur, namespace=namespace,
+                       domain_id=domain_from_env(domain_id), progress=None if quiet else
+                       progress_printer(dur, label="composed"))
+    if not print_end(res):
+        return res.exit_code
+    if res.results is None:
+        return 1
+    write_outputs(res.results, res.data, sc, "composed graph", json_path=json_path,
+                  plot_path=plot_path)
+    return 0

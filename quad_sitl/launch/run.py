@@ -5,10 +5,11 @@ shows progress (sim time, real-time factor), stops everything when the scenario 
 Ctrl-C / SIGTERM (exit 0), and when a node dies stops the rest and exits 1 naming the node and the
 tail of its output. A node that hangs (alive but not responding: no /diagnostics report for
 ``hang_timeout_s`` of wall time, or, in lockstep, simulation time stuck that long -- the step
-timeout) is named, killed (SIGKILL: it cannot handle a signal) and handled the same way. Ends with
-the results table and ``--json`` computed from what the topics carried, with the same keys as
-``quad-sitl sim`` -- except after a stop by SIGINT/SIGTERM, which ends at once (nodes stopped in
-under a second, bag finalised; ``quad-sitl report BAG`` builds the table from the bag).
+timeout; quad_sitl.launch.watchdog) is named, killed (SIGKILL: it cannot handle a signal) and
+handled the same way. Ends with the results table and ``--json`` computed from what the topics
+carried, with the same keys as ``quad-sitl sim`` -- except after a stop by SIGINT/SIGTERM, which
+ends at once (nodes stopped in under a second, bag finalised; ``quad-sitl report BAG`` builds the
+table from the bag).
 
 ``--record [DIR]`` also writes every message the listener receives to a rosbag2 MCAP bag folder
 (quad_sitl.bagtools.record; default ``bags/<scenario>-<YYYYmmdd-HHMMSS>``), finalises it however
@@ -17,45 +18,37 @@ the run ends, and writes the bag's report into ``DIR/report`` (docs/bags.md).
 
 from __future__ import annotations
 
-import os
+import dataclasses
+import json
 import queue
 import signal
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
 
 import rclpy
 from rclpy.signals import SignalHandlerOptions
 
 from quad_common.ros import interface
+from quad_common.ros.convert import peek_stamp_ns
 from quad_common.ros.runtime import make_executor, spin
-from quad_sitl import metrics
 from quad_sitl import scenario as scenario_mod
+from quad_sitl.bag import BagError
+from quad_sitl.bagtools import record as rec
+from quad_sitl.bagtools import report
 from quad_sitl.launch import graph as graph_mod
 from quad_sitl.launch import monitor as monitor_mod
-from quad_sitl.launch import realtime_stats
+from quad_sitl.launch import realtime_stats, sched, vehicles, watchdog
+from quad_sitl.launch.graph import domain_from_env
+from quad_sitl.launch.result import RunResult, fill_results, print_end
+from quad_sitl.launch.specs import NodeSpec, node_specs, select_nodes
+from quad_sitl.progress import progress_printer
+from quad_sitl.results import write_outputs
 
-
-@dataclass
-class RunResult:
-    exit_code: int
-    reason: str
-    results: dict | None = None
-    data: dict | None = None
-    wall_s: float = 0.0
-    sim_s: float = 0.0
-    exit_codes: dict = field(default_factory=dict)
-    counts: dict = field(default_factory=dict)
-    workdir: str = ""
-    event_times: list = field(default_factory=list)
-    monitor: object = None  #: the listener, with every message received (``decoded(topic)``)
-    realtime: dict | None = None  #: realtime mode: quad_sitl.launch.realtime_stats.compute
-    fault_wall: float | None = None  #: time.monotonic() when a dead or hung node was noticed
-
-    @property
-    def real_time_factor(self):
-        return self.sim_s / self.wall_s if self.wall_s > 0 else 0.0
+__all__ = ["GraphDied", "RunOptions", "RunResult", "Runner", "main_run"]
 
 
 #: stamped topics the results table is built from (their last tick must be in before stopping)
@@ -65,55 +58,60 @@ _RESULT_TOPICS = (interface.GROUND_TRUTH, interface.REFERENCE, interface.ATTITUD
                   interface.SLIDING_SURFACE, interface.FORCE_DISTURBANCE_ESTIMATE)
 
 
-def fill_results(res: RunResult, mon, namespace: str, sc, end_ns: int):
-    """``res.data``, ``res.event_times`` and ``res.results`` (the table of ``quad-sitl sim``)
-    from what the listener ``mon`` heard up to ``res.sim_s`` (lockstep runs)."""
-    outer_ns = sc.rates.outer_ns
-    data, _missing = monitor_mod.build_trace(mon, namespace, outer_ns,
-                                             min(end_ns, int(res.sim_s * 1e9) + 1))
-    evs = [t for t in monitor_mod.event_times(mon, namespace, [e.t_s for e in sc.events])
-           if t < res.sim_s]
-    mp = sc.metrics
-    if len(data["t_s"]):
-        res.results = metrics.compute(data, evs, steady_start_s=mp.steady_start_s,
-                                      exclude_after_event_s=mp.exclude_after_event_s,
-                                      settle_band=mp.settle_band,
-                                      real_time_factor=res.real_time_factor)
-    res.data, res.event_times = data, evs
-
-
 class GraphDied(RuntimeError):
     """A node of the graph exited while a caller was waiting on it."""
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How a :class:`Runner` flies its scenario (the defaults are those of ``quad-sitl run``).
+
+    ``listen_all``: the listener also takes the 500 Hz streams (odom, wrench_cmd); default (None):
+    only when recording (a sink) and in realtime (its stream-gap table needs them). Off, the
+    results are the same (they come from ``ground_truth/odom`` and ``wrench_applied``) and the
+    graph runs faster. ``plots``: a results-only listener also takes what only the plots use
+    (interface.PLOT_ONLY: sliding surface, disturbance estimates); without it those trace columns
+    are NaN.
+    """
+
+    namespace: str = "/quad"
+    domain_id: int | None = None  #: None: a random private one (graph.free_domain_id)
+    mode: str = "lockstep"  #: lockstep or realtime
+    duration_s: float | None = None  #: None: the scenario's
+    workdir: str | None = None  #: where params.yaml and the node logs go (None: a new tmp dir)
+    vehicle: str | NodeSpec | None = None  #: a ``--vehicle`` name or a spec (None: our sim)
+    nodes: str = "all"  #: the part of the graph this host runs (specs.select_nodes)
+    listen_all: bool | None = None
+    plots: bool = False
+    node_params: Mapping | None = None  #: per node, parameters over the scenario's
+    step_timeout_s: float = 10.0  #: the vehicle's lockstep step timeout
+    start_timeout_s: float = 60.0  #: wall time for every publisher to match and /clock to start
+    hang_timeout_s: float = 5.0  #: wall time a node may be silent (quad_sitl.launch.watchdog)
 
 
 class Runner:
     """One run of a scenario through the node graph; ``run()`` returns a :class:`RunResult`.
 
     The pieces (``graph``, ``monitor``) are attributes so that tests and tools can reach them.
+    ``progress(sim_s, wall_s)`` is called while it flies; ``sink`` (a recorder's) is handed
+    every message the listener receives.
     """
 
-    def __init__(self, scenario_name=None, *, namespace="/quad", domain_id=None,
-                 mode="lockstep", duration_s=None, workdir=None, progress=None,
-                 step_timeout_s=10.0, start_timeout_s=60.0, sink=None, vehicle=None,
-                 listen_all=None, nodes="all", hang_timeout_s=5.0, node_params=None,
-                 plots=False):
-        """``listen_all``: the listener also takes the 500 Hz streams (odom, wrench_cmd); default:
-        only when recording (``sink``) and in realtime (its stream-gap table needs them). Off,
-        the results are the same (they come from ``ground_truth/odom`` and ``wrench_applied``)
-        and the graph runs faster. ``plots``: a results-only listener also takes what only the
-        plots use (interface.PLOT_ONLY: sliding surface, disturbance estimates); without it those
-        trace columns are NaN."""
-        self.plots = bool(plots)
+    def __init__(self, scenario_name=None, options: RunOptions | None = None, *, progress=None,
+                 sink=None):
+        opts = options or RunOptions()
+        self.options = opts
+        mode, listen_all = opts.mode, opts.listen_all
+        self.plots = bool(opts.plots)
         self.listen_all = True if listen_all is None and mode != "lockstep" else listen_all
         self.scenario_path = str(scenario_mod.resolve(scenario_name).resolve())
         self.sc = scenario_mod.load(self.scenario_path)
-        self.namespace = "/" + namespace.strip("/")
+        self.namespace = "/" + opts.namespace.strip("/")
         self.mode = mode
-        self.duration_s = float(duration_s or self.sc.duration_s)
+        self.duration_s = float(opts.duration_s or self.sc.duration_s)
         self.progress = progress
-        self.start_timeout_s = start_timeout_s
-        from quad_sitl.launch import vehicles
-
+        self.start_timeout_s = opts.start_timeout_s
+        vehicle = opts.vehicle
         if vehicle is None or isinstance(vehicle, str):  # a --vehicle name (None: our sim)
             vehicle = vehicles.resolve(vehicle)
         #: vehicle-side topics not waited for at start (a bridge may not publish them)
@@ -124,18 +122,18 @@ class Runner:
         # listeners on odom: ASMC, ADRC (and the monitor when it records, not waited for); on
         # /clock: trajectory_node's own subscription, the monitor's (its gate, subscribed last:
         # Monitor.open_gate) and the sim-time TimeSource of each of the three controller nodes
-        specs = graph_mod.node_specs(self.sc, self.scenario_path, mode, self.duration_s,
-                                     expected_odom_subscribers=2,
-                                     expected_clock_subscribers=5 if mode == "lockstep" else 0,
-                                     step_timeout_s=step_timeout_s, vehicle=vehicle)
+        specs = node_specs(self.sc, self.scenario_path, mode, self.duration_s,
+                           expected_odom_subscribers=2,
+                           expected_clock_subscribers=5 if mode == "lockstep" else 0,
+                           step_timeout_s=opts.step_timeout_s, vehicle=vehicle)
         # --nodes: this host's part of the graph; the listener still hears every topic
-        self.nodes = nodes
-        specs = graph_mod.select_nodes(specs, nodes)
+        self.nodes = opts.nodes
+        specs = select_nodes(specs, opts.nodes)
         for spec in specs:  # per-node parameter overrides, e.g. {"adrc_attitude_node": {...}}
-            spec.params.update((node_params or {}).get(spec.name, {}))
-        self.hang_timeout_s = float(hang_timeout_s)
-        self.graph = graph_mod.Graph(specs, namespace=self.namespace, domain_id=domain_id,
-                                     workdir=workdir)
+            spec.params.update((opts.node_params or {}).get(spec.name, {}))
+        self.hang_timeout_s = float(opts.hang_timeout_s)
+        self.graph = graph_mod.Graph(specs, namespace=self.namespace, domain_id=opts.domain_id,
+                                     workdir=opts.workdir)
         self.sink = sink
         #: called with the final sim time (ns) instead of the fixed 0.2 s wait for the last
         #: telemetry when set (``--record``: until the recorder has every topic's final tick)
@@ -160,11 +158,11 @@ class Runner:
         self._executor.add_node(self.monitor)
         self._done = threading.Event()
         self._calls = queue.SimpleQueue()  # run in the spinning thread between spin_once calls
-        # The listener must keep up with the real-time-priority nodes (graph.RT_NODES): its
+        # The listener must keep up with the real-time-priority nodes (sched.RT_NODES): its
         # spinning thread (only that thread) gets their real-time priority (below it, it starves
         # while they ping-pong on both cores).
         # (not when the graph is pinned: then nothing runs real-time, graph.Graph.start)
-        prio = graph_mod.rt_priority(graph_mod.RT_NODES[0]) \
+        prio = sched.rt_priority(sched.RT_NODES[0]) \
             if self.mode == "lockstep" and not self.graph.will_pin() else 0
         self._spinner = threading.Thread(target=_spin, args=(self._executor, self._ctx,
                                                              self._done, self._calls, prio),
@@ -233,7 +231,8 @@ class Runner:
                           f"its last output:\n{p.tail()}")
                 code = 1
                 break
-            hung = self._hung()
+            hung = watchdog.hung(mon, g.procs, lockstep=self.mode == "lockstep",
+                                 timeout_s=self.hang_timeout_s)
             if hung:
                 fault_wall = time.monotonic()
                 reason, code = hung, 1
@@ -279,54 +278,9 @@ class Runner:
             res.realtime = realtime_stats.compute(mon, self.namespace)
         return res
 
-    def _hung(self):
-        """The reason a node counts as hung (and that node SIGKILLed), else None.
-
-        A node is hung when its /diagnostics heartbeat (1 Hz, wall clock) has been silent for
-        ``hang_timeout_s``, or, in lockstep, when simulation time has not advanced for that long
-        (the step timeout) -- then the hung node is the one whose heartbeat is oldest, or the
-        one the kernel reports stopped."""
-        mon, now = self.monitor, time.monotonic()
-        if mon is None or mon.first_clock_wall is None:
-            return None  # not started yet: the start timeouts apply
-        stalled = (self.mode == "lockstep" and mon.clock_wall is not None
-                   and now - mon.clock_wall > self.hang_timeout_s)
-        procs = []
-        for p in self.graph.procs:
-            beat = mon.heartbeats.get(p.spec.name)
-            procs.append((now - (beat[0] if beat else mon.first_clock_wall), p,
-                          _proc_state(p.pid)))
-        # a runnable process (R) while the graph still advances is most likely starved of CPU by
-        # a loaded machine, not hung: it gets twice the time (seen: a normal-priority node
-        # silent 5.2 s beside other graphs' real-time nodes, load average 11)
-        suspects = [s for s in procs if s[0] > self.hang_timeout_s
-                    * (2.0 if s[2] == "R" and not stalled else 1.0)]
-        if stalled and not suspects:
-            suspects = [s for s in procs if s[2] == "T"]
-        if not suspects and not stalled:
-            return None
-        if not suspects:
-            return (f"lockstep step timeout: simulation time stuck at "
-                    f"t={mon.clock_ns * 1e-9:.3f} s for {now - mon.clock_wall:.1f} s, and every "
-                    "node still reports on /diagnostics (no node identified as hung)")
-        age, p, state = max(suspects, key=lambda s: (s[2] == "T", s[0]))
-        what = (f"lockstep step timeout: simulation time stuck at t={mon.clock_ns * 1e-9:.3f} s "
-                f"for {now - mon.clock_wall:.1f} s; " if stalled else "")
-        kstate = {"T": "stopped", "t": "stopped (traced)", "D": "in uninterruptible sleep",
-                  "R": "running", "S": "sleeping"}.get(state, state or "unknown")
-        try:
-            os.kill(p.pid, signal.SIGKILL)  # it cannot act on SIGINT/SIGTERM
-        except ProcessLookupError:
-            pass
-        return (f"{what}node {p.spec.name} (pid {p.pid}) is not responding (hung): no "
-                f"/diagnostics report for {age:.1f} s, process {kstate}; killed. "
-                f"Its last output:\n{p.tail()}")
-
     def _settle_listener(self, end_ns, timeout_s=30.0):
         """Wait until the listener holds the last outer tick of every topic the results use
         (it may lag the graph on a loaded machine); warn if it does not come."""
-        from quad_common.ros.convert import peek_stamp_ns
-
         outer_ns = self.sc.rates.outer_ns
         last = end_ns - outer_ns if end_ns % outer_ns == 0 else end_ns - end_ns % outer_ns
         swap = {interface.GROUND_TRUTH: interface.ODOM, interface.WRENCH_APPLIED:
@@ -353,18 +307,9 @@ class Runner:
         return time.monotonic() - t_start
 
 
-def _proc_state(pid) -> str:
-    """The kernel's one-letter state of a process (R, S, D, T, Z...), '' if unknown."""
-    try:
-        with open(f"/proc/{pid}/stat") as fh:
-            return fh.read().rsplit(")", 1)[1].split()[0]
-    except (OSError, IndexError):
-        return ""
-
-
 def _spin(executor, ctx, done, calls, rt_priority=0):
     if rt_priority > 0:
-        graph_mod.set_realtime(rt_priority)  # this thread only (Linux schedules threads)
+        sched.set_realtime(rt_priority)  # this thread only (Linux schedules threads)
 
     def stop():
         while not calls.empty():
@@ -385,32 +330,29 @@ def install_signal_handlers(runner: Runner):
     signal.signal(signal.SIGTERM, handler)
 
 
-def main_run(args) -> int:
-    from quad_sitl.cli import _progress_printer, write_outputs
-
-    domain = args.domain_id
-    if domain is None and os.environ.get("ROS_DOMAIN_ID"):
-        domain = int(os.environ["ROS_DOMAIN_ID"])
-    if getattr(args, "compose", False):
-        return _main_composed(args, domain)
+def main_run(scenario=None, options: RunOptions | None = None, *, json_path=None,
+             plot_path=None, quiet=False, record=None, record_topics=(), report_bag=True) -> int:
+    """``quad-sitl run`` (not ``--compose``): fly ``scenario`` through the graph, print what
+    happened and the results (``json_path``, ``plot_path``: also write them); ``record``: a bag
+    folder ("" for the default name, None: no bag) of ``record_topics`` (default: all), with its
+    report unless not ``report_bag``. Returns the exit code."""
+    opts = options or RunOptions()
+    opts = dataclasses.replace(opts, domain_id=domain_from_env(opts.domain_id),
+                               plots=opts.plots or bool(plot_path))
     try:
-        runner = Runner(args.scenario, namespace=args.namespace, domain_id=domain,
-                        mode=args.mode, duration_s=args.duration, workdir=args.workdir,
-                        vehicle=getattr(args, "vehicle", None),
-                        nodes=getattr(args, "nodes", "all"),
-                        plots=bool(getattr(args, "plot", None)))
+        runner = Runner(scenario, opts)
     except ValueError as exc:
         print(f"quad-sitl: error: {exc}", file=sys.stderr)
         return 2
-    recorder = _make_recorder(runner, args)
+    recorder = _make_recorder(runner, record, record_topics)
     dur = runner.duration_s
-    print(f"quad-sitl run: {runner.sc.name}, {args.mode}, vehicle "
-          f"{getattr(args, 'vehicle', None) or 'sim'}, namespace {runner.namespace}, "
+    print(f"quad-sitl run: {runner.sc.name}, {opts.mode}, vehicle "
+          f"{opts.vehicle or 'sim'}, namespace {runner.namespace}, "
           f"ROS_DOMAIN_ID={runner.graph.domain_id}, logs in {runner.graph.workdir}",
           flush=True)
     if recorder is not None:
         print(f"recording to {recorder.path}", flush=True)
-    runner.progress = None if args.quiet else _progress_printer(dur, label="graph")
+    runner.progress = None if quiet else progress_printer(dur, label="graph")
     install_signal_handlers(runner)
     res = None
     try:
@@ -423,77 +365,40 @@ def main_run(args) -> int:
         for t, n in sorted(res.counts.items())), flush=True)
     if recorder is not None:
         _print_record_summary(stats, res, recorder.missing_final_tick)
-    if res.exit_code != 0:
-        print(f"quad-sitl run: {res.reason}", file=sys.stderr)
+    if not print_end(res):
         return res.exit_code
-    print(f"{res.reason}: {res.sim_s:.1f} s simulated in {res.wall_s:.1f} s "
-          f"({res.real_time_factor:.1f}x real time); node exit codes {res.exit_codes}")
     if res.results is None and runner._stop.is_set():
         print("results: not computed for a stopped run" + (
             f" (quad-sitl report {recorder.path} computes them from the bag)"
             if recorder is not None else ""))
     if res.results is not None:
-        write_outputs(res.results, res.data, runner.sc, args, "node graph")
+        write_outputs(res.results, res.data, runner.sc, "node graph", json_path=json_path,
+                      plot_path=plot_path)
     if res.realtime is not None:
-        _write_realtime(res.realtime, runner, args)
-    if recorder is not None and not getattr(args, "no_report", False):
-        _report_bag(recorder.path, args.mode)
+        _write_realtime(res.realtime, runner, json_path)
+    if recorder is not None and report_bag:
+        _report_bag(recorder.path, opts.mode)
     return 0
 
 
-def _main_composed(args, domain) -> int:
-    """``quad-sitl run --compose``: quad_sitl.launch.compose, same outputs as the graph."""
-    from quad_sitl.cli import _progress_printer, write_outputs
-    from quad_sitl.launch.compose import run_composed
-
-    if args.mode != "lockstep" or args.record is not None:
-        print("quad-sitl run: error: --compose runs lockstep only, without --record",
-              file=sys.stderr)
-        return 2
-    sc = scenario_mod.load(scenario_mod.resolve(args.scenario))
-    dur = float(args.duration or sc.duration_s)
-    print(f"quad-sitl run: {sc.name}, lockstep, composed in one process, namespace "
-          f"{args.namespace}", flush=True)
-    res = run_composed(args.scenario, duration_s=dur, namespace=args.namespace,
-                       domain_id=domain, progress=None if args.quiet else
-                       _progress_printer(dur, label="composed"))
-    if res.exit_code != 0:
-        print(f"quad-sitl run: {res.reason}", file=sys.stderr)
-        return res.exit_code
-    print(f"{res.reason}: {res.sim_s:.1f} s simulated in {res.wall_s:.1f} s "
-          f"({res.real_time_factor:.1f}x real time); node exit codes {res.exit_codes}")
-    if res.results is None:
-        return 1
-    write_outputs(res.results, res.data, sc, args, "composed graph")
-    return 0
-
-
-def _write_realtime(rt: dict, runner: Runner, args):
+def _write_realtime(rt: dict, runner: Runner, json_path=None):
     """The realtime table on stdout, and ``--json`` (no lockstep table in realtime mode)."""
     print(realtime_stats.format_table(rt, f"{runner.sc.name}, realtime, nodes {runner.nodes}"))
-    if getattr(args, "json", None):
-        import json
-
-        with open(args.json, "w") as f:
+    if json_path:
+        with open(json_path, "w") as f:
             json.dump({"scenario": runner.sc.name, "mode": "realtime", "nodes": runner.nodes,
                        **rt}, f, indent=2, allow_nan=True)
-        print(f"wrote {args.json}")
+        print(f"wrote {json_path}")
 
 
 # -- --record ----------------------------------------------------------------------------------
-def _make_recorder(runner: Runner, args):
-    """The bag recorder for ``--record [DIR]`` (None without it); its sink goes to the monitor."""
-    record = getattr(args, "record", None)
+def _make_recorder(runner: Runner, record=None, record_topics=()):
+    """The bag recorder for ``--record [DIR]`` (``record`` None: no bag, "": the default name)
+    of the ``--record-topics`` items; its sink goes to the monitor."""
     if record is None:
         return None
-    import json
-    from pathlib import Path
-
-    from quad_sitl.bagtools import record as rec
-
     path = Path(record) if record else rec.default_bag_path(runner.sc.name)
-    names = [n for item in (getattr(args, "record_topics", None) or [])
-             for n in item.split(",") if n.strip()]
+    names = [n for item in (record_topics or []) for n in item.split(",") if n.strip()]
     topics = rec.select_topics(runner.namespace, [n.strip() for n in names], runner.mode)
     info = {"quad_sitl.scenario": runner.sc.name,
             "quad_sitl.scenario_config": json.dumps(runner.sc.raw, sort_keys=True),
@@ -519,8 +424,6 @@ def _close_recorder(recorder, runner: Runner, res):
     else:
         summary = {"quad_sitl.end": "launcher error", "quad_sitl.exit_code": 1}
     if recorder.missing_final_tick:
-        import json
-
         summary["quad_sitl.missing_final_tick_s"] = json.dumps(recorder.missing_final_tick,
                                                                sort_keys=True)
     return recorder.close(summary)
@@ -554,9 +457,6 @@ def _report_bag(path, mode):
         print("report: not produced for a realtime bag (its stamps are not on one tick grid; "
               "docs/bags.md)")
         return
-    from quad_sitl.bag import BagError
-    from quad_sitl.bagtools import report
-
     try:
         report.run_report(path, None, quiet_table=True)
     except BagError as exc:

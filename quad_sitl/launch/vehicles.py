@@ -23,9 +23,10 @@ from __future__ import annotations
 import os
 import shutil
 import sys
+from importlib.metadata import entry_points
 
 from quad_common.params import ParamError
-from quad_sitl.launch.graph import SIM_MODULES, NodeSpec
+from quad_sitl.launch.specs import SIM_MODULES, NodeSpec
 
 #: the node name every vehicle process gets (parameter file key, log file name, RT priority)
 VEHICLE_NODE = "quad_sim_node"
@@ -49,8 +50,6 @@ def optional_topics(spec: NodeSpec) -> tuple:
 
 
 def _entry_points():
-    from importlib.metadata import entry_points
-
     try:
         return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
     except Exception:  # noqa: BLE001 - a broken distribution must not stop the launcher

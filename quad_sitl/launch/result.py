@@ -1,0 +1,54 @@
+"""What a flight through the graph returns, however the graph ran (processes or composed)."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+
+from quad_sitl import metrics
+from quad_sitl.launch import monitor as monitor_mod
+
+
+@dataclass
+class RunResult:
+    exit_code: int
+    reason: str
+    results: dict | None = None
+    data: dict | None = None
+    wall_s: float = 0.0
+    sim_s: float = 0.0
+    exit_codes: dict = field(default_factory=dict)
+    counts: dict = field(default_factory=dict)
+    workdir: str = ""
+    event_times: list = field(default_factory=list)
+    monitor: object = None  #: the listener, with every message received (``decoded(topic)``)
+    realtime: dict | None = None  #: realtime mode: quad_sitl.launch.realtime_stats.compute
+    fault_wall: float | None = None  #: time.monotonic() when a dead or hung node was noticed
+
+    @property
+    def real_time_factor(self):
+        return self.sim_s / self.wall_s if self.wall_s > 0 else 0.0
+
+
+def fill_results(res: RunResult, mon, namespace: str, sc, end_ns: int):
+    """``res.data``, ``res.event_times`` and ``res.results`` (the table of ``quad-sitl sim``)
+    from what the listener ``mon`` heard up to ``res.sim_s`` (lockstep runs)."""
+    outer_ns = sc.rates.outer_ns
+    data, _missing = monitor_mod.build_trace(mon, namespace, outer_ns,
+                                             min(end_ns, int(res.sim_s * 1e9) + 1))
+    evs = [t for t in monitor_mod.event_times(mon, namespace, [e.t_s for e in sc.events])
+           if t < res.sim_s]
+    if len(data["t_s"]):
+        res.results = metrics.compute_for(data, evs, sc.metrics,
+                                          real_time_factor=res.real_time_factor)
+    res.data, res.event_times = data, evs
+
+
+def print_end(res: RunResult) -> bool:
+    """How the run ended, one line (stderr when it failed); True when it succeeded."""
+    if res.exit_code != 0:
+        print(f"quad-sitl run: {res.reason}", file=sys.stderr)
+        return False
+    print(f"{res.reason}: {res.sim_s:.1f} s simulated in {res.wall_s:.1f} s "
+          f"({res.real_time_factor:.1f}x real time); node exit codes {res.exit_codes}")
+    return True

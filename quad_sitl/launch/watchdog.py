@@ -1,0 +1,62 @@
+"""Hang detection for a running graph: which node is alive but not responding.
+
+A node is hung when its /diagnostics heartbeat (1 Hz, wall clock) has been silent for
+``timeout_s``, or, in lockstep, when simulation time has not advanced for that long (the step
+timeout) -- then the hung node is the one whose heartbeat is oldest, or the one the kernel
+reports stopped. A hung node cannot act on SIGINT/SIGTERM: :func:`hung` SIGKILLs it.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+_KERNEL_STATES = {"T": "stopped", "t": "stopped (traced)", "D": "in uninterruptible sleep",
+                  "R": "running", "S": "sleeping"}
+
+
+def proc_state(pid) -> str:
+    """The kernel's one-letter state of a process (R, S, D, T, Z...), '' if unknown."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return ""
+
+
+def hung(mon, procs, *, lockstep: bool, timeout_s: float) -> str | None:
+    """The reason a node of ``procs`` (quad_sitl.launch.graph.NodeProcess) counts as hung, that
+    node SIGKILLed, after what the listener ``mon`` (quad_sitl.launch.monitor.Monitor) heard;
+    None when none is."""
+    now = time.monotonic()
+    if mon is None or mon.first_clock_wall is None:
+        return None  # not started yet: the start timeouts apply
+    stalled = lockstep and mon.clock_wall is not None and now - mon.clock_wall > timeout_s
+    ages = []
+    for p in procs:
+        beat = mon.heartbeats.get(p.spec.name)
+        ages.append((now - (beat[0] if beat else mon.first_clock_wall), p, proc_state(p.pid)))
+    # a runnable process (R) while the graph still advances is most likely starved of CPU by a
+    # loaded machine, not hung: it gets twice the time
+    suspects = [s for s in ages if s[0] > timeout_s
+                * (2.0 if s[2] == "R" and not stalled else 1.0)]
+    if stalled and not suspects:
+        suspects = [s for s in ages if s[2] == "T"]
+    if not suspects and not stalled:
+        return None
+    if not suspects:
+        return (f"lockstep step timeout: simulation time stuck at "
+                f"t={mon.clock_ns * 1e-9:.3f} s for {now - mon.clock_wall:.1f} s, and every "
+                "node still reports on /diagnostics (no node identified as hung)")
+    age, p, state = max(suspects, key=lambda s: (s[2] == "T", s[0]))
+    what = (f"lockstep step timeout: simulation time stuck at t={mon.clock_ns * 1e-9:.3f} s "
+            f"for {now - mon.clock_wall:.1f} s; " if stalled else "")
+    kstate = _KERNEL_STATES.get(state, state or "unknown")
+    try:
+        os.kill(p.pid, signal.SIGKILL)  # it cannot act on SIGINT/SIGTERM
+    except ProcessLookupError:
+        pass
+    return (f"{what}node {p.spec.name} (pid {p.pid}) is not responding (hung): no "
+            f"/diagnostics report for {age:.1f} s, process {kstate}; killed. "
+            f"Its last output:\n{p.tail()}")
