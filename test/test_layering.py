@@ -171,3 +171,9 @@ def test_no_import_cycle():
 
 def test_the_cycle_finder_finds_one():
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_the_walk_sees_function_level_imports():
+    # quad_sitl.cli imports its subcommands' modules inside the functions that run them
+    assert "quad_sitl.launch.run" in EDGES["quad_sitl.cli"]
+    assert {_layer(m) for m in MODS} == set(PACKAGES)

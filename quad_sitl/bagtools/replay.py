@@ -43,7 +43,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import re
 import struct
 import sys
 import threading
@@ -51,7 +50,7 @@ import time
 from dataclasses import dataclass, field
 
 from quad_common.frames import quaternion_from_euler
-from quad_common.params import ParamError, check_value
+from quad_common.params import ParamError
 from quad_common.ros import interface
 from quad_common.ros.convert import (
     all_finite,
@@ -66,6 +65,7 @@ from quad_common.ros.convert import (
 from quad_control.core import controllers, loops
 from quad_sitl.bag import BagError
 from quad_sitl.bagtools.source import BagSource
+from quad_sitl.overrides import apply_overrides
 
 q = interface
 #: Output topic -> (fields compared, how to read them from a message).
@@ -94,54 +94,6 @@ def vehicle_inputs(sc) -> tuple:
     law = controllers.attitude_law(sc.controller.attitude)
     return (((q.WRENCH_APPLIED,) if law.uses_applied_torque(sc.attitude_params) else ())
             + ((q.PAYLOAD_INERTIA,) if sc.feedforward_payload else ()))
-
-
-_KEY = re.compile(r"^(asmc|adrc)\.([a-z_0-9]+)(?:\[([0-9, ]+)\])?$")
-
-
-def apply_overrides(asmc_p, adrc_p, items):
-    """``['asmc.gamma2=0.5', 'adrc.omega_c_rad_s=20,20,15', 'asmc.k[2]=12']`` applied to the
-    Params; raises ParamError naming a bad key or value."""
-    params = {"asmc": asmc_p, "adrc": adrc_p}
-    for item in items or ():
-        if "=" not in item:
-            raise ParamError(f"--set {item!r}: expected KEY=VALUE")
-        key, text = (x.strip() for x in item.split("=", 1))
-        m = _KEY.match(key)
-        if not m:
-            raise ParamError(f"--set {key!r}: expected asmc.FIELD, adrc.FIELD or FIELD[i]")
-        section, name, comps = m.groups()
-        p = params[section]
-        fields = {f.name: f for f in dataclasses.fields(p)}
-        if name not in fields:
-            raise ParamError(f"--set {section}.{name}: unknown key "
-                             f"(allowed: {', '.join(fields)})")
-        try:
-            values = [float(v) for v in text.split(",") if v.strip()]
-        except ValueError:
-            raise ParamError(f"--set {item!r}: values must be numbers") from None
-        current = getattr(p, name)
-        if isinstance(current, tuple):
-            new = list(current)
-            idx = range(len(new)) if comps is None else [int(c) for c in comps.split(",")]
-            if len(values) == 1:
-                values = values * len(idx)
-            if len(values) != len(idx) or any(i >= len(new) for i in idx):
-                raise ParamError(f"--set {item!r}: give 1 or {len(idx)} values for "
-                                 f"components {list(idx)} of {len(new)}")
-            for i, v in zip(idx, values):
-                new[i] = v
-            value = tuple(new)
-        else:
-            if comps is not None or len(values) != 1:
-                raise ParamError(f"--set {item!r}: {section}.{name} takes one number")
-            value = values[0] if not isinstance(current, int) else int(values[0])
-        value = check_value(f"{section}.{name}", value, current, fields[name].metadata)
-        try:
-            params[section] = dataclasses.replace(p, **{name: value})
-        except ValueError as exc:
-            raise ParamError(f"--set {item!r}: {exc}") from None
-    return params["asmc"], params["adrc"]
 
 
 # -- in-process replay ---------------------------------------------------------------------------
@@ -492,8 +444,12 @@ def format_diffs(diffs, tol) -> list[str]:
     return lines
 
 
-def main_replay_check(args) -> int:
-    src = BagSource(args.bag, namespace=args.namespace)
+def main_replay_check(bag, *, scenario=None, overrides=(), tolerance=1e-9, nodes=False,
+                      namespace=None, domain_id=None) -> int:
+    """``quad-sitl replay-check``: ``overrides`` are ``--set`` items (quad_sitl.overrides),
+    ``nodes`` runs the node processes (in ``domain_id``, default $ROS_DOMAIN_ID); prints the
+    result, returns the exit code."""
+    src = BagSource(bag, namespace=namespace)
     if src.truncated:
         print(f"quad-sitl replay-check: warning: bag {src.path} is truncated "
               f"({'; '.join(src.problems)}): checking its complete messages", file=sys.stderr)
@@ -501,22 +457,22 @@ def main_replay_check(args) -> int:
     src.require(INPUTS, "replay-check")
     if not any(src.topic(r) in types for r in OUTPUTS):
         raise BagError(f"bag {src.path} has no controller output topic to compare")
-    sc = src.scenario(args.scenario)
+    sc = src.scenario(scenario)
     if sc is None:
         raise BagError(f"bag {src.path} does not say which gains it was flown with "
                        "(no quad_sitl.scenario_config): pass --scenario")
     if src.custom.get("quad_sitl.mode", "lockstep") != "lockstep":
         raise BagError(f"bag {src.path} is a realtime recording: replay-check needs lockstep")
-    asmc_p, adrc_p = apply_overrides(sc.asmc, sc.adrc, args.set)
-    tol = float(args.tolerance)
+    asmc_p, adrc_p = apply_overrides(sc.asmc, sc.adrc, overrides)
+    tol = float(tolerance)
     if not (tol >= 0.0):
-        raise ParamError(f"--tolerance {args.tolerance!r}: must be >= 0")
+        raise ParamError(f"--tolerance {tolerance!r}: must be >= 0")
     extra = vehicle_inputs(dataclasses.replace(sc, asmc=asmc_p, adrc=adrc_p))
     src.require(extra, f"replay-check with the {sc.name} gains")
     src.load([src.topic(r) for r in (*INPUTS, *extra, *OUTPUTS)])
     t0 = time.perf_counter()
-    if args.nodes:
-        domain = args.domain_id
+    if nodes:
+        domain = domain_id
         if domain is None and os.environ.get("ROS_DOMAIN_ID"):
             domain = int(os.environ["ROS_DOMAIN_ID"])
         rep = replay_nodes(src, sc, asmc_p, adrc_p, domain_id=domain)
@@ -524,7 +480,7 @@ def main_replay_check(args) -> int:
         rep = replay_cores(src, dataclasses.replace(sc, asmc=asmc_p, adrc=adrc_p))
     wall = time.perf_counter() - t0
     diffs = compare(src, rep, tol)
-    changed = f", with {', '.join(args.set)}" if args.set else ""
+    changed = f", with {', '.join(overrides)}" if overrides else ""
     print(f"replay-check {src.path}: {sc.name} gains{changed}; {rep.asmc_steps} ASMC and "
           f"{rep.adrc_steps} ADRC steps through the {rep.how} in {wall:.1f} s; "
           f"tolerance {tol:g} (absolute)")
