@@ -8,7 +8,7 @@
   ros__parameters:
     # take time from /clock (the simulator's) instead of the wall clock
     use_sim_time: true
-    # attitude controller (one of ['adrc'])
+    # attitude controller (one of ['adrc', 'se3', 'pid', 'indi'])
     controller: adrc
     # ESO bandwidth omega_o ([0.1, 10000.0] rad/s)
     omega_o_rad_s: [70.0, 70.0, 80.0]

@@ -8,7 +8,7 @@
   ros__parameters:
     # take time from /clock (the simulator's) instead of the wall clock
     use_sim_time: true
-    # position controller (one of ['asmc'])
+    # position controller (one of ['asmc', 'se3', 'pid'])
     controller: asmc
     # Lambda, sliding-surface slope ([0.001, 100.0] 1/s)
     lambda_: [2.0, 2.0, 7.0]
