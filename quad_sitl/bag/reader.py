@@ -46,6 +46,8 @@ __all__ = [
 ]
 
 _MAGIC = b"\x89MCAP0\r\n"
+#: rosbag2 metadata versions this reader knows (rosbag2_storage/yaml.hpp; 4-9 are tested).
+MIN_VERSION, MAX_VERSION = 1, 9
 _RECORD_PREFIX = 9  # opcode (1 byte) + record length (8 bytes)
 _FOOTER_BODY = 20
 _OP_HEADER = 0x01
@@ -112,6 +114,13 @@ def get_message_class(type_name: str) -> type:
     Raises:
         BagError: the type cannot be imported.
     """
+    parts = type_name.strip().split("/") if isinstance(type_name, str) else []
+    if len(parts) == 3 and parts[1] in ("srv", "action") and all(parts):
+        # service-event (pkg/srv/Name_Event) and action feedback/status topics
+        try:
+            return getattr(importlib.import_module(f"{parts[0]}.{parts[1]}"), parts[2])
+        except (ImportError, AttributeError, ValueError) as exc:
+            raise BagError(f"cannot import message type {type_name}: {_one_line(exc)}") from None
     package, name = normalize_type_name(type_name)
     try:
         from rosidl_runtime_py.utilities import get_message
@@ -165,6 +174,10 @@ class _FileIndex:
     counts: dict | None = None  # channel id -> message count
     truncated: bool = False
     problems: list = field(default_factory=list)
+    blob: bytes | None = None  # the decompressed file (rosbag2 compression_mode file)
+
+    def open(self) -> Any:
+        return io.BytesIO(self.blob) if self.blob is not None else open(self.path, "rb")
 
 
 def _records(buffer: bytes, base: int, where: str) -> Iterator[tuple[int, int, bytes]]:
@@ -245,21 +258,43 @@ class BagReader:
         for key in ("version", "storage_identifier", "relative_file_paths"):
             if key not in info:
                 raise BagError(f"invalid {meta_path}: missing key {key!r}")
+        version = info["version"]
+        if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+            raise BagError(f"invalid {meta_path}: version {version!r} is not a rosbag2 metadata "
+                           f"version (an integer; {MIN_VERSION} to {MAX_VERSION} are read)")
+        if version > MAX_VERSION:
+            warnings.warn(f"{meta_path}: metadata version {version} is newer than {MAX_VERSION}, "
+                          "the newest this reader knows; reading it as version "
+                          f"{MAX_VERSION}", UserWarning, stacklevel=3)
         storage = info["storage_identifier"]
         if storage != "mcap":
             raise BagError(
                 f"unsupported storage {storage!r} in {meta_path}: only 'mcap' bags are readable"
             )
-        mode = str(info.get("compression_mode") or "").lower()
-        if mode not in ("", "none"):
-            raise BagError(
-                f"unsupported rosbag2 compression_mode {mode!r} in {meta_path} "
-                "(MCAP chunk compression is supported; file/message compression is not)"
-            )
+        mode = str(info.get("compression_mode") or "").strip().lower()
+        fmt = str(info.get("compression_format") or "").strip().lower()
+        if mode in ("none",):
+            mode = ""
+        if mode not in ("", "file", "message"):
+            raise BagError(f"unsupported rosbag2 compression_mode {mode!r} in {meta_path} "
+                           "(accepted: '', none, file, message)")
+        if mode and fmt != "zstd":
+            raise BagError(f"unsupported rosbag2 compression_format {fmt!r} in {meta_path} "
+                           "(accepted with compression_mode file or message: zstd)")
+        self.compression_mode, self.compression_format = mode, (fmt if mode else "")
         if not isinstance(info["relative_file_paths"], list) or not isinstance(
             info.get("topics_with_message_count") or [], list
         ):
             raise BagError(f"invalid {meta_path}: file and topic lists must be YAML lists")
+        for key in ("duration", "starting_time"):
+            value = info.get(key)
+            inner = "nanoseconds" if key == "duration" else "nanoseconds_since_epoch"
+            if value is not None and not (isinstance(value, dict)
+                                          and isinstance(value.get(inner, 0), int)):
+                raise BagError(f"invalid {meta_path}: {key} must be a map {{{inner}: int}}, "
+                               f"got {value!r}")
+        if "message_count" in info and not isinstance(info["message_count"], int):
+            raise BagError(f"invalid {meta_path}: message_count must be an integer")
         return info
 
     def _file_paths(self) -> list[Path]:
@@ -279,8 +314,10 @@ class BagReader:
 
     def _index_open_file(self, path: Path) -> _FileIndex:
         index = _FileIndex(path=path)
-        with open(path, "rb") as handle:
-            size = os.fstat(handle.fileno()).st_size
+        if self.compression_mode == "file":
+            index.blob = _zstd_decompress(path.read_bytes(), f"file {path}")
+        with index.open() as handle:
+            size = len(index.blob) if index.blob is not None else os.fstat(handle.fileno()).st_size
             head = handle.read(len(_MAGIC))
             if head != _MAGIC:
                 if len(head) < len(_MAGIC) and _MAGIC.startswith(head):
@@ -590,7 +627,7 @@ class BagReader:
                     yield self._bag_message(index, item)
                     continue
                 if file_no not in handles:
-                    handles[file_no] = stack.enter_context(open(index.path, "rb"))
+                    handles[file_no] = stack.enter_context(index.open())
                 records = self._read_chunk(handles[file_no], index, item)
                 for number, record in enumerate(records):
                     if isinstance(record, Message) and record.channel_id in selected[file_no]:
@@ -606,10 +643,13 @@ class BagReader:
         else:
             schema = index.schemas.get(channel.schema_id)
             msg_type = schema.name if schema is not None else ""
+        data = bytes(message.data)
+        if self.compression_mode == "message":
+            data = _zstd_decompress(data, f"a {channel.topic} message in {index.path}")
         return BagMessage(
             topic=channel.topic,
             type=msg_type,
-            data=bytes(message.data),
+            data=data,
             log_time_ns=message.log_time,
             publish_time_ns=message.publish_time,
         )
@@ -617,6 +657,21 @@ class BagReader:
     def deserialize(self, message: BagMessage) -> Any:
         """Deserialize a :class:`BagMessage` with rclpy."""
         return deserialize_message(message.data, message.type)
+
+
+def _zstd_decompress(data: bytes, what: str) -> bytes:
+    """Undo rosbag2's zstd compression (one frame per message or per file)."""
+    try:
+        import zstandard
+    except ImportError:
+        raise BagError(f"{what} is zstd-compressed: reading it needs the 'zstandard' "
+                       "package (pip install zstandard)") from None
+    try:
+        reader = zstandard.ZstdDecompressor().stream_reader(io.BytesIO(data),
+                                                           read_across_frames=True)
+        return reader.read()
+    except zstandard.ZstdError as exc:
+        raise BagError(f"{what} does not decompress as zstd: {_one_line(exc)}") from None
 
 
 def _parse_footer_head(footer: Any) -> bytes:
