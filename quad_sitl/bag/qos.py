@@ -46,8 +46,10 @@ __all__ = [
     "duration_from_ns",
     "duration_to_ns",
     "dump_yaml",
+    "load_qos_overrides",
     "make_qos_profile",
     "normalize_qos_profile",
+    "playback_qos_profile",
     "qos_from_rclpy",
     "qos_profiles_from_yaml",
     "qos_profiles_to_yaml",
@@ -136,6 +138,11 @@ def _policy(key: str, value: Any) -> str:
     return text
 
 
+#: The "infinite" durations Foxy-era RMWs reported (rosbag2_storage/src/qos.cpp); read as
+#: RMW_DURATION_INFINITE, as rosbag2 does, so that such bags play on any RMW.
+_FOXY_INFINITE = {(0x7FFFFFFF, 0xFFFFFFFF), (0x7FFFFFFF, 0x7FFFFFFF)}
+
+
 def _duration(key: str, value: Any) -> dict[str, int]:
     if isinstance(value, Mapping):
         try:
@@ -144,6 +151,8 @@ def _duration(key: str, value: Any) -> dict[str, int]:
             raise BagError(f"invalid QoS {key}: {value!r} (expected {{sec, nsec}})") from None
         if sec < 0 or nsec < 0:
             raise BagError(f"invalid QoS {key}: {value!r} (negative)")
+        if (sec, nsec) in _FOXY_INFINITE:
+            return duration_from_ns(INFINITE_DURATION_NS)
         return {"sec": sec, "nsec": nsec}
     if isinstance(value, bool) or not isinstance(value, int):
         raise BagError(f"invalid QoS {key}: {value!r} (expected {{sec, nsec}} or int ns)")
@@ -201,7 +210,8 @@ def normalize_qos_profile(profile: Mapping[str, Any]) -> dict[str, Any]:
         raise BagError(f"invalid QoS profile {profile!r}: expected a mapping")
     unknown = set(profile) - set(QOS_KEYS)
     if unknown:
-        raise BagError(f"invalid QoS profile: unknown keys {sorted(unknown)}")
+        raise BagError(f"invalid QoS profile: unknown key(s) {', '.join(sorted(map(str, unknown)))}"
+                       f" (accepted: {', '.join(QOS_KEYS)})")
     defaults = {
         "history": "keep_last",
         "depth": 10,
@@ -286,6 +296,83 @@ def qos_profiles_from_yaml(value: str | Iterable[Mapping[str, Any]] | None) -> l
     if isinstance(value, Mapping) or not isinstance(value, Iterable):
         raise BagError(f"invalid offered_qos_profiles: expected a list, got {value!r}")
     return [normalize_qos_profile(item) for item in value]
+
+
+def _compatible_part(p: Mapping[str, Any]) -> tuple:
+    return tuple(repr(p[k]) for k in ("reliability", "durability", "deadline", "liveliness",
+                                      "liveliness_lease_duration"))
+
+
+def playback_qos_profile(profiles: Iterable[Mapping[str, Any]]) -> tuple[dict[str, Any], str]:
+    """The profile ``play`` offers for a topic recorded with ``profiles``, as rosbag2 does.
+
+    rosbag2_storage ``Rosbag2QoS::adapt_offer_to_recorded_offers``: no profile -> the default
+    (keep_last 10, reliable, volatile); all profiles equal in the policies that decide
+    compatibility (reliability, durability, deadline, liveliness, lease duration) -> the first
+    one with the default history (keep_last 10: history and depth are local, and versions <= 8
+    stored ``history: 3`` (unknown) with ``depth: 0``, which no RMW accepts); a mix -> the
+    default, with a warning. A policy recorded as ``unknown`` is offered as ``system_default``
+    (rclpy refuses ``unknown``; rosbag2 would fail to create that publisher).
+
+    Returns:
+        ``(profile, warning)``; ``warning`` is '' unless the offers were mixed.
+    """
+    normalized = [normalize_qos_profile(p) for p in profiles]
+    if not normalized:
+        return default_qos_profile(), ""
+    warning = ""
+    if all(_compatible_part(p) == _compatible_part(normalized[0]) for p in normalized[1:]):
+        out = dict(normalized[0])
+        out["history"], out["depth"] = "keep_last", 10
+    else:
+        out = default_qos_profile()
+        warning = ("not all recorded publishers offered the same QoS; offering the default "
+                   "(reliable, volatile, keep_last 10) as ros2 bag play does")
+    for key in ("reliability", "durability", "liveliness"):
+        if out[key] == "unknown":
+            out[key] = "system_default"
+    return out, warning
+
+
+def load_qos_overrides(path: Any) -> dict[str, dict[str, Any]]:
+    """Read a ``--qos-profile-overrides-path`` file (rosbag2's format) -> {topic: profile}.
+
+    The file maps topic names to profiles with the keys of :data:`QOS_KEYS` (policies as
+    names, e.g. ``reliability: best_effort``, or as the integers of metadata versions <= 8;
+    durations ``{sec, nsec}``, ``{0, 0}`` = unspecified); missing keys take the defaults.
+
+    Raises:
+        BagError: unreadable file, not YAML, not a map of maps, an unknown key or a bad value
+            (one line naming the file and the topic).
+    """
+    from pathlib import Path
+
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise BagError(f"cannot read QoS overrides file {p}: {exc.__class__.__name__}: "
+                       f"{getattr(exc, 'strerror', None) or exc}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        first = " ".join(str(exc).split())
+        raise BagError(f"QoS overrides file {p} is not valid YAML: {first}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, Mapping):
+        raise BagError(f"QoS overrides file {p}: expected a map of topic name -> QoS profile "
+                       f"(keys {', '.join(QOS_KEYS)}), got {type(data).__name__}")
+    out = {}
+    for topic, profile in data.items():
+        if not isinstance(profile, Mapping):
+            raise BagError(f"QoS overrides file {p}: {topic}: expected a map with keys "
+                           f"{', '.join(QOS_KEYS)}, got {profile!r}")
+        try:
+            out[str(topic)] = normalize_qos_profile(profile)
+        except BagError as exc:
+            raise BagError(f"QoS overrides file {p}: topic {topic}: {exc}") from None
+    return out
 
 
 def qos_from_rclpy(profile: Any) -> dict[str, Any]:
