@@ -1,7 +1,7 @@
 """The ``quad-sitl`` command line (also ``python -m quad_sitl``).
 
 Subcommands: sim, sweep, run (``--record`` a bag, ``--vehicle``), vehicle (the vehicle process
-alone), check-vehicle, play, report, replay-check (docs/bags.md).
+alone), check-vehicle, play, info, report, replay-check (docs/bags.md).
 Exit codes: 0 success, 1 a run failed (a node died, a check did not pass), 2 bad input
 (scenario, parameter, bag) with one line naming the problem.
 """
@@ -185,6 +185,17 @@ def build_parser():
     s.add_argument("--start-offset", type=float, default=0.0, metavar="SECONDS",
                    help="skip the first SECONDS of the bag")
     s.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
+    s.add_argument("--exclude", default=None, metavar="REGEX",
+                   help="leave out the topics whose name matches REGEX (Python re.search)")
+    s.add_argument("--remap", nargs="+", default=[], metavar="FROM:=TO",
+                   help="publish topic FROM as TO (repeatable)")
+    s.add_argument("--qos-profile-overrides-path", default=None, metavar="FILE",
+                   help="YAML map of topic -> QoS profile to offer instead of the recorded one "
+                        "(the format of ros2 bag play)")
+    s.add_argument("--playback-duration", type=float, default=None, metavar="SECONDS",
+                   help="stop after SECONDS of bag time (from the start offset)")
+    s.add_argument("--start-paused", action="store_true",
+                   help="start paused; on a terminal the space bar toggles pause")
     s.add_argument("--loop", action="store_true", help="play again from the start, until Ctrl-C")
     s.add_argument("--clock", nargs="?", type=float, const=100.0, default=None, metavar="HZ",
                    help="publish /clock from the bag's time at HZ (default 100) so that "
@@ -199,6 +210,10 @@ def build_parser():
                    help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else 0)")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_play)
+
+    s = sub.add_parser("info", help="what a bag holds (as ros2 bag info prints it)")
+    s.add_argument("bag", help="bag folder (holds metadata.yaml)")
+    s.set_defaults(func=cmd_info)
 
     s = sub.add_parser("report", help="results table, JSON and figures of a bag")
     s.add_argument("bag", help="bag folder (ours, or any rosbag2 MCAP bag with the interface)")
@@ -250,6 +265,12 @@ def cmd_play(args):
     from quad_sitl.bagtools import play
 
     return play.main_play(args)
+
+
+def cmd_info(args):
+    from quad_sitl.bagtools import info
+
+    return info.main_info(args.bag)
 
 
 def cmd_report(args):
