@@ -4,8 +4,17 @@ Each topic gets a publisher of its recorded type with the first of its recorded
 ``offered_qos_profiles`` (a bag without profiles: reliable, keep last 10, volatile); messages go
 out as the recorded CDR bytes, in log-time order, the message logged at ``t`` at wall time
 ``(t - start - start_offset) / rate`` after the start, ``start`` being the bag's first log time.
-``--topics`` plays a subset (on the bag's time line), ``--loop`` starts over at the end until
-Ctrl-C / SIGTERM.
+``--topics`` plays a subset (on the bag's time line), ``--exclude REGEX`` leaves out the topics
+it matches, ``--remap FROM:=TO`` publishes a topic under another name, ``--playback-duration S``
+stops after S seconds of bag time, ``--loop`` starts over at the end until Ctrl-C / SIGTERM, and
+``--start-paused`` waits for the space bar (stdin a terminal) before the first message; space
+pauses and resumes at any time.
+
+The offered QoS is rosbag2's (:func:`quad_sitl.bag.qos.playback_qos_profile`: the recorded
+offer with keep_last 10, which also turns the ``history: 3`` / ``depth: 0`` of metadata versions
+<= 8 into a valid profile), or the topic's entry of ``--qos-profile-overrides-path FILE``
+(rosbag2's YAML). A topic whose type is not installed is skipped with one warning, the rest plays.
+At the end the player waits (at most 10 s) until reliable subscribers acknowledged everything.
 
 ``--clock [HZ]`` publishes ``rosgraph_msgs/Clock`` on /clock at HZ (wall rate, default 100) with
 the current bag time, as ``ros2 bag play --clock`` does, so that nodes with ``use_sim_time`` run on
@@ -21,18 +30,49 @@ publisher: ``--delay`` (default 0.5 s) waits for discovery after the publishers 
 from __future__ import annotations
 
 import os
+import re
 import signal
 import sys
 import threading
 import time
 
 from quad_common.ros import interface
-from quad_sitl.bag import BagError, default_qos_profile, get_message_class, qos_to_rclpy
+from quad_sitl.bag import BagError, get_message_class, qos_to_rclpy
+from quad_sitl.bag.qos import load_qos_overrides, playback_qos_profile
+from quad_sitl.bagtools.keyboard import PauseControl
 from quad_sitl.bagtools.source import open_bag
 
 
-def plan(reader, topics=None, clock=False):
-    """``(selected topics [(name, type, profile)], start_ns)``; raises BagError on bad input."""
+def parse_remaps(remaps) -> dict[str, str]:
+    """``["FROM:=TO", ...]`` -> ``{"/FROM": "/TO"}`` (names made absolute); BagError if bad."""
+    out = {}
+    for item in remaps or ():
+        src, sep, dst = str(item).partition(":=")
+        if not sep or not src.strip() or not dst.strip():
+            raise BagError(f"--remap {item!r}: expected FROM:=TO, e.g. /quad/odom:=/odom")
+        out[_absolute(src)] = _absolute(dst)
+    return out
+
+
+def _absolute(name: str) -> str:
+    return "/" + name.strip().lstrip("/")
+
+
+def plan(reader, topics=None, clock=False, *, exclude=None, remap=None, qos_overrides=None,
+         warn=None):
+    """What to play: ``(selected, start_ns)``.
+
+    ``selected`` is ``[(name, type, profile, published_as)]``: the bag's topics, or only
+    ``topics``; without those matching the regex ``exclude``, without /clock when ``clock``;
+    a topic whose type is not installed is left out with one ``warn(line)`` each (as ros2 bag
+    play does). ``profile`` is ``qos_overrides[name]`` if given, else
+    :func:`quad_sitl.bag.qos.playback_qos_profile` of the recorded offers; ``published_as``
+    is the name after ``remap`` (``{from: to}``, absolute names).
+
+    Raises:
+        BagError: an unknown topic in ``topics``, a bad regex, nothing left to play.
+    """
+    warn = warn or (lambda line: print(f"quad-sitl play: warning: {line}", file=sys.stderr))
     names = {t.name: t for t in reader.topics}
     if topics:
         unknown = [t for t in topics if t not in names]
@@ -42,16 +82,38 @@ def plan(reader, topics=None, clock=False):
         chosen = [names[t] for t in dict.fromkeys(topics)]
     else:
         chosen = list(names.values())
+    if exclude:
+        try:
+            rx = re.compile(exclude)
+        except re.error as exc:
+            raise BagError(f"--exclude {exclude!r}: not a regular expression ({exc})") from None
+        chosen = [t for t in chosen if not rx.search(t.name)]
     if clock:
-        chosen = [t for t in chosen if t.name != interface.CLOCK]
-    out = []
+        chosen = [t for t in chosen if _absolute(t.name) != interface.CLOCK]
+    overrides = {_absolute(k): v for k, v in (qos_overrides or {}).items()}
+    unused = set(overrides) - {_absolute(t.name) for t in chosen}
+    if unused:
+        warn(f"QoS override(s) for topic(s) not played: {', '.join(sorted(unused))}")
+    remap = remap or {}
+    out, skipped = [], []
     for t in chosen:
-        get_message_class(t.type)  # unknown type: BagError
-        profile = t.offered_qos_profiles[0] if t.offered_qos_profiles else default_qos_profile()
-        out.append((t.name, t.type, profile))
+        try:
+            get_message_class(t.type)
+        except BagError as exc:
+            warn(f"skipping topic {t.name}: {exc}")
+            skipped.append(t.name)
+            continue
+        profile = overrides.get(_absolute(t.name))
+        if profile is None:
+            profile, mixed = playback_qos_profile(t.offered_qos_profiles)
+            if mixed:
+                warn(f"topic {t.name}: {mixed}")
+        out.append((t.name, t.type, profile, remap.get(_absolute(t.name), t.name)))
     if not out:
-        raise BagError(f"bag {reader.path}: nothing to play")
-    start = reader.metadata.get("starting_time", {}).get("nanoseconds_since_epoch")
+        why = (f" (every selected topic's type is not installed: {', '.join(skipped)})"
+               if skipped else "")
+        raise BagError(f"bag {reader.path}: nothing to play{why}")
+    start = (reader.metadata.get("starting_time") or {}).get("nanoseconds_since_epoch")
     if not isinstance(start, int) or start >= 2**63 - 1:
         start = None
     return out, start
@@ -69,6 +131,27 @@ def _adapt(profile):
     return p
 
 
+def _drain(pubs, stop, timeout_s=10.0):
+    """Before the node goes: wait until the reliable writers' samples are acknowledged (at most
+    ``timeout_s`` in all; what a burst of a bag written in a few microseconds needs), as
+    ``ros2 bag play --wait-for-all-acked`` does; best-effort writers get 0.2 s."""
+    from rclpy.duration import Duration
+    from rclpy.qos import ReliabilityPolicy
+
+    time.sleep(0.2)
+    deadline = time.monotonic() + timeout_s
+    for pub in pubs.values():
+        if stop.is_set() or pub.qos_profile.reliability != ReliabilityPolicy.RELIABLE:
+            continue
+        left = deadline - time.monotonic()
+        if left <= 0:
+            break
+        try:
+            pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+        except Exception:  # noqa: BLE001 - an RMW without acks: the sleep above has to do
+            pass
+
+
 def main_play(args) -> int:
     from quad_sitl.cli import _progress_printer
 
@@ -79,20 +162,37 @@ def main_play(args) -> int:
         raise BagError(f"--start-offset {args.start_offset!r}: must be >= 0")
     if args.clock is not None and not (args.clock > 0.0):
         raise BagError(f"--clock {args.clock!r}: the /clock rate must be > 0 Hz")
+    duration = getattr(args, "playback_duration", None)
+    if duration is not None and not (duration > 0.0):
+        raise BagError(f"--playback-duration {duration!r}: must be > 0 seconds")
+    remap = parse_remaps(getattr(args, "remap", None))
+    qos_path = getattr(args, "qos_profile_overrides_path", None)
+    overrides = load_qos_overrides(qos_path) if qos_path else None
     reader = open_bag(args.bag)
     if reader.truncated:
         print(f"quad-sitl play: warning: bag {reader.path} is truncated "
               f"({'; '.join(reader.problems)}): playing its complete messages", file=sys.stderr)
-    selected, start = plan(reader, args.topics, clock=args.clock is not None)
-    names = [n for n, _, _ in selected]
+    selected, start = plan(reader, args.topics, clock=args.clock is not None,
+                           exclude=getattr(args, "exclude", None), remap=remap,
+                           qos_overrides=overrides)
+    names = [n for n, _, _, _ in selected]
     # the selected messages, read before playing: decompressing a chunk takes tens of ms, which
     # would show as a hole in the timing if done on the way
     base_off = int(round(args.start_offset * 1e9))
     msgs = [(m.log_time_ns, m.topic, m.data) for m in reader.messages(names)]
     if start is None:
         start = msgs[0][0] if msgs else 0
+    elif msgs and msgs[0][0] < start:
+        early = sum(1 for m in msgs if m[0] < start)
+        print(f"quad-sitl play: warning: metadata.yaml's starting_time is "
+              f"{start - msgs[0][0]} ns after the first message; playing from the first "
+              f"message (ros2 bag play would skip the {early} earlier ones)", file=sys.stderr)
+        start = msgs[0][0]
     base = start + base_off
     msgs = [m for m in msgs if m[0] >= base]
+    if duration is not None:
+        stop_ns = base + int(round(duration * 1e9))
+        msgs = [m for m in msgs if m[0] <= stop_ns]
     if not msgs:
         raise BagError(f"--start-offset {args.start_offset:g} s: no message of the selected "
                        f"topics from there on in bag {reader.path}")
@@ -119,9 +219,17 @@ def main_play(args) -> int:
     node = Node("quad_sitl_player", context=ctx)
     pubs = {}
     try:
-        for name, type_str, profile in selected:
-            pubs[name] = node.create_publisher(get_message_class(type_str), name,
-                                               _adapt(profile))
+        for name, type_str, profile, out_name in selected:
+            try:
+                pubs[name] = node.create_publisher(get_message_class(type_str), out_name,
+                                                   _adapt(profile))
+            except Exception as exc:  # noqa: BLE001 - rclpy's RCLError & co: skip, as ros2 bag
+                print(f"quad-sitl play: warning: skipping topic {name}: cannot create its "
+                      f"publisher ({type(exc).__name__}: {' '.join(str(exc).split())[:200]})",
+                      file=sys.stderr)
+        if not pubs:
+            raise BagError(f"bag {reader.path}: no publisher could be created")
+        msgs = [m for m in msgs if m[1] in pubs]
         pub_clock = None
         if args.clock is not None:
             pub_clock = node.create_publisher(Clock, interface.CLOCK, interface.CLOCK_QOS)
@@ -143,6 +251,12 @@ def main_play(args) -> int:
                       f"{', '.join(alone)}; playing anyway", file=sys.stderr)
         if args.delay > 0:
             stop.wait(args.delay)
+        pause = PauseControl(paused=bool(getattr(args, "start_paused", False)), stop=stop)
+        if pause.paused:
+            print("quad-sitl play: paused" + (" (space: resume/pause)" if pause.interactive
+                                             else " (stdin is not a terminal: Ctrl-C to stop)"),
+                  flush=True)
+        pause.start()
         n_sent, loops, t_wall0, last = 0, 0, time.monotonic(), None
         clock_msg = Clock()
         period = 1.0 / args.clock if pub_clock else None
@@ -152,8 +266,14 @@ def main_play(args) -> int:
             next_clock = t0
             last_prog = t0
             for log_ns, topic, data in msgs:
+                if pause.paused:  # the bag clock stands still while paused
+                    t0 += pause.wait_resumed()
+                    next_clock = time.monotonic()
                 target = t0 + (log_ns - base) * 1e-9 / rate
                 while not stop.is_set():
+                    if pause.paused:
+                        t0 += pause.wait_resumed()
+                        target = t0 + (log_ns - base) * 1e-9 / rate
                     now = time.monotonic()
                     if pub_clock is not None and now >= next_clock:
                         bag_ns = base + int((now - t0) * rate * 1e9)
@@ -165,7 +285,7 @@ def main_play(args) -> int:
                     if now >= target:
                         break
                     wake = min(target, next_clock) if pub_clock is not None else target
-                    stop.wait(max(0.0, wake - now))
+                    stop.wait(min(0.1, max(0.0, wake - now)))  # 0.1: pause reacts
                 if stop.is_set():
                     break
                 pubs[topic].publish(data)
@@ -185,8 +305,10 @@ def main_play(args) -> int:
         how = "stopped" if stop.is_set() else "done"
         print(f"quad-sitl play: {how}: {n_sent} messages on {len(pubs)} topics in {wall:.1f} s "
               f"wall ({loops} pass{'es' if loops > 1 else ''}, rate {rate:g})", flush=True)
-        time.sleep(0.2)  # let reliable writers deliver the last samples
+        _drain(pubs, stop)
     finally:
+        if "pause" in locals():
+            pause.close()
         for s, h in old.items():
             signal.signal(s, h)
         node.destroy_node()
