@@ -23,6 +23,7 @@ import heapq
 import importlib
 import io
 import os
+import struct
 import warnings
 import zlib
 from collections.abc import Iterable, Iterator
@@ -60,6 +61,21 @@ _OP_CHUNK_INDEX = 0x08
 _OP_STATISTICS = 0x0B
 _OP_METADATA = 0x0C
 _OP_DATA_END = 0x0F
+
+
+_PREFIX = struct.Struct("<BQ")
+_CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size and crc, compression len
+_U64 = struct.Struct("<Q")
+_MSG_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
+
+
+class _Msg(NamedTuple):
+    """A Message record read from a chunk (the fields of mcap.records.Message used here)."""
+
+    channel_id: int
+    log_time: int
+    publish_time: int
+    data: Any
 
 
 class BagTruncatedWarning(UserWarning):
@@ -477,24 +493,61 @@ class BagReader:
                 f"corrupt MCAP chunk at byte {offset} of {path}: {_one_line(exc)}"
             ) from None
 
-    def _read_chunk(self, handle: Any, index: _FileIndex, ref: _ChunkRef) -> list:
-        from mcap.records import Chunk
-
+    def _chunk_messages(self, handle: Any, index: _FileIndex, ref: _ChunkRef) -> list:
+        """The Message records of one chunk as :class:`_Msg` (parsed with struct: several
+        times faster than mcap's record classes; what a report of a long bag spends its time
+        on). Other records in the chunk (schemas, channels) were indexed before."""
         handle.seek(ref.offset)
         prefix = handle.read(_RECORD_PREFIX)
         length = int.from_bytes(prefix[1:], "little") if len(prefix) == _RECORD_PREFIX else -1
         body = handle.read(length) if length >= 0 else b""
+        where = f"MCAP chunk at byte {ref.offset} of {index.path}"
         if prefix[:1] != bytes([_OP_CHUNK]) or len(body) != length:
-            raise BagError(
-                f"corrupt MCAP chunk index: no chunk at byte {ref.offset} of {index.path}"
-            )
+            raise BagError(f"corrupt MCAP chunk index: no chunk at byte {ref.offset} of "
+                           f"{index.path}")
         try:
-            chunk = _parse(Chunk, body)
-        except Exception as exc:
-            raise BagError(
-                f"corrupt MCAP chunk at byte {ref.offset} of {index.path}: {_one_line(exc)}"
-            ) from None
-        return self._chunk_records(chunk, index.path, ref.offset)
+            _, _, usize, ucrc, clen = _CHUNK_HEAD.unpack_from(body, 0)
+            pos = _CHUNK_HEAD.size
+            compression = body[pos:pos + clen].decode()
+            pos += clen
+            (dlen,) = _U64.unpack_from(body, pos)
+            pos += 8
+            data = body[pos:pos + dlen]
+            if len(data) != dlen:
+                raise ValueError("chunk data cut off")
+            if compression == "zstd":
+                import zstandard
+
+                data = zstandard.ZstdDecompressor().decompress(data, max_output_size=usize)
+            elif compression == "lz4":
+                import lz4.frame
+
+                data = lz4.frame.decompress(data)
+            elif compression:
+                raise ValueError(f"unknown chunk compression {compression!r}")
+        except ImportError as exc:
+            raise BagError(f"{where}: cannot decompress ({_one_line(exc)})") from None
+        except Exception as exc:  # zstd/lz4/struct errors all mean a damaged chunk
+            raise BagError(f"corrupt {where}: {_one_line(exc)}") from None
+        if self._validate_crcs and ucrc and zlib.crc32(data) != ucrc:
+            raise BagError(f"corrupt {where}: CRC mismatch")
+        out = []
+        view = memoryview(data)
+        pos, end = 0, len(data)
+        try:
+            while pos < end:
+                opcode, rlen = _PREFIX.unpack_from(data, pos)
+                body_at = pos + _RECORD_PREFIX
+                if body_at + rlen > end:
+                    raise ValueError(f"record at {pos} exceeds the chunk")
+                if opcode == _OP_MESSAGE:
+                    cid, _, log_t, pub_t = _MSG_HEAD.unpack_from(data, body_at)
+                    out.append(_Msg(cid, log_t, pub_t, view[body_at + _MSG_HEAD.size:
+                                                           body_at + rlen]))
+                pos = body_at + rlen
+        except (ValueError, struct.error) as exc:
+            raise BagError(f"corrupt {where}: {_one_line(exc)}") from None
+        return out
 
     # -- topics ------------------------------------------------------------------------------
 
@@ -602,8 +655,6 @@ class BagReader:
         return None
 
     def _iter_messages(self, wanted: set[str] | None) -> Iterator[BagMessage]:
-        from mcap.records import Message
-
         heap: list[tuple] = []
         selected: list[set[int]] = []
         for file_no, index in enumerate(self._files):
@@ -628,9 +679,10 @@ class BagReader:
                     continue
                 if file_no not in handles:
                     handles[file_no] = stack.enter_context(index.open())
-                records = self._read_chunk(handles[file_no], index, item)
+                records = self._chunk_messages(handles[file_no], index, item)
+                wanted_ids = selected[file_no]
                 for number, record in enumerate(records):
-                    if isinstance(record, Message) and record.channel_id in selected[file_no]:
+                    if record.channel_id in wanted_ids:
                         heapq.heappush(heap, (record.log_time, file_no, offset, number, record))
 
     def _bag_message(self, index: _FileIndex, message: Any) -> BagMessage:
