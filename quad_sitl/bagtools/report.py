@@ -14,10 +14,18 @@ listener received -- and computes the results with quad_sitl.metrics. Writes to 
   ``position_error.png``, ``attitude.png``, ``mass.png``, ``thrust_torque.png``,
   ``eso_disturbance.png``.
 
-The trace needs the header stamps of odometry, reference, setpoints, wrench and inertia messages
-to meet on the outer-loop tick grid, which is what a lockstep run produces. The scenario (metrics
-windows, rates, event times when the bag has no ``payload/event``) is the one stored in the bag by
-``run --record``; ``--scenario`` overrides it, and without either the metrics defaults are used.
+The report takes what the bag has (:func:`build`): odometry (``ground_truth/odom`` or ``odom``)
+is the least it needs, for the path and the attitude; a reference (the ``reference`` topic, else
+the trajectory of the scenario) adds the position errors; each further topic its figure and
+results. ``results.txt`` lists, under "not computed:", every result the bag cannot give and the
+topic it lacks (``results.json``: ``not_computed``). A bag without odometry gets recording.json
+and that line. In a lockstep recording with every topic the rows are the outer ticks at which all
+signals have a message of that stamp (what the launcher computes); a recording on another time
+base (a realtime run, another stack) is matched by the latest sample of each signal. The scenario
+(metrics windows, rates, event times when the bag has no ``payload/event``) is the one stored in
+the bag by ``run --record``; ``--scenario`` overrides it, and without either the metrics
+defaults are used. Reading a bag of more than 20 000 messages shows its progress on stderr (a
+line every 10 s when stderr is not a terminal).
 """
 
 from __future__ import annotations
@@ -29,7 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
-from quad_common.ros import interface
+from quad_common.frames import euler_from_quaternion
+from quad_common.ros import convert, interface
 from quad_sitl import metrics
 from quad_sitl.bag import BagError
 from quad_sitl.bagtools.source import BagSource
@@ -51,44 +60,343 @@ def _period_from(stamps, default):
     return int(vals[np.argmax(cnt)])
 
 
+#: The signals of the trace: name -> (topics, most preferred first; columns).
+SIGNALS = {
+    "pose": ((interface.GROUND_TRUTH, interface.ODOM),
+             ("x_m", "y_m", "z_m", "roll_rad", "pitch_rad", "yaw_rad")),
+    "ref": ((interface.REFERENCE,), ("x_ref_m", "y_ref_m", "z_ref_m")),
+    "att": ((interface.ATTITUDE_SETPOINT,), ("roll_ref_rad", "pitch_ref_rad", "yaw_ref_rad")),
+    "mass": ((interface.PAYLOAD_INERTIA, interface.PAYLOAD_MASS), ("mass_kg",)),
+    "mass_est": ((interface.INERTIA_ESTIMATE, interface.MASS_ESTIMATE), ("mass_est_kg",)),
+    "thrust": ((interface.THRUST_SETPOINT,), ("thrust_n",)),
+    "torque": ((interface.WRENCH_CMD, interface.WRENCH_APPLIED),
+               ("tau_x_nm", "tau_y_nm", "tau_z_nm")),
+    "s": ((interface.SLIDING_SURFACE,), ("s_x", "s_y", "s_z")),
+    "dh": ((interface.FORCE_DISTURBANCE_ESTIMATE,),
+           ("delta_hat_x_n", "delta_hat_y_n", "delta_hat_z_n")),
+    "eso": ((interface.ESO_DISTURBANCE,), ("eso_d_roll", "eso_d_pitch", "eso_d_yaw")),
+}
+#: A row of the full trace needs these signals at its tick (what monitor.build_trace needs).
+ROW_SIGNALS = ("pose", "ref", "att", "mass", "mass_est", "thrust", "torque")
+#: The longest a held sample stands for a tick of a bag whose stamps are not on one grid.
+HOLD_NS = 500_000_000
+
+
+def _read_inertia_mass(data):
+    h = convert._header(data)
+    if h is None:
+        from geometry_msgs.msg import InertiaStamped
+
+        msg = convert._fallback(data, InertiaStamped)
+        return convert.stamp_to_ns(msg.header.stamp), (msg.inertia.m,)
+    tab, t_ns, off = h
+    return t_ns, tab["3d"].unpack_from(data, convert._align(off, 8))[:1]
+
+
+def _read_pose(data):
+    t_ns, pos, q, _, _ = convert.read_odometry(data)
+    return t_ns, (*pos, *euler_from_quaternion(*q))
+
+
+def _read_att(data):
+    t_ns, q = convert.read_quaternion(data)
+    return t_ns, euler_from_quaternion(*q)
+
+
+def _read_ref(data):
+    # the translation of the first point, as monitor.build_trace reads it
+    try:
+        t_ns, ref = convert.read_reference(data)
+        return t_ns, tuple(ref.pos_m)
+    except ValueError:  # no point, or a rotation that is not a unit quaternion: read it all
+        from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+        m = convert._fallback(data, MultiDOFJointTrajectory)
+        if not m.points or not m.points[0].transforms:
+            return None
+        tr = m.points[0].transforms[0].translation
+        return convert.stamp_to_ns(m.header.stamp), (tr.x, tr.y, tr.z)
+
+
+_READERS = {
+    "pose": _read_pose,
+    "ref": _read_ref,
+    "att": _read_att,
+    "mass": _read_inertia_mass,
+    "mass_est": _read_inertia_mass,
+    "thrust": lambda d: (lambda t, v: (t, (v[2],)))(*convert.read_vector3(d)),
+    "torque": lambda d: (lambda t, f, tq: (t, tuple(tq)))(*convert.read_wrench(d)),
+    "s": convert.read_vector3,
+    "dh": convert.read_vector3,
+    "eso": convert.read_vector3,
+}
+
+
+#: Topics without a header (std_msgs/Float64): their log time stands for the stamp and they
+#: are matched by their latest sample, also in a lockstep bag (docs/bags.md, "Log time").
+UNSTAMPED = {interface.PAYLOAD_MASS, interface.MASS_ESTIMATE}
+
+
+def _read_float64(log_ns, data):
+    return log_ns, (convert.read_float64(data),)
+
+
+def _signal_table(src: BagSource, name: str):
+    """``(topic, {stamp_ns: values}, stamped)`` of a signal from its first topic with messages
+    (the first message of each stamp counts), or ``(None, {}, True)``."""
+    topics, _ = SIGNALS[name]
+    for rel in topics:
+        full = src.topic(rel)
+        raw = src.raw(full)
+        if not raw:
+            continue
+        stamped = rel not in UNSTAMPED
+        read = _READERS[name] if stamped else None
+        out = {}
+        for log_ns, data in raw:
+            if not stamped:
+                t_ns, values = _read_float64(log_ns, data)
+                out.setdefault(t_ns, values)
+                continue
+            try:
+                got = read(data)
+            except Exception as exc:  # noqa: BLE001 - bad CDR: one line
+                raise BagError(f"bag {src.path}: a {full} message does not deserialize as "
+                               f"{src.types.get(full)} ({type(exc).__name__}: {exc})") from None
+            if got is None:
+                continue
+            t_ns, values = got
+            if t_ns not in out:
+                out[t_ns] = values
+        return full, out, stamped
+    return None, {}, True
+
+
+def _scenario_reference(sc, t_s):
+    ref = np.empty((len(t_s), 3))
+    for i, t in enumerate(t_s):
+        ref[i] = sc.trajectory.sample(float(t)).pos_m
+    return ref
+
+
 def build(src: BagSource, sc=None):
-    """``(data, event_times, info)`` of a bag: trace columns, payload event times, and what
-    was used (outer period, time span, rows, missing ticks)."""
+    """``(data, event_times, info)`` of a bag: trace columns (NaN where a signal is missing),
+    payload event times, and what was used (outer period, rows, missing ticks, the topic of
+    each signal, ``have``: the signals present, ``notes``).
+
+    With every signal of :data:`ROW_SIGNALS` in a lockstep (sim-time) bag, the rows are the
+    outer ticks at which all of them have a message with that stamp -- the rows
+    monitor.build_trace gives the launcher. Otherwise the rows follow the odometry: its outer
+    ticks in a lockstep bag, else its stamps thinned to the outer period, each other signal taken
+    at the same stamp (lockstep) or as its latest sample at most 0.5 s old. Without a
+    ``reference`` topic the scenario's trajectory (recorded, or ``--scenario``) is the reference.
+
+    Raises:
+        BagError: no odometry at all, a contract topic of another type, bad CDR.
+    """
     src.interface_topics()  # wrong or unknown types: BagError
-    src.require(REQUIRED, "the report")
-    odom_st = src.stamps(src.topic(interface.ODOM))
-    if odom_st.size == 0:
-        raise BagError(f"bag {src.path}: no odometry messages to report")
-    outer_ns = (sc.rates.outer_ns if sc is not None
-                else _period_from(src.stamps(src.topic(interface.REFERENCE)), 10_000_000))
-    start_ns = int(odom_st.min()) - int(odom_st.min()) % outer_ns
-    end_ns = int(odom_st.max()) + 1
+    notes = []
+    tables, used, stamped = {}, {}, {}
+    for name in SIGNALS:
+        used[name], tables[name], stamped[name] = _signal_table(src, name)
+    pose = tables["pose"]
+    if not pose:
+        raise BagError(f"bag {src.path}: no odometry messages ({src.topic(interface.ODOM)} or "
+                       f"{src.topic(interface.GROUND_TRUTH)}): the report needs at least those")
+    have = {n for n, t in tables.items() if t}
+    if sc is not None:
+        outer_ns = sc.rates.outer_ns
+    elif tables["ref"]:
+        outer_ns = _period_from(np.fromiter(tables["ref"], dtype=np.int64), 10_000_000)
+    else:
+        outer_ns = 10_000_000
+    stamps = np.fromiter(pose, dtype=np.int64)
+    first, last = int(stamps.min()), int(stamps.max())
+    odom_st = src.stamps(src.topic(interface.ODOM))  # the vehicle's odometry ends the run
+    if odom_st.size:
+        last = int(odom_st.max())
+    on_grid = np.unique(stamps[stamps % outer_ns == 0]).size
+    lockstep = first < outer_ns and (src.custom.get("quad_sitl.mode") == "lockstep"
+                                     or on_grid > 0.5 * (last // outer_ns + 1))
+    end_ns = last + 1
     dur = src.float_custom("quad_sitl.duration_s")
-    if dur is not None:
+    if dur is not None and lockstep:
         end_ns = min(end_ns, int(round(dur * 1e9)))
-    if start_ns > 0:
-        raise BagError(f"bag {src.path}: odometry stamps start at {start_ns * 1e-9:.3f} s, not "
-                       "at sim time 0: the report needs a lockstep (sim-time) recording")
-    data, missing = monitor_mod.build_trace(src, src.namespace, outer_ns, end_ns)
+    full = lockstep and all(n in have for n in ROW_SIGNALS)
+    nan = float("nan")
+    ticks = []
+    missing = 0
+    if lockstep:
+        need = [n for n in ROW_SIGNALS if stamped[n]] if full else ("pose",)
+        need_tables = [tables[n] for n in need]
+        for t in range(0, end_ns, outer_ns):
+            if not all(t in tab for tab in need_tables):
+                missing += 1
+                continue
+            ticks.append(t)
+        t0 = 0
+        grid = np.asarray(ticks, dtype=np.int64)
+
+        def column_values(name):
+            if not stamped[name]:
+                return held(name)
+            tab = tables[name]
+            width = len(SIGNALS[name][1])
+            filler = (nan,) * width
+            return np.asarray([tab.get(t, filler) for t in ticks], dtype=float).reshape(-1, width)
+    else:
+        notes.append("odometry stamps do not start at sim time 0 on a tick grid (not a "
+                     "lockstep recording): signals are matched by their latest sample "
+                     "(at most 0.5 s old) and t = 0 is the first odometry stamp")
+        keep, nxt = [], None
+        for t in np.sort(np.unique(stamps)):
+            if nxt is None or t >= nxt:
+                keep.append(int(t))
+                nxt = int(t) + outer_ns
+        grid = np.asarray(keep, dtype=np.int64)
+        t0 = int(grid[0])
+
+        def column_values(name):
+            if name == "pose":
+                return np.asarray([tables[name][t] for t in grid],
+                                  dtype=float).reshape(-1, len(SIGNALS[name][1]))
+            return held(name)
+
+    def held(name):
+        """The latest sample at or before each tick, at most HOLD_NS old (else NaN)."""
+        tab = tables[name]
+        width = len(SIGNALS[name][1])
+        if not tab:
+            return np.full((grid.size, width), nan)
+        st = np.fromiter(tab, dtype=np.int64)
+        order = np.argsort(st, kind="stable")
+        st = st[order]
+        vals = np.asarray(list(tab.values()), dtype=float).reshape(-1, width)[order]
+        idx = np.searchsorted(st, grid, side="right") - 1
+        ok = (idx >= 0) & (grid - st[np.maximum(idx, 0)] <= HOLD_NS)
+        out = np.full((grid.size, width), nan)
+        out[ok] = vals[idx[ok]]
+        return out
+
+    data = {"t_s": (grid - t0) * 1e-9}
+    for name, (_, names) in SIGNALS.items():
+        arr = column_values(name)
+        for i, c in enumerate(names):
+            data[c] = arr[:, i] if arr.size else np.zeros(0)
+    for c in ("vx_m_s", "vy_m_s", "vz_m_s"):
+        data[c] = np.full(grid.size, nan)
     if not len(data["t_s"]):
         raise BagError(f"bag {src.path}: no outer tick has all of "
                        f"{', '.join(src.topic(n) for n in REQUIRED)} with the same stamp "
                        "(the report needs a lockstep recording)")
+    ref_from = used["ref"]
+    if "ref" not in have and sc is not None:
+        ref = _scenario_reference(sc, data["t_s"])
+        for i, c in enumerate(SIGNALS["ref"][1]):
+            data[c] = ref[:, i]
+        have.add("ref")
+        ref_from = f"scenario {sc.name} (trajectory)"
+        notes.append(f"reference: the trajectory of scenario {sc.name} (the bag has no "
+                     f"{src.topic(interface.REFERENCE)})")
     fallback = [e.t_s for e in sc.events] if sc is not None else []
     t_end = float(data["t_s"][-1])
     events = [t for t in monitor_mod.event_times(src, src.namespace, fallback) if t <= t_end]
     info = {"outer_period_ns": outer_ns, "end_ns": end_ns, "rows": int(len(data["t_s"])),
-            "missing_ticks": int(missing)}
+            "missing_ticks": int(missing), "lockstep": bool(lockstep), "full": bool(full),
+            "signals": {n: used[n] for n in SIGNALS}, "reference_from": ref_from,
+            "have": sorted(have), "notes": notes,
+            "events_known": bool(sc is not None
+                                 or src.topic(interface.PAYLOAD_EVENT) in src.types)}
     return data, events, info
+
+
+#: What each result needs (signals) and the topics to name when it cannot be computed.
+_NEEDS = {
+    "position errors (steady_state.max_abs_error_m, rms_error_m)": ("pose", "ref"),
+    "attitude errors (steady_state.max_attitude_error_deg)": ("pose", "att"),
+    "mass events: transient position error": ("pose", "ref"),
+    "mass events: masses, settling, mass error": ("mass", "mass_est"),
+    "peaks.thrust_n": ("thrust",),
+    "peaks.tau_*_nm": ("torque",),
+}
+
+
+def _why(info, src, needs):
+    lacking = [n for n in needs if n not in info["have"]]
+    names = []
+    for n in lacking:
+        names.append(" or ".join(src.topic(t) for t in SIGNALS[n][0])
+                     + (" (or --scenario NAME for the trajectory)" if n == "ref" else ""))
+    return "the bag has no " + "; no ".join(names)
+
+
+def blank_missing(res: dict, info: dict, src: BagSource) -> dict:
+    """Set the results that ``info['have']`` cannot support to None; return
+    ``{result: reason}`` (empty for a bag with every signal)."""
+    have = set(info["have"])
+    reasons = {}
+    for label, needs in _NEEDS.items():
+        if all(n in have for n in needs):
+            continue
+        reasons[label] = _why(info, src, needs)
+    ss = res["steady_state"]
+    if not {"pose", "ref"} <= have:
+        ss["max_abs_error_m"] = {a: None for a in metrics.AXES}
+        ss["rms_error_m"] = {a: None for a in metrics.AXES}
+    if "att" not in have:
+        ss["max_attitude_error_deg"] = None
+        ss["max_attitude_error_deg_axis"] = {a: None for a in metrics.ATT_AXES}
+    for ev in res["mass_events"]:
+        if "ref" not in have:
+            ev["transient_max_abs_error_m"] = {a: None for a in metrics.AXES}
+        if "mass" not in have:
+            ev["mass_before_kg"] = ev["mass_after_kg"] = None
+        if not {"mass", "mass_est"} <= have:
+            ev["settle_s"] = ev["max_mass_error_after_kg"] = None
+    if "thrust" not in have:
+        res["peaks"]["thrust_n"] = None
+    if "torque" not in have:
+        for a in metrics.AXES:
+            res["peaks"][f"tau_{a}_nm"] = None
+    if not res["mass_events"]:  # none in the flight: nothing to say about them
+        reasons.pop("mass events: masses, settling, mass error", None)
+        reasons.pop("mass events: transient position error", None)
+        if not info.get("events_known", True):
+            reasons["mass events"] = ("the payload event times are unknown: the bag has no "
+                                      f"{src.topic(interface.PAYLOAD_EVENT)} and no scenario "
+                                      "(give --scenario NAME)")
+    return reasons
+
+
+def _nan_copy(x):
+    if isinstance(x, dict):
+        return {k: _nan_copy(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_nan_copy(v) for v in x]
+    return float("nan") if x is None else x
+
+
+def format_results(res: dict, reasons: dict, notes=()) -> str:
+    """The results table; results that could not be computed read ``nan`` and are listed
+    below it with the reason."""
+    table = metrics.format_table(_nan_copy({k: v for k, v in res.items()
+                                            if v is not None and k != "not_computed"}), "bag")
+    lines = [table]
+    if reasons:
+        lines += ["", "not computed:"] + [f"  {k}: {v}" for k, v in reasons.items()]
+    if notes:
+        lines += [""] + [f"note: {n}" for n in notes]
+    return "\n".join(lines)
 
 
 def compute_results(data, events, sc=None, real_time_factor=None):
     from quad_sitl.scenario import MetricsParams
 
     mp = sc.metrics if sc is not None else MetricsParams()
-    res = metrics.compute(data, events, steady_start_s=mp.steady_start_s,
-                          exclude_after_event_s=mp.exclude_after_event_s,
-                          settle_band=mp.settle_band, real_time_factor=real_time_factor)
+    with np.errstate(invalid="ignore"):  # NaN columns of the signals a bag lacks
+        res = metrics.compute(data, events, steady_start_s=mp.steady_start_s,
+                              exclude_after_event_s=mp.exclude_after_event_s,
+                              settle_band=mp.settle_band, real_time_factor=real_time_factor)
     if real_time_factor is None:
         res["real_time_factor"] = None
     return res
@@ -164,21 +472,32 @@ def _finish(fig, path, plt):
     return path
 
 
-def figures(data, events, out: Path, title: str) -> list[Path]:
-    """The overview and one PNG per subject into ``out``; returns the paths."""
+def figures(data, events, out: Path, title: str, have=None) -> list[Path]:
+    """The overview and one PNG per subject into ``out``; returns the paths.
+
+    ``have``: the signals of :data:`SIGNALS` present (None: all). The path and attitude are
+    drawn from the odometry alone; each further signal adds its figure (position error with a
+    reference, mass with either mass topic, thrust/torques with either, the ESO estimates);
+    the overview needs all of :data:`ROW_SIGNALS`.
+    """
     from quad_sitl import plots
 
+    have = set(SIGNALS) if have is None else set(have)
     plt = _plt()
     t = np.asarray(data["t_s"])
-    paths = [Path(plots.overview(data, events, out / "overview.png", title=title))]
+    paths = []
+    full = all(n in have for n in ROW_SIGNALS)
+    if full:
+        paths.append(Path(plots.overview(data, events, out / "overview.png", title=title)))
     ev_txt = ("dashed: payload events at " + ", ".join(f"{te:g} s" for te in events)
               if events else "no payload event")
 
     fig = plt.figure(figsize=(7.5, 6.5), constrained_layout=True)
     ax = fig.add_subplot(projection="3d")
     ax.plot(data["x_m"], data["y_m"], data["z_m"], "C0", lw=2.2, alpha=0.8, label="flown")
-    ax.plot(data["x_ref_m"], data["y_ref_m"], data["z_ref_m"], "k--", lw=0.9,
-            label="reference (drawn on top)")
+    if "ref" in have:
+        ax.plot(data["x_ref_m"], data["y_ref_m"], data["z_ref_m"], "k--", lw=0.9,
+                label="reference (drawn on top)")
     ax.scatter([data["x_m"][0]], [data["y_m"][0]], [data["z_m"][0]], color="C2", s=20,
                label="start")
     for te in events:
@@ -187,10 +506,23 @@ def figures(data, events, out: Path, title: str) -> list[Path]:
     ax.set_xlabel("X [m]")
     ax.set_ylabel("Y [m]")
     ax.set_zlabel("Z [m]")
-    ax.set_title(f"{title}\n3-D path vs reference (ENU; red: payload events)")
+    ax.set_title(f"{title}\n3-D path" + (" vs reference" if "ref" in have else "")
+                 + " (ENU; red: payload events)")
     ax.legend(loc="upper left")
     paths.append(_finish(fig, out / "path_3d.png", plt))
+    if "ref" in have:
+        paths.append(_position_error(data, events, out, title, plt, t, ev_txt))
+    paths.append(_attitude(data, events, out, title, plt, t, "att" in have))
+    if "mass" in have or "mass_est" in have:
+        paths.append(_mass(data, events, out, title, plt, t, have))
+    if "thrust" in have or "torque" in have:
+        paths.append(_thrust_torque(data, events, out, title, plt, t, have))
+    if full or "eso" in have:
+        paths.append(_eso(data, events, out, title, plt, t))
+    return paths
 
+
+def _position_error(data, events, out, title, plt, t, ev_txt):
     fig, axs = plt.subplots(4, 1, figsize=(9, 10), constrained_layout=True)
     for ax in axs[1:3]:
         ax.sharex(axs[0])  # the zoom below keeps its own time axis
@@ -217,31 +549,42 @@ def figures(data, events, out: Path, title: str) -> list[Path]:
     axs[3].set_xlabel("t [s]")
     axs[3].legend(ncol=3, loc="upper right")
     axs[3].grid(alpha=0.3)
-    paths.append(_finish(fig, out / "position_error.png", plt))
+    return _finish(fig, out / "position_error.png", plt)
 
+
+def _attitude(data, events, out, title, plt, t, setpoint):
     fig, axs = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True, constrained_layout=True)
     for i, a in enumerate(("roll", "pitch", "yaw")):
         axs[i].plot(t, np.degrees(data[f"{a}_rad"]), f"C{i}", lw=1.0, label=f"{a}")
-        axs[i].plot(t, np.degrees(data[f"{a}_ref_rad"]), "k--", lw=0.8, label=f"{a} setpoint")
+        if setpoint:
+            axs[i].plot(t, np.degrees(data[f"{a}_ref_rad"]), "k--", lw=0.8,
+                        label=f"{a} setpoint")
         _events(axs[i], events)
         axs[i].set_ylabel(f"{a} [deg]")
         axs[i].legend(loc="best", ncol=2)
         axs[i].grid(alpha=0.3)
-    axs[0].set_title(f"{title}: attitude tracking (ADRC)")
+    axs[0].set_title(f"{title}: attitude tracking (ADRC)" if setpoint
+                     else f"{title}: attitude (no setpoint in the bag)")
     axs[2].set_xlabel("t [s]")
-    paths.append(_finish(fig, out / "attitude.png", plt))
+    return _finish(fig, out / "attitude.png", plt)
 
+
+def _mass(data, events, out, title, plt, t, have):
     fig, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
-    ax.plot(t, data["mass_kg"], "k", lw=1.4, label="true mass m")
-    ax.plot(t, data["mass_est_kg"], "C3", lw=1.1, label="estimate m_hat (ASMC)")
+    if "mass" in have:
+        ax.plot(t, data["mass_kg"], "k", lw=1.4, label="true mass m")
+    if "mass_est" in have:
+        ax.plot(t, data["mass_est_kg"], "C3", lw=1.1, label="estimate m_hat (ASMC)")
     _events(ax, events)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("mass [kg]")
     ax.set_title(f"{title}: true vs estimated mass")
     ax.legend()
     ax.grid(alpha=0.3)
-    paths.append(_finish(fig, out / "mass.png", plt))
+    return _finish(fig, out / "mass.png", plt)
 
+
+def _thrust_torque(data, events, out, title, plt, t, have):
     fig, axs = plt.subplots(2, 1, figsize=(9, 6), sharex=True, constrained_layout=True)
     axs[0].plot(t, data["thrust_n"], "C0", lw=1.0)
     axs[0].set_ylabel("thrust T_d [N]")
@@ -254,8 +597,10 @@ def figures(data, events, out: Path, title: str) -> list[Path]:
     for ax in axs:
         _events(ax, events)
         ax.grid(alpha=0.3)
-    paths.append(_finish(fig, out / "thrust_torque.png", plt))
+    return _finish(fig, out / "thrust_torque.png", plt)
 
+
+def _eso(data, events, out, title, plt, t):
     fig, axs = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True, constrained_layout=True)
     have = "eso_d_roll" in data and np.isfinite(np.asarray(data["eso_d_roll"])).any()
     for i, a in enumerate(("roll", "pitch", "yaw")):
@@ -267,8 +612,7 @@ def figures(data, events, out: Path, title: str) -> list[Path]:
     axs[0].set_title(f"{title}: ESO total-disturbance estimates"
                      + ("" if have else " (not in the bag)"))
     axs[2].set_xlabel("t [s]")
-    paths.append(_finish(fig, out / "eso_disturbance.png", plt))
-    return paths
+    return _finish(fig, out / "eso_disturbance.png", plt)
 
 
 def _json_safe(x):
@@ -281,34 +625,95 @@ def _json_safe(x):
     return x
 
 
+def _read_progress(err, label="report: reading"):
+    """progress(n, total) on ``err``: a bar redrawn at most 4 times a second on a terminal,
+    else a line every 10 s (and the last one)."""
+    import time
+
+    tty = getattr(err, "isatty", lambda: False)()
+    state = {"last": None, "t0": time.monotonic()}
+
+    def show(n, total):
+        now = time.monotonic()
+        done = n >= total
+        if state["last"] is not None and not done and now - state["last"] < (0.25 if tty
+                                                                               else 10.0):
+            return
+        if state["last"] is None and now - state["t0"] < 1.0:
+            return  # nothing in the first second (a short bag: no progress at all)
+        state["last"] = now
+        frac = n / total if total else 1.0
+        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+        text = f"{label} [{bar}] {n}/{total} messages, {now - state['t0']:.1f} s"
+        err.write(f"\r{text}" + ("\n" if done or not tty else ""))
+        err.flush()
+
+    return show
+
+
 def run_report(bag, out=None, *, scenario=None, namespace=None, quiet_table=False,
-               stream=None, err=None, make_figures=True) -> dict:
-    """The report of one bag (see the module docstring); returns the results dict."""
+               stream=None, err=None, make_figures=True, progress=None) -> dict:
+    """The report of one bag (see the module docstring); returns the results dict.
+
+    ``progress``: None shows the reading progress of a bag of more than 20 000 messages on
+    ``err``; False shows none; or a callable ``progress(n, total)``.
+    """
     stream = stream or sys.stdout
     err = err or sys.stderr
     src = BagSource(bag, namespace=namespace)
+    if progress is None and sum(src.counts.values()) > 20_000:
+        progress = _read_progress(err)
+    src.progress = progress or None
     sc = src.scenario(scenario)
     summary = recording_summary(src)
     for line in _lines(summary):
         print(f"quad-sitl report: {line}", file=err)
-    data, events, info = build(src, sc)
-    summary["trace"] = info
     name = sc.name if sc is not None else src.custom.get("quad_sitl.scenario", src.path.name)
-    res = compute_results(data, events, sc, src.float_custom("quad_sitl.real_time_factor"))
     out = Path(out) if out else src.path / "report"
-    out.mkdir(parents=True, exist_ok=True)
     title = f"{name}: bag {src.path.name}"
-    table = metrics.format_table({k: v for k, v in res.items() if v is not None}, "bag")
+    try:
+        data, events, info = build(src, sc)
+    except BagError as exc:
+        if "no odometry messages" not in str(exc):
+            raise
+        return _report_nothing(src, summary, out, title, str(exc), stream, quiet_table)
+    summary["trace"] = info
+    res = compute_results(data, events, sc, src.float_custom("quad_sitl.real_time_factor"))
+    reasons = blank_missing(res, info, src)
+    if reasons:
+        res["not_computed"] = reasons
+    out.mkdir(parents=True, exist_ok=True)
+    table = format_results(res, reasons, info["notes"])
     (out / "results.txt").write_text(f"{title}\n\n{table}\n")
     with open(out / "results.json", "w") as f:
         json.dump({"scenario": name, **res}, f, indent=2, allow_nan=True)
     with open(out / "recording.json", "w") as f:
         json.dump(_json_safe(summary), f, indent=2)
-    paths = figures(data, events, out, name) if make_figures else []
+    paths = figures(data, events, out, name, have=set(info["have"])) if make_figures else []
     if not quiet_table:
         print(title, file=stream)
         print(table, file=stream)
     print(f"report: {info['rows']} outer ticks ({info['missing_ticks']} incomplete) from "
           f"{src.path} -> {out}/ (results.txt, results.json, recording.json, "
           f"{len(paths)} figures)", file=stream)
+    return res
+
+
+def _report_nothing(src, summary, out, title, why, stream, quiet_table):
+    """A bag without odometry: recording.json and a results.txt that says why there is
+    nothing else."""
+    out.mkdir(parents=True, exist_ok=True)
+    text = f"nothing computed: {why}"
+    (out / "results.txt").write_text(f"{title}\n\n{text}\n")
+    res = {"not_computed": {"all results": why}}
+    with open(out / "results.json", "w") as f:
+        json.dump(res, f, indent=2)
+    with open(out / "recording.json", "w") as f:
+        json.dump(_json_safe(summary), f, indent=2)
+    if not quiet_table:
+        print(title, file=stream)
+        print(text, file=stream)
+    print(f"report: {summary['message_count']} messages on {len(summary['topics'])} topics, "
+          f"no odometry -> {out}/ (results.txt, results.json, recording.json, 0 figures)",
+          file=stream)
     return res

@@ -52,7 +52,8 @@ class BagSource:
         truncated, problems: as BagReader's.
     """
 
-    def __init__(self, path, namespace: str | None = None):
+    def __init__(self, path, namespace: str | None = None, progress=None):
+        self.progress = progress  # progress(messages read, messages to read) during the pass
         self.reader = open_bag(path)
         self.path = Path(path)
         self.types = {t.name: t.type for t in self.reader.topics}
@@ -115,9 +116,15 @@ class BagSource:
             return
         want = [self.topic(rel) for rel in INTERFACE_TYPES if self.topic(rel) in self.types]
         raw = {t: [] for t in want}
+        total = sum(self.counts.get(t, 0) for t in want)
         if want:
-            for m in self.reader.messages(want):
+            prog, n = self.progress, 0
+            for n, m in enumerate(self.reader.messages(want), 1):
                 raw[m.topic].append((m.log_time_ns, m.data))
+                if prog is not None and not n % 4096:
+                    prog(n, max(total, n))
+            if prog is not None:
+                prog(n, n)
         self._raw = raw
 
     def raw(self, topic: str):
