@@ -100,8 +100,7 @@ def plan(reader, topics=None, clock=False, *, exclude=None, remap=None, qos_over
         try:
             get_message_class(t.type)
         except BagError as exc:
-            warn(f"skipping topic {t.name}: {exc}")
-            skipped.append(t.name)
+            skipped.append((t.name, t.type, str(exc)))
             continue
         profile = overrides.get(_absolute(t.name))
         if profile is None:
@@ -110,9 +109,11 @@ def plan(reader, topics=None, clock=False, *, exclude=None, remap=None, qos_over
                 warn(f"topic {t.name}: {mixed}")
         out.append((t.name, t.type, profile, remap.get(_absolute(t.name), t.name)))
     if not out:
-        why = (f" (every selected topic's type is not installed: {', '.join(skipped)})"
-               if skipped else "")
+        why = (" (no selected topic's type is installed: "
+               + ", ".join(f"{n} {ty}" for n, ty, _ in skipped) + ")" if skipped else "")
         raise BagError(f"bag {reader.path}: nothing to play{why}")
+    for name, _, why in skipped:  # one warning each; the rest plays
+        warn(f"skipping topic {name}: {why}")
     start = (reader.metadata.get("starting_time") or {}).get("nanoseconds_since_epoch")
     if not isinstance(start, int) or start >= 2**63 - 1:
         start = None
