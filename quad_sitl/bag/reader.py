@@ -238,6 +238,7 @@ class BagReader:
     def __init__(self, path: str | os.PathLike[str], *, validate_crcs: bool = True) -> None:
         self.path = Path(path)
         self._validate_crcs = validate_crcs
+        self._channel_cache: dict[tuple[int, int], tuple[str, str]] = {}
         self.metadata = self._read_metadata()
         self._files = [self._index_file(p) for p in self._file_paths()]
         self.problems: list[str] = [p for f in self._files for p in f.problems]
@@ -685,26 +686,29 @@ class BagReader:
                     if record.channel_id in wanted_ids:
                         heapq.heappush(heap, (record.log_time, file_no, offset, number, record))
 
+    def _channel_topic(self, index: _FileIndex, channel_id: int) -> tuple[str, str]:
+        """``(topic, type)`` of a channel of a file (cached: once per channel)."""
+        key = (id(index), channel_id)
+        got = self._channel_cache.get(key)
+        if got is None:
+            channel = index.channels.get(channel_id)
+            if channel is None:  # pragma: no cover - filtered out before
+                raise BagError(f"message on unknown channel {channel_id} in {index.path}")
+            info = self._topics.get(channel.topic)
+            if info is not None and info.type:
+                msg_type = info.type
+            else:
+                schema = index.schemas.get(channel.schema_id)
+                msg_type = schema.name if schema is not None else ""
+            got = self._channel_cache[key] = (channel.topic, msg_type)
+        return got
+
     def _bag_message(self, index: _FileIndex, message: Any) -> BagMessage:
-        channel = index.channels.get(message.channel_id)
-        if channel is None:  # pragma: no cover - filtered out before
-            raise BagError(f"message on unknown channel {message.channel_id} in {index.path}")
-        info = self._topics.get(channel.topic)
-        if info is not None and info.type:
-            msg_type = info.type
-        else:
-            schema = index.schemas.get(channel.schema_id)
-            msg_type = schema.name if schema is not None else ""
+        topic, msg_type = self._channel_topic(index, message.channel_id)
         data = bytes(message.data)
         if self.compression_mode == "message":
-            data = _zstd_decompress(data, f"a {channel.topic} message in {index.path}")
-        return BagMessage(
-            topic=channel.topic,
-            type=msg_type,
-            data=data,
-            log_time_ns=message.log_time,
-            publish_time_ns=message.publish_time,
-        )
+            data = _zstd_decompress(data, f"a {topic} message in {index.path}")
+        return BagMessage(topic, msg_type, data, message.log_time, message.publish_time)
 
     def deserialize(self, message: BagMessage) -> Any:
         """Deserialize a :class:`BagMessage` with rclpy."""

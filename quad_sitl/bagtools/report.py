@@ -480,18 +480,49 @@ def figures(data, events, out: Path, title: str, have=None) -> list[Path]:
     reference, mass with either mass topic, thrust/torques with either, the ESO estimates);
     the overview needs all of :data:`ROW_SIGNALS`.
     """
+    have = set(SIGNALS) if have is None else set(have)
+    full = all(n in have for n in ROW_SIGNALS)
+    names = (["overview"] if full else []) + ["path_3d"]
+    names += ["position_error"] if "ref" in have else []
+    names += ["attitude"]
+    names += ["mass"] if ("mass" in have or "mass_est" in have) else []
+    names += ["thrust_torque"] if ("thrust" in have or "torque" in have) else []
+    names += ["eso_disturbance"] if (full or "eso" in have) else []
+    global _FIG_JOB
+    _FIG_JOB = (data, events, Path(out), title, have)
+    try:
+        return [Path(_draw_one(n)) for n in names]
+    finally:
+        _FIG_JOB = None
+
+
+_FIG_JOB = None  # (data, events, out, title, have) of the figures() call being drawn
+
+
+def _draw_one(name: str) -> str:
     from quad_sitl import plots
 
-    have = set(SIGNALS) if have is None else set(have)
+    data, events, out, title, have = _FIG_JOB
     plt = _plt()
     t = np.asarray(data["t_s"])
-    paths = []
-    full = all(n in have for n in ROW_SIGNALS)
-    if full:
-        paths.append(Path(plots.overview(data, events, out / "overview.png", title=title)))
     ev_txt = ("dashed: payload events at " + ", ".join(f"{te:g} s" for te in events)
               if events else "no payload event")
+    if name == "overview":
+        return str(plots.overview(data, events, out / "overview.png", title=title))
+    if name == "path_3d":
+        return str(_path_3d(data, events, out, title, plt, t, have))
+    if name == "position_error":
+        return str(_position_error(data, events, out, title, plt, t, ev_txt))
+    if name == "attitude":
+        return str(_attitude(data, events, out, title, plt, t, "att" in have))
+    if name == "mass":
+        return str(_mass(data, events, out, title, plt, t, have))
+    if name == "thrust_torque":
+        return str(_thrust_torque(data, events, out, title, plt, t, have))
+    return str(_eso(data, events, out, title, plt, t))
 
+
+def _path_3d(data, events, out, title, plt, t, have):
     fig = plt.figure(figsize=(7.5, 6.5), constrained_layout=True)
     ax = fig.add_subplot(projection="3d")
     ax.plot(data["x_m"], data["y_m"], data["z_m"], "C0", lw=2.2, alpha=0.8, label="flown")
@@ -509,17 +540,7 @@ def figures(data, events, out: Path, title: str, have=None) -> list[Path]:
     ax.set_title(f"{title}\n3-D path" + (" vs reference" if "ref" in have else "")
                  + " (ENU; red: payload events)")
     ax.legend(loc="upper left")
-    paths.append(_finish(fig, out / "path_3d.png", plt))
-    if "ref" in have:
-        paths.append(_position_error(data, events, out, title, plt, t, ev_txt))
-    paths.append(_attitude(data, events, out, title, plt, t, "att" in have))
-    if "mass" in have or "mass_est" in have:
-        paths.append(_mass(data, events, out, title, plt, t, have))
-    if "thrust" in have or "torque" in have:
-        paths.append(_thrust_torque(data, events, out, title, plt, t, have))
-    if full or "eso" in have:
-        paths.append(_eso(data, events, out, title, plt, t))
-    return paths
+    return _finish(fig, out / "path_3d.png", plt)
 
 
 def _position_error(data, events, out, title, plt, t, ev_txt):
