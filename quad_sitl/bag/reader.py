@@ -582,6 +582,9 @@ class BagReader:
                 raise BagError(
                     f"invalid topic entry in {self.path / 'metadata.yaml'}: {_one_line(exc)}"
                 ) from None
+            except BagError as exc:  # a QoS profile
+                raise BagError(f"invalid topic entry {name!r} in "
+                               f"{self.path / 'metadata.yaml'}: {exc}") from None
             topics[name] = info
         for name, (index, channel) in channel_topics.items():
             if name in topics:

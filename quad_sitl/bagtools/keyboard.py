@@ -78,10 +78,13 @@ class PauseControl:
         import select
 
         while not self._stop.is_set():
-            ready, _, _ = select.select([fd], [], [], 0.1)
-            if not ready:
-                continue
-            key = os.read(fd, 1)
+            try:
+                ready, _, _ = select.select([fd], [], [], 0.1)
+                if not ready:
+                    continue
+                key = os.read(fd, 1)
+            except (OSError, ValueError):  # the terminal went away
+                return
             if not key:
                 return
             if key == b" ":

@@ -219,10 +219,10 @@ def build(src: BagSource, sc=None):
     lockstep = first < outer_ns and (src.custom.get("quad_sitl.mode") == "lockstep"
                                      or on_grid > 0.5 * (last // outer_ns + 1))
     end_ns = last + 1
+    full = lockstep and all(n in have for n in ROW_SIGNALS)
     dur = src.float_custom("quad_sitl.duration_s")
     if dur is not None and lockstep:
         end_ns = min(end_ns, int(round(dur * 1e9)))
-    full = lockstep and all(n in have for n in ROW_SIGNALS)
     nan = float("nan")
     ticks = []
     missing = 0
@@ -666,7 +666,8 @@ def _read_progress(err, label="report: reading"):
         frac = n / total if total else 1.0
         bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
         text = f"{label} [{bar}] {n}/{total} messages, {now - state['t0']:.1f} s"
-        err.write(f"\r{text}" + ("\n" if done or not tty else ""))
+        err.write(f"\r{text}" if tty else text)
+        err.write("\n" if done or not tty else "")
         err.flush()
 
     return show
