@@ -1,11 +1,37 @@
 """ament_python package: `colcon build` / `ros2 run quad_control <node>` on a full ROS install,
-`pip install -e .` into a venv here (the Makefile does it)."""
+`pip install -e .` into a venv here (the Makefile does it), or `pip install .` / a wheel anywhere
+(runtime dependencies from requirements.txt; `pip install 'quad_control[mujoco]'` adds MuJoCo)."""
 
+import re
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 package_name = "quad_control"
+
+
+HERE = Path(__file__).resolve().parent
+
+
+def requirements(path=HERE / "requirements.txt"):
+    """(install_requires, extras_require) from requirements.txt, the one list: a line tagged
+    ``# extra: NAME`` goes to that extra, every other requirement is a runtime dependency."""
+    required, extras = [], {}
+    for line in path.read_text().splitlines():
+        req, _, comment = line.partition("#")
+        req = req.strip()
+        if not req or req.startswith("-"):
+            continue
+        tag = re.search(r"extra:\s*([A-Za-z0-9_.-]+)", comment)
+        if tag:
+            extras.setdefault(tag.group(1), []).append(req)
+        else:
+            required.append(req)
+    return required, extras
+
+
+install_requires, extras_require = requirements()
 
 setup(
     name=package_name,
@@ -14,10 +40,14 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
         (f"share/{package_name}", ["package.xml"]),
+        # config/ (vehicle.yaml, scenarios): found by quad_common.scenario_file.config_dir() in
+        # <prefix>/share/quad_control/config when installed from a wheel or with colcon
         (f"share/{package_name}/config", glob("config/*.yaml") + glob("config/*.xml")),
         (f"share/{package_name}/config/scenarios", glob("config/scenarios/*.yaml")),
     ],
-    install_requires=["setuptools"],
+    install_requires=install_requires,
+    extras_require=extras_require,
+    python_requires=">=3.11",
     zip_safe=True,
     maintainer="quad_control developers",
     maintainer_email="dev@quad-control.local",

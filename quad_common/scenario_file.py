@@ -26,16 +26,42 @@ from quad_common.timegrid import Rates
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "config"
 
 
+def _installed_config_dirs():
+    """Where a wheel / ``pip install`` puts config/ (setup.py data_files): under the install
+    prefix (a venv, /usr/local), the user base (``pip install --user``), or a colcon/ament
+    share folder."""
+    import site
+    import sys
+
+    share = Path("share") / "quad_control" / "config"
+    seen = []
+    for base in (sys.prefix, sys.exec_prefix, getattr(site, "USER_BASE", None) or "",
+                 *os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
+        if base and Path(base) / share not in seen:
+            seen.append(Path(base) / share)
+    return seen
+
+
 def config_dir() -> Path:
-    """The config/ folder: the source tree's, else the installed share/quad_control/config."""
-    if CONFIG_DIR.is_dir():
+    """The config/ folder: the source tree's, else the installed share/quad_control/config
+    (found without ament_index; ament's share folder if that is where it is)."""
+    if (CONFIG_DIR / "vehicle.yaml").is_file():
         return CONFIG_DIR
-    try:  # installed with colcon / ament
+    for d in _installed_config_dirs():
+        if (d / "vehicle.yaml").is_file():
+            return d
+    try:  # installed with colcon / ament elsewhere
         from ament_index_python.packages import get_package_share_directory
 
-        return Path(get_package_share_directory("quad_control")) / "config"
-    except Exception:  # noqa: BLE001 - fall back to the source layout
-        return CONFIG_DIR
+        d = Path(get_package_share_directory("quad_control")) / "config"
+        if d.is_dir():
+            return d
+    except Exception:  # noqa: BLE001 - not an ament install
+        pass
+    raise ParamError("cannot find the config/ folder (vehicle.yaml, scenarios/): not in the "
+                     f"source tree ({CONFIG_DIR}) nor installed in any of "
+                     f"{', '.join(str(d) for d in _installed_config_dirs())}; reinstall the "
+                     "package (pip install quad_control)")
 
 
 def load_yaml(path: Path) -> dict:

@@ -244,13 +244,19 @@ def build_parser():
 
 
 def cmd_run(args):
+    from quad_sitl.extras import check_vehicle
     from quad_sitl.launch.run import main_run
+
+    check_vehicle(args.vehicle)
 
     return main_run(args)
 
 
 def cmd_vehicle(args):
+    from quad_sitl.extras import check_vehicle
     from quad_sitl.vehicle_check import main_vehicle
+
+    check_vehicle(args.vehicle)
 
     return main_vehicle(args)
 
