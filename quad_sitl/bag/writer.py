@@ -298,8 +298,15 @@ class BagWriter:
         """
         if not isinstance(name, str) or not name or any(c.isspace() for c in name):
             raise BagError(f"invalid topic name {name!r}")
-        package, short = normalize_type_name(type)
-        full_type = f"{package}/msg/{short}"
+        parts = str(type).strip().split("/")
+        if len(parts) == 3 and parts[1] in ("srv", "action") and all(parts):
+            # a service-event (pkg/srv/Name_Event) or action topic, as rosbag2 records them
+            if definition is None:
+                raise BagError(f"topic {name}: a {parts[1]} type ({type}) needs definition=")
+            full_type = "/".join(parts)
+        else:
+            package, short = normalize_type_name(type)
+            full_type = f"{package}/msg/{short}"
         profiles = _as_profiles(qos_profiles)
         with self._lock:
             self._check_open()
