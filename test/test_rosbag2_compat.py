@@ -599,3 +599,42 @@ def test_bag_error_is_raised_for_a_version_below_one(tmp_path):
     _edit_meta(tmp_path / "b", version=0)
     with pytest.raises(BagError, match="not a rosbag2 metadata version"):
         BagReader(tmp_path / "b")
+
+
+def test_a_service_event_topic_of_an_installed_type_reads_and_plays(tmp_path):
+    """rosbag2 records services as ``<service>/_service_event`` topics of ``pkg/srv/Name_Event``:
+    read, deserialized, listed apart by info, selected by play."""
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.serialization import serialize_message
+
+    from quad_sitl.bagtools import info, play
+
+    ev = GetParameters.Event()
+    ev.info.event_type = 1
+    ev.request.append(GetParameters.Request(names=["gain"]))
+    bag = tmp_path / "srv"
+    with BagWriter(bag) as w:
+        w.create_topic("/node/get_parameters/_service_event",
+                       "rcl_interfaces/srv/GetParameters_Event", definition="uint8 x")
+        w.write("/node/get_parameters/_service_event", serialize_message(ev), log_time_ns=5)
+    r = BagReader(bag)
+    (m,) = list(r.messages())
+    assert m.deserialize().request[0].names == ["gain"]
+    facts = info.bag_info(bag)
+    assert facts["topics"] == [] and facts["services"][0]["count"] == 1
+    sel, _ = play.plan(r, warn=pytest.fail)
+    assert sel[0][0] == "/node/get_parameters/_service_event"
+
+
+def test_playback_qos_of_mixed_offers_and_foxy_infinities():
+    mixed = [_profile(), _profile(reliability="best_effort")]
+    offered, warning = playback_qos_profile(mixed)
+    assert "not all recorded publishers offered the same QoS" in warning
+    assert (offered["reliability"], offered["durability"]) == ("reliable", "volatile")
+    foxy = dict(_profile(), deadline={"sec": 2147483647, "nsec": 4294967295},
+                lifespan={"sec": 2147483647, "nsec": 2147483647})
+    offered, warning = playback_qos_profile([foxy, dict(foxy, history="keep_all")])
+    assert warning == "" and offered["deadline"] == _INF and offered["lifespan"] == _INF
+    offered, _ = playback_qos_profile([_profile(reliability="unknown")])
+    assert offered["reliability"] == "system_default"
+    qos_to_rclpy(offered)
