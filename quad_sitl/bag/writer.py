@@ -302,7 +302,8 @@ class BagWriter:
         if len(parts) == 3 and parts[1] in ("srv", "action") and all(parts):
             # a service-event (pkg/srv/Name_Event) or action topic, as rosbag2 records them
             if definition is None:
-                raise BagError(f"topic {name}: a {parts[1]} type ({type}) needs definition=")
+                raise BagError(f"unknown message type {type!r} for topic {name}: a {parts[1]} "
+                               "type (e.g. of a service-event topic) needs definition=")
             full_type = "/".join(parts)
         else:
             package, short = normalize_type_name(type)
