@@ -638,3 +638,34 @@ def test_playback_qos_of_mixed_offers_and_foxy_infinities():
     offered, _ = playback_qos_profile([_profile(reliability="unknown")])
     assert offered["reliability"] == "system_default"
     qos_to_rclpy(offered)
+
+
+def test_report_of_a_bag_on_wall_clock_stamps_matches_by_latest_sample(tmp_path, ref_src, capsys):
+    """Header stamps on the wall clock (a realtime run, another stack): no lockstep tick grid;
+    the signals are matched by their latest sample and the table says so."""
+    import struct
+
+    keep = [ref_src.topic(r) for r in ("odom", "reference", "attitude_setpoint")]
+    shift_s = 1_700_000_000
+    bag = tmp_path / "wall"
+    with BagWriter(bag) as w:
+        for t in ref_src.reader.topics:
+            if t.name in keep:
+                w.create_topic(t.name, t.type, t.offered_qos_profiles)
+        for m in ref_src.reader.messages(keep):
+            data = bytearray(m.data)
+            sec, nsec = struct.unpack_from("<iI", data, 4)
+            sec, nsec = divmod((sec + shift_s) * 10**9 + nsec + 123_457, 10**9)
+            struct.pack_into("<iI", data, 4, sec, nsec)
+            w.write(m.topic, bytes(data), m.log_time_ns + shift_s * 10**9)
+    assert cli.main(["report", str(bag), "--out", str(tmp_path / "r"), "--scenario",
+                     "paper"]) == 0
+    out = capsys.readouterr().out
+    assert "not a lockstep recording" in out and "latest sample" in out
+    res = json.loads((tmp_path / "r" / "results.json").read_text())
+    committed = json.loads((REF / "report" / "results.json").read_text())
+    for a in "xyz":  # the same flight, sampled a little differently
+        assert res["steady_state"]["max_abs_error_m"][a] == pytest.approx(
+            committed["steady_state"]["max_abs_error_m"][a], rel=0.5, abs=1e-4)
+    assert sorted(p.name for p in (tmp_path / "r").glob("*.png")) == [
+        "attitude.png", "path_3d.png", "position_error.png"]
