@@ -669,3 +669,34 @@ def test_report_of_a_bag_on_wall_clock_stamps_matches_by_latest_sample(tmp_path,
             committed["steady_state"]["max_abs_error_m"][a], rel=0.5, abs=1e-4)
     assert sorted(p.name for p in (tmp_path / "r").glob("*.png")) == [
         "attitude.png", "path_3d.png", "position_error.png"]
+
+
+@pytest.mark.graph
+def test_start_paused_waits_for_the_space_bar_of_a_terminal(tmp_path):
+    import pty
+
+    bag = tmp_path / "p"
+    write_rosbag2_bag(bag, 9, files=1)
+    master, slave = pty.openpty()
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    proc = subprocess.Popen([sys.executable, "-m", "quad_sitl", "play", str(bag),
+                             "--start-paused", "--delay", "0", "--quiet",
+                             "--domain-id", str(private_domain_id())],
+                            stdin=slave, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, cwd=REPO, env=env)
+    try:
+        line = ""
+        while "paused" not in line:
+            line = proc.stdout.readline()
+            assert line, "play ended before pausing"
+        time.sleep(1.0)
+        assert proc.poll() is None  # still paused
+        os.write(master, b" ")
+        out = proc.communicate(timeout=60)[0]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        os.close(master)
+        os.close(slave)
+    assert proc.returncode == 0, out
+    assert "resumed" in out and "done: 61 messages on 3 topics" in out, out
