@@ -1,7 +1,7 @@
 """The ``quad-sitl`` command line (also ``python -m quad_sitl``).
 
 Subcommands: sim, sweep, run (``--record`` a bag, ``--vehicle``), vehicle (the vehicle process
-alone), check-vehicle, play, report, replay-check (docs/bags.md).
+alone), check-vehicle, play, info, report, replay-check (docs/bags.md).
 Exit codes: 0 success, 1 a run failed (a node died, a check did not pass), 2 bad input
 (scenario, parameter, bag) with one line naming the problem.
 """
@@ -15,12 +15,18 @@ import time
 from quad_common.params import ParamError
 from quad_sitl import overrides, scenario, sim, sweep, vehicle_check
 from quad_sitl.bag import BagError
+from quad_sitl.extras import check_vehicle
 from quad_sitl.progress import progress_printer
 from quad_sitl.results import trace_results, write_outputs
 
 
+def _controller(args) -> dict | None:
+    """``--controller POSITION[/ATTITUDE]`` as a scenario override (None: the scenario's)."""
+    return {"controller": args.controller} if args.controller else None
+
+
 def cmd_sim(args):
-    sc = scenario.load(args.scenario)
+    sc = scenario.load(args.scenario, _controller(args))
     dur = args.duration or sc.duration_s
     prog = None if args.quiet else progress_printer(dur)
     trace = sim.run(sc, duration_s=args.duration, progress=prog)
@@ -33,7 +39,7 @@ def cmd_sim(args):
 
 
 def cmd_sweep(args):
-    sc = scenario.load(args.scenario)
+    sc = scenario.load(args.scenario, _controller(args))
     grid = ([overrides.parse_grid_item(g) for g in args.grid] if args.grid
             else list(sweep.DEFAULT_GRID))
     n = 1
@@ -65,6 +71,9 @@ def build_parser():
     s.add_argument("--trace", help="write the outer-loop trace as CSV")
     s.add_argument("--plot", help="write the overview figure as PNG")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--controller", default=None, metavar="POSITION[/ATTITUDE]",
+                   help="the controllers to fly, e.g. se3/se3, pid/pid, asmc/indi (registered: "
+                        "quad_control.core.controllers; default: the scenario's, asmc/adrc)")
     s.set_defaults(func=cmd_sim)
 
     s = sub.add_parser("sweep", help="fly a grid of gains as one batched simulation, ranked")
@@ -74,6 +83,9 @@ def build_parser():
     s.add_argument("--duration", type=float, default=None)
     s.add_argument("--top", type=int, default=15)
     s.add_argument("--quiet", action="store_true")
+    s.add_argument("--controller", default=None, metavar="POSITION[/ATTITUDE]",
+                   help="the controllers to fly, e.g. se3/se3, pid/pid, asmc/indi (registered: "
+                        "quad_control.core.controllers; default: the scenario's, asmc/adrc)")
     s.set_defaults(func=cmd_sweep)
 
     s = sub.add_parser("run", help="fly a scenario through the four-process ROS 2 node graph")
@@ -104,6 +116,9 @@ def build_parser():
     s.add_argument("--vehicle", default=None, metavar="NAME",
                    help="the vehicle process: sim (default), mujoco, an entry point of "
                         "'quad_control.vehicles', or an executable (docs/interfaces.md)")
+    s.add_argument("--controller", default=None, metavar="POSITION[/ATTITUDE]",
+                   help="the controllers to fly, e.g. se3/se3, pid/pid, asmc/indi (registered: "
+                        "quad_control.core.controllers; default: the scenario's, asmc/adrc)")
     s.set_defaults(func=cmd_run)
 
     s = sub.add_parser("vehicle", help="start only the vehicle process (for check-vehicle or "
@@ -140,6 +155,17 @@ def build_parser():
     s.add_argument("--start-offset", type=float, default=0.0, metavar="SECONDS",
                    help="skip the first SECONDS of the bag")
     s.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
+    s.add_argument("--exclude", default=None, metavar="REGEX",
+                   help="leave out the topics whose name matches REGEX (Python re.search)")
+    s.add_argument("--remap", nargs="+", default=[], metavar="FROM:=TO",
+                   help="publish topic FROM as TO (repeatable)")
+    s.add_argument("--qos-profile-overrides-path", default=None, metavar="FILE",
+                   help="YAML map of topic -> QoS profile to offer instead of the recorded one "
+                        "(the format of ros2 bag play)")
+    s.add_argument("--playback-duration", type=float, default=None, metavar="SECONDS",
+                   help="stop after SECONDS of bag time (from the start offset)")
+    s.add_argument("--start-paused", action="store_true",
+                   help="start paused; on a terminal the space bar toggles pause")
     s.add_argument("--loop", action="store_true", help="play again from the start, until Ctrl-C")
     s.add_argument("--clock", nargs="?", type=float, const=100.0, default=None, metavar="HZ",
                    help="publish /clock from the bag's time at HZ (default 100) so that "
@@ -154,6 +180,10 @@ def build_parser():
                    help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else 0)")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_play)
+
+    s = sub.add_parser("info", help="what a bag holds (as ros2 bag info prints it)")
+    s.add_argument("bag", help="bag folder (holds metadata.yaml)")
+    s.set_defaults(func=cmd_info)
 
     s = sub.add_parser("report", help="results table, JSON and figures of a bag")
     s.add_argument("bag", help="bag folder (ours, or any rosbag2 MCAP bag with the interface)")
@@ -195,18 +225,21 @@ def cmd_run(args):
             return 2
         return main_composed(args.scenario, duration_s=args.duration, namespace=args.namespace,
                              domain_id=args.domain_id, quiet=args.quiet, json_path=args.json,
-                             plot_path=args.plot)
+                             plot_path=args.plot, scenario_overrides=_controller(args))
     from quad_sitl.launch.run import RunOptions, main_run
 
+    check_vehicle(args.vehicle)
     opts = RunOptions(namespace=args.namespace, domain_id=args.domain_id, mode=args.mode,
                       duration_s=args.duration, workdir=args.workdir, vehicle=args.vehicle,
-                      nodes=args.nodes, plots=bool(args.plot))
+                      nodes=args.nodes, plots=bool(args.plot),
+                      scenario_overrides=_controller(args))
     return main_run(args.scenario, opts, json_path=args.json, plot_path=args.plot,
                     quiet=args.quiet, record=args.record, record_topics=args.record_topics,
                     report_bag=not args.no_report)
 
 
 def cmd_vehicle(args):
+    check_vehicle(args.vehicle)
     return vehicle_check.main_vehicle(args.vehicle, args.scenario, namespace=args.namespace,
                                       domain_id=args.domain_id, mode=args.mode,
                                       duration_s=args.duration, workdir=args.workdir)
@@ -224,7 +257,15 @@ def cmd_play(args):
     return main_play(args.bag, rate=args.rate, start_offset=args.start_offset,
                      topics=args.topics, loop=args.loop, clock=args.clock, delay=args.delay,
                      wait_for_subscribers=args.wait_for_subscribers, domain_id=args.domain_id,
-                     quiet=args.quiet)
+                     quiet=args.quiet, exclude=args.exclude, remap=args.remap,
+                     qos_profile_overrides_path=args.qos_profile_overrides_path,
+                     playback_duration=args.playback_duration, start_paused=args.start_paused)
+
+
+def cmd_info(args):
+    from quad_sitl.bagtools import info
+
+    return info.main_info(args.bag)
 
 
 def cmd_report(args):

@@ -23,6 +23,7 @@ import heapq
 import importlib
 import io
 import os
+import struct
 import warnings
 import zlib
 from collections.abc import Iterable, Iterator
@@ -46,6 +47,8 @@ __all__ = [
 ]
 
 _MAGIC = b"\x89MCAP0\r\n"
+#: rosbag2 metadata versions this reader knows (rosbag2_storage/yaml.hpp; 4-9 are tested).
+MIN_VERSION, MAX_VERSION = 1, 9
 _RECORD_PREFIX = 9  # opcode (1 byte) + record length (8 bytes)
 _FOOTER_BODY = 20
 _OP_HEADER = 0x01
@@ -58,6 +61,21 @@ _OP_CHUNK_INDEX = 0x08
 _OP_STATISTICS = 0x0B
 _OP_METADATA = 0x0C
 _OP_DATA_END = 0x0F
+
+
+_PREFIX = struct.Struct("<BQ")
+_CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size and crc, compression len
+_U64 = struct.Struct("<Q")
+_MSG_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
+
+
+class _Msg(NamedTuple):
+    """A Message record read from a chunk (the fields of mcap.records.Message used here)."""
+
+    channel_id: int
+    log_time: int
+    publish_time: int
+    data: Any
 
 
 class BagTruncatedWarning(UserWarning):
@@ -112,6 +130,13 @@ def get_message_class(type_name: str) -> type:
     Raises:
         BagError: the type cannot be imported.
     """
+    parts = type_name.strip().split("/") if isinstance(type_name, str) else []
+    if len(parts) == 3 and parts[1] in ("srv", "action") and all(parts):
+        # service-event (pkg/srv/Name_Event) and action feedback/status topics
+        try:
+            return getattr(importlib.import_module(f"{parts[0]}.{parts[1]}"), parts[2])
+        except (ImportError, AttributeError, ValueError) as exc:
+            raise BagError(f"cannot import message type {type_name}: {_one_line(exc)}") from None
     package, name = normalize_type_name(type_name)
     try:
         from rosidl_runtime_py.utilities import get_message
@@ -165,6 +190,10 @@ class _FileIndex:
     counts: dict | None = None  # channel id -> message count
     truncated: bool = False
     problems: list = field(default_factory=list)
+    blob: bytes | None = None  # the decompressed file (rosbag2 compression_mode file)
+
+    def open(self) -> Any:
+        return io.BytesIO(self.blob) if self.blob is not None else open(self.path, "rb")
 
 
 def _records(buffer: bytes, base: int, where: str) -> Iterator[tuple[int, int, bytes]]:
@@ -209,6 +238,7 @@ class BagReader:
     def __init__(self, path: str | os.PathLike[str], *, validate_crcs: bool = True) -> None:
         self.path = Path(path)
         self._validate_crcs = validate_crcs
+        self._channel_cache: dict[tuple[int, int], tuple[str, str]] = {}
         self.metadata = self._read_metadata()
         self._files = [self._index_file(p) for p in self._file_paths()]
         self.problems: list[str] = [p for f in self._files for p in f.problems]
@@ -245,21 +275,43 @@ class BagReader:
         for key in ("version", "storage_identifier", "relative_file_paths"):
             if key not in info:
                 raise BagError(f"invalid {meta_path}: missing key {key!r}")
+        version = info["version"]
+        if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+            raise BagError(f"invalid {meta_path}: version {version!r} is not a rosbag2 metadata "
+                           f"version (an integer; {MIN_VERSION} to {MAX_VERSION} are read)")
+        if version > MAX_VERSION:
+            warnings.warn(f"{meta_path}: metadata version {version} is newer than {MAX_VERSION}, "
+                          "the newest this reader knows; reading it as version "
+                          f"{MAX_VERSION}", UserWarning, stacklevel=3)
         storage = info["storage_identifier"]
         if storage != "mcap":
             raise BagError(
                 f"unsupported storage {storage!r} in {meta_path}: only 'mcap' bags are readable"
             )
-        mode = str(info.get("compression_mode") or "").lower()
-        if mode not in ("", "none"):
-            raise BagError(
-                f"unsupported rosbag2 compression_mode {mode!r} in {meta_path} "
-                "(MCAP chunk compression is supported; file/message compression is not)"
-            )
+        mode = str(info.get("compression_mode") or "").strip().lower()
+        fmt = str(info.get("compression_format") or "").strip().lower()
+        if mode in ("none",):
+            mode = ""
+        if mode not in ("", "file", "message"):
+            raise BagError(f"unsupported rosbag2 compression_mode {mode!r} in {meta_path} "
+                           "(accepted: '', none, file, message)")
+        if mode and fmt != "zstd":
+            raise BagError(f"unsupported rosbag2 compression_format {fmt!r} in {meta_path} "
+                           "(accepted with compression_mode file or message: zstd)")
+        self.compression_mode, self.compression_format = mode, (fmt if mode else "")
         if not isinstance(info["relative_file_paths"], list) or not isinstance(
             info.get("topics_with_message_count") or [], list
         ):
             raise BagError(f"invalid {meta_path}: file and topic lists must be YAML lists")
+        for key in ("duration", "starting_time"):
+            value = info.get(key)
+            inner = "nanoseconds" if key == "duration" else "nanoseconds_since_epoch"
+            if value is not None and not (isinstance(value, dict)
+                                          and isinstance(value.get(inner, 0), int)):
+                raise BagError(f"invalid {meta_path}: {key} must be a map {{{inner}: int}}, "
+                               f"got {value!r}")
+        if "message_count" in info and not isinstance(info["message_count"], int):
+            raise BagError(f"invalid {meta_path}: message_count must be an integer")
         return info
 
     def _file_paths(self) -> list[Path]:
@@ -279,8 +331,10 @@ class BagReader:
 
     def _index_open_file(self, path: Path) -> _FileIndex:
         index = _FileIndex(path=path)
-        with open(path, "rb") as handle:
-            size = os.fstat(handle.fileno()).st_size
+        if self.compression_mode == "file":
+            index.blob = _zstd_decompress(path.read_bytes(), f"file {path}")
+        with index.open() as handle:
+            size = len(index.blob) if index.blob is not None else os.fstat(handle.fileno()).st_size
             head = handle.read(len(_MAGIC))
             if head != _MAGIC:
                 if len(head) < len(_MAGIC) and _MAGIC.startswith(head):
@@ -440,24 +494,61 @@ class BagReader:
                 f"corrupt MCAP chunk at byte {offset} of {path}: {_one_line(exc)}"
             ) from None
 
-    def _read_chunk(self, handle: Any, index: _FileIndex, ref: _ChunkRef) -> list:
-        from mcap.records import Chunk
-
+    def _chunk_messages(self, handle: Any, index: _FileIndex, ref: _ChunkRef) -> list:
+        """The Message records of one chunk as :class:`_Msg` (parsed with struct: several
+        times faster than mcap's record classes; what a report of a long bag spends its time
+        on). Other records in the chunk (schemas, channels) were indexed before."""
         handle.seek(ref.offset)
         prefix = handle.read(_RECORD_PREFIX)
         length = int.from_bytes(prefix[1:], "little") if len(prefix) == _RECORD_PREFIX else -1
         body = handle.read(length) if length >= 0 else b""
+        where = f"MCAP chunk at byte {ref.offset} of {index.path}"
         if prefix[:1] != bytes([_OP_CHUNK]) or len(body) != length:
-            raise BagError(
-                f"corrupt MCAP chunk index: no chunk at byte {ref.offset} of {index.path}"
-            )
+            raise BagError(f"corrupt MCAP chunk index: no chunk at byte {ref.offset} of "
+                           f"{index.path}")
         try:
-            chunk = _parse(Chunk, body)
-        except Exception as exc:
-            raise BagError(
-                f"corrupt MCAP chunk at byte {ref.offset} of {index.path}: {_one_line(exc)}"
-            ) from None
-        return self._chunk_records(chunk, index.path, ref.offset)
+            _, _, usize, ucrc, clen = _CHUNK_HEAD.unpack_from(body, 0)
+            pos = _CHUNK_HEAD.size
+            compression = body[pos:pos + clen].decode()
+            pos += clen
+            (dlen,) = _U64.unpack_from(body, pos)
+            pos += 8
+            data = body[pos:pos + dlen]
+            if len(data) != dlen:
+                raise ValueError("chunk data cut off")
+            if compression == "zstd":
+                import zstandard
+
+                data = zstandard.ZstdDecompressor().decompress(data, max_output_size=usize)
+            elif compression == "lz4":
+                import lz4.frame
+
+                data = lz4.frame.decompress(data)
+            elif compression:
+                raise ValueError(f"unknown chunk compression {compression!r}")
+        except ImportError as exc:
+            raise BagError(f"{where}: cannot decompress ({_one_line(exc)})") from None
+        except Exception as exc:  # zstd/lz4/struct errors all mean a damaged chunk
+            raise BagError(f"corrupt {where}: {_one_line(exc)}") from None
+        if self._validate_crcs and ucrc and zlib.crc32(data) != ucrc:
+            raise BagError(f"corrupt {where}: CRC mismatch")
+        out = []
+        view = memoryview(data)
+        pos, end = 0, len(data)
+        try:
+            while pos < end:
+                opcode, rlen = _PREFIX.unpack_from(data, pos)
+                body_at = pos + _RECORD_PREFIX
+                if body_at + rlen > end:
+                    raise ValueError(f"record at {pos} exceeds the chunk")
+                if opcode == _OP_MESSAGE:
+                    cid, _, log_t, pub_t = _MSG_HEAD.unpack_from(data, body_at)
+                    out.append(_Msg(cid, log_t, pub_t, view[body_at + _MSG_HEAD.size:
+                                                           body_at + rlen]))
+                pos = body_at + rlen
+        except (ValueError, struct.error) as exc:
+            raise BagError(f"corrupt {where}: {_one_line(exc)}") from None
+        return out
 
     # -- topics ------------------------------------------------------------------------------
 
@@ -491,6 +582,9 @@ class BagReader:
                 raise BagError(
                     f"invalid topic entry in {self.path / 'metadata.yaml'}: {_one_line(exc)}"
                 ) from None
+            except BagError as exc:  # a QoS profile
+                raise BagError(f"invalid topic entry {name!r} in "
+                               f"{self.path / 'metadata.yaml'}: {exc}") from None
             topics[name] = info
         for name, (index, channel) in channel_topics.items():
             if name in topics:
@@ -565,8 +659,6 @@ class BagReader:
         return None
 
     def _iter_messages(self, wanted: set[str] | None) -> Iterator[BagMessage]:
-        from mcap.records import Message
-
         heap: list[tuple] = []
         selected: list[set[int]] = []
         for file_no, index in enumerate(self._files):
@@ -590,33 +682,55 @@ class BagReader:
                     yield self._bag_message(index, item)
                     continue
                 if file_no not in handles:
-                    handles[file_no] = stack.enter_context(open(index.path, "rb"))
-                records = self._read_chunk(handles[file_no], index, item)
+                    handles[file_no] = stack.enter_context(index.open())
+                records = self._chunk_messages(handles[file_no], index, item)
+                wanted_ids = selected[file_no]
                 for number, record in enumerate(records):
-                    if isinstance(record, Message) and record.channel_id in selected[file_no]:
+                    if record.channel_id in wanted_ids:
                         heapq.heappush(heap, (record.log_time, file_no, offset, number, record))
 
+    def _channel_topic(self, index: _FileIndex, channel_id: int) -> tuple[str, str]:
+        """``(topic, type)`` of a channel of a file (cached: once per channel)."""
+        key = (id(index), channel_id)
+        got = self._channel_cache.get(key)
+        if got is None:
+            channel = index.channels.get(channel_id)
+            if channel is None:  # pragma: no cover - filtered out before
+                raise BagError(f"message on unknown channel {channel_id} in {index.path}")
+            info = self._topics.get(channel.topic)
+            if info is not None and info.type:
+                msg_type = info.type
+            else:
+                schema = index.schemas.get(channel.schema_id)
+                msg_type = schema.name if schema is not None else ""
+            got = self._channel_cache[key] = (channel.topic, msg_type)
+        return got
+
     def _bag_message(self, index: _FileIndex, message: Any) -> BagMessage:
-        channel = index.channels.get(message.channel_id)
-        if channel is None:  # pragma: no cover - filtered out before
-            raise BagError(f"message on unknown channel {message.channel_id} in {index.path}")
-        info = self._topics.get(channel.topic)
-        if info is not None and info.type:
-            msg_type = info.type
-        else:
-            schema = index.schemas.get(channel.schema_id)
-            msg_type = schema.name if schema is not None else ""
-        return BagMessage(
-            topic=channel.topic,
-            type=msg_type,
-            data=bytes(message.data),
-            log_time_ns=message.log_time,
-            publish_time_ns=message.publish_time,
-        )
+        topic, msg_type = self._channel_topic(index, message.channel_id)
+        data = bytes(message.data)
+        if self.compression_mode == "message":
+            data = _zstd_decompress(data, f"a {topic} message in {index.path}")
+        return BagMessage(topic, msg_type, data, message.log_time, message.publish_time)
 
     def deserialize(self, message: BagMessage) -> Any:
         """Deserialize a :class:`BagMessage` with rclpy."""
         return deserialize_message(message.data, message.type)
+
+
+def _zstd_decompress(data: bytes, what: str) -> bytes:
+    """Undo rosbag2's zstd compression (one frame per message or per file)."""
+    try:
+        import zstandard
+    except ImportError:
+        raise BagError(f"{what} is zstd-compressed: reading it needs the 'zstandard' "
+                       "package (pip install zstandard)") from None
+    try:
+        reader = zstandard.ZstdDecompressor().stream_reader(io.BytesIO(data),
+                                                           read_across_frames=True)
+        return reader.read()
+    except zstandard.ZstdError as exc:
+        raise BagError(f"{what} does not decompress as zstd: {_one_line(exc)}") from None
 
 
 def _parse_footer_head(footer: Any) -> bytes:

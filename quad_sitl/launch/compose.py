@@ -30,7 +30,7 @@ from quad_sitl import scenario as scenario_mod
 from quad_sitl.launch import monitor as monitor_mod
 from quad_sitl.launch.graph import domain_from_env, free_domain_id
 from quad_sitl.launch.result import RunResult, fill_results, print_end
-from quad_sitl.launch.specs import node_specs
+from quad_sitl.launch.specs import derived_scenario, node_specs
 from quad_sitl.progress import progress_printer
 from quad_sitl.results import write_outputs
 
@@ -54,11 +54,14 @@ def _overrides(params: dict):
 
 def run_composed(scenario_name=None, duration_s=None, *, namespace="/quad", domain_id=None,
                  progress=None, step_timeout_s=10.0, start_timeout_s=60.0,
-                 sink=None) -> RunResult:
-    """Fly ``scenario_name`` (lockstep) with the four nodes and the listener in this process."""
+                 sink=None, scenario_overrides=None) -> RunResult:
+    """Fly ``scenario_name`` (lockstep) with the four nodes and the listener in this process;
+    ``scenario_overrides`` as :class:`quad_sitl.launch.run.RunOptions`'."""
     os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     scenario_path = str(scenario_mod.resolve(scenario_name).resolve())
+    if scenario_overrides:
+        scenario_path, _ = derived_scenario(scenario_path, scenario_overrides, None)
     sc = scenario_mod.load(scenario_path)
     ns = "/" + namespace.strip("/")
     duration = float(duration_s or sc.duration_s)
@@ -144,16 +147,17 @@ def _wall(mon):
 
 
 def main_composed(scenario=None, *, duration_s=None, namespace="/quad", domain_id=None,
-                  quiet=False, json_path=None, plot_path=None) -> int:
+                  quiet=False, json_path=None, plot_path=None, scenario_overrides=None) -> int:
     """``quad-sitl run --compose``: :func:`run_composed`, printed and written as ``quad-sitl run``
     does; returns the exit code."""
-    sc = scenario_mod.load(scenario_mod.resolve(scenario))
+    sc = scenario_mod.load(scenario_mod.resolve(scenario), scenario_overrides)
     dur = float(duration_s or sc.duration_s)
     print(f"quad-sitl run: {sc.name}, lockstep, composed in one process, namespace "
           f"{namespace}", flush=True)
     res = run_composed(scenario, duration_s=dur, namespace=namespace,
                        domain_id=domain_from_env(domain_id), progress=None if quiet else
-                       progress_printer(dur, label="composed"))
+                       progress_printer(dur, label="composed"),
+                       scenario_overrides=scenario_overrides)
     if not print_end(res):
         return res.exit_code
     if res.results is None:

@@ -44,7 +44,7 @@ from quad_sitl.launch import monitor as monitor_mod
 from quad_sitl.launch import realtime_stats, sched, vehicles, watchdog
 from quad_sitl.launch.graph import domain_from_env
 from quad_sitl.launch.result import RunResult, fill_results, print_end
-from quad_sitl.launch.specs import NodeSpec, node_specs, select_nodes
+from quad_sitl.launch.specs import NodeSpec, derived_scenario, node_specs, select_nodes
 from quad_sitl.progress import progress_printer
 from quad_sitl.results import write_outputs
 
@@ -84,6 +84,9 @@ class RunOptions:
     listen_all: bool | None = None
     plots: bool = False
     node_params: Mapping | None = None  #: per node, parameters over the scenario's
+    #: scenario overrides (a mapping merged over the file, e.g. ``{"controller": "se3/se3"}``):
+    #: written as ``<workdir>/scenario.yaml`` with ``base:`` the file, which every node reads
+    scenario_overrides: Mapping | None = None
     step_timeout_s: float = 10.0  #: the vehicle's lockstep step timeout
     start_timeout_s: float = 60.0  #: wall time for every publisher to match and /clock to start
     hang_timeout_s: float = 5.0  #: wall time a node may be silent (quad_sitl.launch.watchdog)
@@ -105,6 +108,10 @@ class Runner:
         self.plots = bool(opts.plots)
         self.listen_all = True if listen_all is None and mode != "lockstep" else listen_all
         self.scenario_path = str(scenario_mod.resolve(scenario_name).resolve())
+        self.workdir = opts.workdir
+        if opts.scenario_overrides:
+            self.scenario_path, self.workdir = derived_scenario(
+                self.scenario_path, opts.scenario_overrides, self.workdir)
         self.sc = scenario_mod.load(self.scenario_path)
         self.namespace = "/" + opts.namespace.strip("/")
         self.mode = mode
@@ -133,7 +140,7 @@ class Runner:
             spec.params.update((opts.node_params or {}).get(spec.name, {}))
         self.hang_timeout_s = float(opts.hang_timeout_s)
         self.graph = graph_mod.Graph(specs, namespace=self.namespace, domain_id=opts.domain_id,
-                                     workdir=opts.workdir)
+                                     workdir=self.workdir)
         self.sink = sink
         #: called with the final sim time (ns) instead of the fixed 0.2 s wait for the last
         #: telemetry when set (``--record``: until the recorder has every topic's final tick)

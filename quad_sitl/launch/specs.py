@@ -1,10 +1,14 @@
 """What the graph is made of: one :class:`NodeSpec` per node, its parameters derived from the
 scenario (:func:`node_specs`), the part of the graph a host runs (:func:`select_nodes`), and the
-parameter file in the ``ros__parameters`` form (:func:`params_yaml`)."""
+parameter file in the ``ros__parameters`` form (:func:`params_yaml`), and a scenario with
+overrides written as a file every node reads (:func:`derived_scenario`)."""
 
 from __future__ import annotations
 
+import tempfile
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import yaml
 
@@ -99,3 +103,25 @@ def params_yaml(specs, namespace: str) -> str:
     ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
     doc = {f"{ns}/{s.name}": {"ros__parameters": s.params} for s in specs}
     return yaml.safe_dump(doc, sort_keys=False)
+
+
+def derived_scenario(path: str, overrides: Mapping, workdir) -> tuple[str, str]:
+    """``<workdir>/scenario.yaml``: ``base:`` the scenario file, then ``overrides`` (validated
+    first, so that a bad one is one line before anything starts); (its path, the workdir)."""
+    scenario_mod.load(path, dict(overrides))
+    wd = Path(workdir or tempfile.mkdtemp(prefix="quad-sitl-"))
+    wd.mkdir(parents=True, exist_ok=True)
+    out = wd / "scenario.yaml"
+    name = scenario_mod.load(path).name
+    out.write_text(yaml.safe_dump({"base": path, "name": name, **_plain(overrides)},
+                                  sort_keys=False))
+    return str(out), str(wd)
+
+
+def _plain(value):
+    """Mappings and sequences as YAML-ready dicts and lists."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
