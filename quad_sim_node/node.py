@@ -51,6 +51,7 @@ from quad_common.ros.guard import InputGuard
 from quad_common.ros.loss import StreamLoss
 from quad_common.ros.params import declare_simple
 from quad_common.ros.runtime import NodeExit, main_for, publish_if_heard
+from quad_common.ros.tf import TfPublisher
 from quad_common.timegrid import snap_period_ns
 from quad_common.validate import check_wrench
 from quad_sim_node.core import plant, vehicle_sim, world
@@ -93,6 +94,10 @@ class QuadSimNode(Node):
             self, "applied_every_tick", False,
             doc="publish wrench_applied at every odometry tick (for an ESO fed the applied "
                 "torque), not only on outer ticks")
+        publish_tf = declare_simple(
+            self, "publish_tf", True,
+            doc="publish world -> <ns>/base_link on /tf (outer ticks, while someone listens), "
+                "the rotor frames on /tf_static, the flown path and a vehicle marker")
         # --- the vehicle (ROS-free) and its time grid
         self.sc = world.load(path)
         self.veh = self.sc.vehicle
@@ -130,6 +135,7 @@ class QuadSimNode(Node):
                                                  q.TELEMETRY_QOS)
         self.pub_event = self.create_publisher(String, q.PAYLOAD_EVENT, q.EVENT_QOS)
         self.diag = diagnostics.Diagnostics(self, collect=self._diagnostics)
+        self.tf = TfPublisher(self, self.get_namespace()) if publish_tf else None
         # --- subscriptions
         # raw: messages in and out are CDR bytes (quad_common.ros.convert, "CDR fast path")
         self.create_subscription(WrenchStamped, q.WRENCH_CMD, self.on_wrench, cq,
@@ -269,8 +275,11 @@ class QuadSimNode(Node):
         # the controllers may see a sensor model (odom): the truth, for the metrics
         x = ps.x
         eta = x[6:9]
+        q_wxyz = quaternion_from_euler(*eta)
         publish_if_heard(self.pub_truth, self.w_odom.pack(
-            t_ns, x[0:3], quaternion_from_euler(*eta), world_to_body(eta, x[3:6]), x[9:12]))
+            t_ns, x[0:3], q_wxyz, world_to_body(eta, x[3:6]), x[9:12]))
+        if self.tf is not None and self.tf.heard():
+            self.tf.publish(t_ns, x[0:3], q_wxyz)
 
     def _publish_applied(self, t_ns):
         """wrench_applied stamped t: the mean wrench the actuators applied over the inner period

@@ -211,7 +211,20 @@ def test_lockstep_run_records_exactly_what_was_published(tmp_path):
     diag = counts.pop("/diagnostics", 0)
     assert diag > 0
     assert {k: counts.get(k, 0) for k in expected} == expected
-    assert _metadata_counts(bag) == {**expected, "/diagnostics": diag}
+    # the visualization topics: /tf of every outer tick with Jazzy's tf2_msgs type (the built
+    # interfaces/tf2_msgs), the static frames and the marker once, the paths as they grow
+    viz = {"/tf": n_out, "/tf_static": 1, "/quad/vehicle_marker": 1}
+    assert {k: counts.pop(k, 0) for k in viz} == viz
+    assert counts.pop("/quad/path") >= 6 and counts.pop("/quad/reference_path") >= 6
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    tf_meta = [t["topic_metadata"] for t in meta["topics_with_message_count"]
+               if t["topic_metadata"]["name"] == "/tf"]
+    assert tf_meta[0]["type"] == "tf2_msgs/msg/TFMessage"
+    assert tf_meta[0]["type_description_hash"].startswith("RIHS01_e369d0f05a23ae52508854b66f6aa0")
+    metadata = _metadata_counts(bag)
+    for k in (*viz, "/quad/path", "/quad/reference_path"):
+        metadata.pop(k)
+    assert metadata == {**expected, "/diagnostics": diag}
     reader = BagReader(bag)
     assert not reader.truncated and reader.metadata["custom_data"]["quad_sitl.dropped"] == "{}"
     from quad_sitl.bagtools import BagSource

@@ -346,6 +346,9 @@ class PathPublisher:
             self._next_ns = int(t_ns) + self._period_ns
             self._pub.publish(self.trail.message(t_ns))
 
+    def heard(self) -> bool:
+        return self._pub.get_subscription_count() > 0
+
     def destroy(self) -> None:
         self.node.destroy_publisher(self._pub)
 
@@ -397,6 +400,12 @@ class TfPublisher:
                 _set_quat(tr.transform.rotation, quat)
             self._tf.publish(self._msg)
         self.path.add(t_ns, pos, quat)
+
+    def heard(self) -> bool:
+        """Whether anyone listens to /tf or the path (else :meth:`publish` can be skipped: it
+        runs on the vehicle's tick)."""
+        return ((self._tf is not None and self._tf.get_subscription_count() > 0)
+                or self.path.heard())
 
     def destroy(self) -> None:
         for pub in (self._tf, self._tf_static, self._marker):

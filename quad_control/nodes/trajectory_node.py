@@ -26,6 +26,7 @@ from quad_common.ros.convert import ReferenceWriter, read_clock
 from quad_common.ros.guard import InputGuard
 from quad_common.ros.params import declare_mode, declare_simple
 from quad_common.ros.runtime import main_for
+from quad_common.ros.tf import PathPublisher, reference_pose
 from quad_common.timegrid import period_ns
 from quad_common.validate import check_stamp
 from quad_control.core.trajectory import from_spec
@@ -60,6 +61,8 @@ class TrajectoryNode(Node):
         self.rate = diagnostics.RateMeter()
         self.diag = diagnostics.Diagnostics(self, collect=self._diagnostics)
         self.count = 0
+        # the reference path for RViz / Foxglove (nav_msgs/Path), while someone listens
+        self.path = PathPublisher(self, interface.REFERENCE_PATH)
         if self.mode == "lockstep":
             self.create_subscription(Clock, interface.CLOCK, self.on_clock, interface.CLOCK_QOS,
                                      raw=True)
@@ -74,6 +77,8 @@ class TrajectoryNode(Node):
             t_ns, f3(ref.pos_m), quaternion_from_euler(0.0, 0.0, ref.yaw_rad), f3(ref.vel_m_s),
             float(ref.yaw_rate_rad_s), f3(ref.acc_m_s2)))
         self.count += 1
+        if self.path.heard():
+            self.path.add(t_ns, *reference_pose(ref))
 
     def on_clock(self, data: bytes):
         try:

@@ -85,6 +85,15 @@ def select_topics(namespace: str, names=None, mode: str = "lockstep"):
     return out
 
 
+def optional_topics() -> tuple:
+    """The optional vehicle outputs a full recording keeps (interface.OPTIONAL_TOPICS: /tf,
+    /tf_static, paths, the vehicle marker), relative names; none when tf2_msgs is not built
+    (said once: quad_common.ros.tf.warn_tf_off)."""
+    from quad_common.ros.tf import warn_tf_off
+
+    return interface.OPTIONAL_TOPICS if warn_tf_off() else ()
+
+
 def stamped_type(type_str: str) -> bool:
     """Does the CDR of this type start with a Time (a std_msgs/Header, or a Clock)?"""
     cls = get_message_class(type_str)

@@ -30,7 +30,8 @@ class Monitor(Node):
     """Raw subscriber to every contract topic in ``namespace``; counts and stores messages."""
 
     def __init__(self, namespace: str, topics=interface.TOPICS, store=True, sink=None,
-                 context=None, gate_topic=interface.CLOCK, high_rate=None, plots=True):
+                 context=None, gate_topic=interface.CLOCK, high_rate=None, plots=True,
+                 optional_topics=()):
         """``high_rate``: subscribe to every topic in ``topics``, the inner-loop-rate streams
         (interface.HIGH_RATE: odom, wrench_cmd) too. Default: only with a ``sink`` (a recorder
         wants everything); else only to interface.RESULTS — the results need the outer-rate
@@ -38,7 +39,9 @@ class Monitor(Node):
         costs its publisher on the lockstep critical path (docs/performance.md).
         ``plots`` False: a results-only listener also leaves out interface.PLOT_ONLY (the sliding
         surface and the disturbance estimates: plot columns, not results).
-        ``gate_topic`` is subscribed last, by :meth:`open_gate`."""
+        ``gate_topic`` is subscribed last, by :meth:`open_gate`. ``optional_topics`` (e.g.
+        interface.OPTIONAL_TOPICS: /tf, paths, markers) are heard when someone publishes them and
+        never waited for (:meth:`unmatched`)."""
         super().__init__("quad_sitl_monitor", namespace=namespace, context=context)
         self.lock = threading.Lock()
         self.msgs = defaultdict(list)  # topic -> [(recv_ns, bytes)]
@@ -68,6 +71,13 @@ class Monitor(Node):
                 self._gate = (full, type_str, qos)
                 continue
             self._subscribe(full, type_str, qos)
+        self._optional = set()
+        for name, type_str, qos in optional_topics:
+            full = interface.resolve(namespace, name)
+            self.types[full] = type_str
+            self.qos[full] = qos
+            self._optional.add(full)
+            self._subscribe(full, type_str, qos)
 
     def _subscribe(self, full, type_str, qos):
         self._subs[full] = self.create_subscription(get_message(type_str), full,
@@ -82,7 +92,7 @@ class Monitor(Node):
         interface.INPUT_ONLY, which no node of the graph publishes)."""
         return [t for t, s in self._subs.items()
                 if s.get_publisher_count() == 0 and t not in optional
-                and t not in self._input_only]
+                and t not in self._input_only and t not in self._optional]
 
     def open_gate(self):
         """Subscribe to the gate topic (/clock) last: the simulator starts only once it counts

@@ -142,6 +142,9 @@ class Runner:
         self.graph = graph_mod.Graph(specs, namespace=self.namespace, domain_id=opts.domain_id,
                                      workdir=self.workdir)
         self.sink = sink
+        #: what the listener hears but does not wait for: with a recorder, the visualization
+        #: topics (/tf, paths, markers) when tf2_msgs is built (rec.optional_topics)
+        self.optional_topics = ()
         #: called with the final sim time (ns) instead of the fixed 0.2 s wait for the last
         #: telemetry when set (``--record``: until the recorder has every topic's final tick)
         self.settle = None
@@ -160,7 +163,8 @@ class Runner:
                    signal_handler_options=SignalHandlerOptions.NO)
         self.monitor = monitor_mod.Monitor(self.namespace, topics=interface.topics(self.mode),
                                            sink=self.sink, context=self._ctx,
-                                           high_rate=self.listen_all, plots=self.plots)
+                                           high_rate=self.listen_all, plots=self.plots,
+                                           optional_topics=self.optional_topics)
         self._executor = make_executor(context=self._ctx)
         self._executor.add_node(self.monitor)
         self._done = threading.Event()
@@ -411,6 +415,10 @@ def _make_recorder(runner: Runner, record=None, record_topics=()):
             "quad_sitl.scenario_config": json.dumps(runner.sc.raw, sort_keys=True),
             "quad_sitl.namespace": runner.namespace,
             "quad_sitl.duration_s": repr(runner.duration_s)}
+    if not names:  # everything: the visualization topics too, when they can be decoded
+        runner.optional_topics = rec.optional_topics()
+        topics += [(interface.resolve(runner.namespace, n), t, q)
+                   for n, t, q in runner.optional_topics]
     recorder = rec.Recorder(path, topics, mode=runner.mode, custom_data=info)
     runner.sink = recorder.sink
     if runner.mode == "lockstep":
