@@ -119,6 +119,9 @@ def build_parser():
     s.add_argument("--controller", default=None, metavar="POSITION[/ATTITUDE]",
                    help="the controllers to fly, e.g. se3/se3, pid/pid, asmc/indi (registered: "
                         "quad_control.core.controllers; default: the scenario's, asmc/adrc)")
+    s.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None, metavar="PORT",
+                   help="serve the flight live to Foxglove (ws://127.0.0.1:PORT, default 8765; "
+                        "layout config/foxglove/quad_sitl.json; needs quad_control[foxglove])")
     s.set_defaults(func=cmd_run)
 
     s = sub.add_parser("vehicle", help="start only the vehicle process (for check-vehicle or "
@@ -235,7 +238,7 @@ def cmd_run(args):
                       scenario_overrides=_controller(args))
     return main_run(args.scenario, opts, json_path=args.json, plot_path=args.plot,
                     quiet=args.quiet, record=args.record, record_topics=args.record_topics,
-                    report_bag=not args.no_report)
+                    report_bag=not args.no_report, foxglove_port=args.foxglove)
 
 
 def cmd_vehicle(args):

@@ -367,3 +367,64 @@ def test_tf_schema_text_without_tf2_msgs_is_the_same(monkeypatch):
 
     monkeypatch.setattr(msgdefs, "get_message_definition", no_tf2)
     assert tf_schema_text() == real
+
+
+@pytest.mark.graph
+def test_run_foxglove_serves_the_flight_live(tmp_path):
+    """``quad-sitl run --foxglove PORT --record BAG``: a client connects while the graph flies,
+    gets the contract's channels and sim time, subscribes to odom and /tf, and the odometry it
+    decodes is byte for byte the one recorded in the bag at the same stamp."""
+    import os
+    import socket
+    import subprocess
+    import sys
+
+    from quad_sitl.bag import BagReader
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    bag = tmp_path / "live"
+    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "quad_sitl", "run", "paper", "--duration", "12", "--quiet",
+         "--foxglove", str(port), "--record", str(bag), "--no-report"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+
+    async def session():
+        for _ in range(600):  # the server starts with the launcher
+            try:
+                ws = await websockets.connect(f"ws://127.0.0.1:{port}",
+                                              subprotocols=[SUBPROTOCOL])
+                break
+            except OSError:
+                await asyncio.sleep(0.1)
+        else:
+            raise AssertionError("no Foxglove server came up")
+        async with ws:
+            c = Client(ws)
+            await c.until(lambda: "/quad/odom" in c.channels and "/tf" in c.channels, 30)
+            await c.subscribe([(1, "/quad/odom"), (2, "/tf")])
+            await c.until(lambda: sum(1 for d in c.data if d[0] == 1) >= 50
+                          and any(d[0] == 2 for d in c.data) and c.times, 60)
+            return c
+
+    try:
+        c = asyncio.run(session())
+        out, _ = proc.communicate(timeout=180)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, out
+    assert "Foxglove: open a connection to ws://127.0.0.1" in out
+    assert c.server_info["name"] and max(c.times) > 0
+    odom = [d for d in c.data if d[0] == 1]
+    recorded = {}
+    for m in BagReader(bag).messages(["/quad/odom"]):
+        recorded.setdefault(m.log_time_ns, m.data)
+    live = deserialize_message(odom[-1][2], Odometry)
+    t = live.header.stamp.sec * 1_000_000_000 + live.header.stamp.nanosec
+    assert bytes(recorded[t]) == odom[-1][2]
+    tf_msg = next(d for d in c.data if d[0] == 2)[2]
+    assert b"quad/base_link" in tf_msg

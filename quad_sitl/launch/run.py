@@ -32,6 +32,7 @@ from pathlib import Path
 import rclpy
 from rclpy.signals import SignalHandlerOptions
 
+from quad_common.params import ParamError
 from quad_common.ros import interface
 from quad_common.ros.convert import peek_stamp_ns
 from quad_common.ros.runtime import make_executor, spin
@@ -342,11 +343,13 @@ def install_signal_handlers(runner: Runner):
 
 
 def main_run(scenario=None, options: RunOptions | None = None, *, json_path=None,
-             plot_path=None, quiet=False, record=None, record_topics=(), report_bag=True) -> int:
+             plot_path=None, quiet=False, record=None, record_topics=(), report_bag=True,
+             foxglove_port=None) -> int:
     """``quad-sitl run`` (not ``--compose``): fly ``scenario`` through the graph, print what
     happened and the results (``json_path``, ``plot_path``: also write them); ``record``: a bag
     folder ("" for the default name, None: no bag) of ``record_topics`` (default: all), with its
-    report unless not ``report_bag``. Returns the exit code."""
+    report unless not ``report_bag``; ``foxglove_port``: serve the flight live to Foxglove on
+    ws://127.0.0.1:PORT (None: no). Returns the exit code."""
     opts = options or RunOptions()
     opts = dataclasses.replace(opts, domain_id=domain_from_env(opts.domain_id),
                                plots=opts.plots or bool(plot_path))
@@ -356,6 +359,7 @@ def main_run(scenario=None, options: RunOptions | None = None, *, json_path=None
         print(f"quad-sitl: error: {exc}", file=sys.stderr)
         return 2
     recorder = _make_recorder(runner, record, record_topics)
+    view = _make_live_view(runner, foxglove_port) if foxglove_port is not None else None
     dur = runner.duration_s
     print(f"quad-sitl run: {runner.sc.name}, {opts.mode}, vehicle "
           f"{opts.vehicle or 'sim'}, namespace {runner.namespace}, "
@@ -363,6 +367,9 @@ def main_run(scenario=None, options: RunOptions | None = None, *, json_path=None
           flush=True)
     if recorder is not None:
         print(f"recording to {recorder.path}", flush=True)
+    if view is not None:
+        print(f"Foxglove: open a connection to {view.url()} (layout: "
+              "config/foxglove/quad_sitl.json)", flush=True)
     runner.progress = None if quiet else progress_printer(dur, label="graph")
     install_signal_handlers(runner)
     res = None
@@ -371,6 +378,8 @@ def main_run(scenario=None, options: RunOptions | None = None, *, json_path=None
     finally:
         if recorder is not None:
             stats = _close_recorder(recorder, runner, res)
+        if view is not None:
+            view.close()
     print("messages received: " + ", ".join(
         f"{t.rsplit('/', 1)[-1] if t.count('/') < 3 else t}={n}"
         for t, n in sorted(res.counts.items())), flush=True)
@@ -400,6 +409,40 @@ def _write_realtime(rt: dict, runner: Runner, json_path=None):
             json.dump({"scenario": runner.sc.name, "mode": "realtime", "nodes": runner.nodes,
                        **rt}, f, indent=2, allow_nan=True)
         print(f"wrote {json_path}")
+
+
+def _make_live_view(runner: Runner, port: int):
+    """``--foxglove PORT``: a Foxglove WebSocket view (quad_sitl.foxglove_view) fed by the
+    listener, every topic it hears and the visualization topics, on the run's time (sim time
+    from /clock in lockstep)."""
+    from quad_sitl.foxglove_view import FoxgloveMissing, FoxgloveView
+
+    try:
+        view = FoxgloveView(port=port)
+    except FoxgloveMissing as exc:
+        raise ParamError(str(exc)) from None
+    except Exception as exc:  # noqa: BLE001 - the server could not start (port in use ...)
+        raise ParamError(f"--foxglove {port}: cannot serve on 127.0.0.1:{port} "
+                         f"({' '.join(str(exc).split())[:160]})") from None
+    view.add_contract(runner.namespace, optional=True)
+    runner.optional_topics = rec.optional_topics() or runner.optional_topics
+    runner.listen_all = True  # the 500 Hz streams too: the view shows everything
+    lockstep = runner.mode == "lockstep"
+    now = [0]
+    downstream = runner.sink
+
+    def sink(topic, type_str, data, recv_ns):
+        if downstream is not None:
+            downstream(topic, type_str, data, recv_ns)
+        if topic == interface.CLOCK:
+            now[0] = peek_stamp_ns(data)
+            view.set_time(now[0])
+        elif not lockstep:
+            now[0] = recv_ns
+        view.publish(topic, data, now[0])
+
+    runner.sink = sink
+    return view
 
 
 # -- --record ----------------------------------------------------------------------------------
