@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 
+from quad_common.ops import SCALAR
+
 
 def quaternion_from_euler(roll, pitch, yaw):
     """ZYX Euler angles (rad) -> unit quaternion (w, x, y, z)."""
@@ -66,3 +68,15 @@ def rotate_inverse(q, v):
     body frame of attitude ``q``."""
     w, x, y, z = q
     return rotate((w, -x, -y, -z), v)
+
+
+def rotation_matrix(eta, xp=SCALAR):
+    """R(eta) from {B} to {I}, exactly as printed in the paper, as a tuple of rows."""
+    sf, cf = xp.sin(eta[0]), xp.cos(eta[0])
+    st, ct = xp.sin(eta[1]), xp.cos(eta[1])
+    sp, cp = xp.sin(eta[2]), xp.cos(eta[2])
+    return (
+        (ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp),
+        (ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp),
+        (-st, sf * ct, cf * ct),
+    )

@@ -59,6 +59,12 @@ def cmd_sweep(args):
     return 0
 
 
+def _add_controller(s):
+    s.add_argument("--controller", default=None, metavar="POSITION[/ATTITUDE]",
+                   help="the controllers to fly, e.g. se3/se3, pid/pid, asmc/indi (registered: "
+                        "quad_control.core.controllers; default: the scenario's, asmc/adrc)")
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="quad-sitl", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -71,9 +77,7 @@ def build_parser():
     s.add_argument("--trace", help="write the outer-loop trace as CSV")
     s.add_argument("--plot", help="write the overview figure as PNG")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
-    s.add_argument("--controller", default=None, metavar="POSITION[/ATTITUDE]",
-                   help="the controllers to fly, e.g. se3/se3, pid/pid, asmc/indi (registered: "
-                        "quad_control.core.controllers; default: the scenario's, asmc/adrc)")
+    _add_controller(s)
     s.set_defaults(func=cmd_sim)
 
     s = sub.add_parser("sweep", help="fly a grid of gains as one batched simulation, ranked")
@@ -83,9 +87,7 @@ def build_parser():
     s.add_argument("--duration", type=float, default=None)
     s.add_argument("--top", type=int, default=15)
     s.add_argument("--quiet", action="store_true")
-    s.add_argument("--controller", default=None, metavar="POSITION[/ATTITUDE]",
-                   help="the controllers to fly, e.g. se3/se3, pid/pid, asmc/indi (registered: "
-                        "quad_control.core.controllers; default: the scenario's, asmc/adrc)")
+    _add_controller(s)
     s.set_defaults(func=cmd_sweep)
 
     s = sub.add_parser("run", help="fly a scenario through the four-process ROS 2 node graph")
@@ -116,9 +118,7 @@ def build_parser():
     s.add_argument("--vehicle", default=None, metavar="NAME",
                    help="the vehicle process: sim (default), mujoco, an entry point of "
                         "'quad_control.vehicles', or an executable (docs/interfaces.md)")
-    s.add_argument("--controller", default=None, metavar="POSITION[/ATTITUDE]",
-                   help="the controllers to fly, e.g. se3/se3, pid/pid, asmc/indi (registered: "
-                        "quad_control.core.controllers; default: the scenario's, asmc/adrc)")
+    _add_controller(s)
     s.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None, metavar="PORT",
                    help="serve the flight live to Foxglove (ws://127.0.0.1:PORT, default 8765; "
                         "layout config/foxglove/quad_sitl.json; needs quad_control[foxglove])")

@@ -92,6 +92,14 @@ class Scenario:
             return self.adrc
         return self.gains[section]
 
+    def laws(self, position_params=None, attitude_params=None):
+        """``(position law, its params, attitude law, its params)`` of the scenario's
+        controllers; given Params (arrays for a batch) replace the scenario's."""
+        return (position_law(self.controller.position),
+                position_params or self.position_params,
+                attitude_law(self.controller.attitude),
+                attitude_params or self.attitude_params)
+
     @property
     def position_params(self):
         return self.params_for(position_law(self.controller.position).key)

@@ -93,10 +93,7 @@ def run(scenario: Scenario, *, position_params=None, attitude_params=None, batch
     for a batch)."""
     sc = scenario
     veh = sc.vehicle
-    pos_law = controllers.position_law(sc.controller.position)
-    att_law = controllers.attitude_law(sc.controller.attitude)
-    ap = position_params or sc.position_params
-    dp = attitude_params or sc.attitude_params
+    pos_law, ap, att_law, dp = sc.laws(position_params, attitude_params)
     rates = sc.rates
     h = rates.physics_s
     h_ns = rates.physics_ns  # times as integer ns, like the stamps of the graph

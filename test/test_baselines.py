@@ -19,7 +19,7 @@ import math
 import numpy as np
 import pytest
 
-from quad_common.frames import euler_from_quaternion
+from quad_common.frames import euler_from_quaternion, rotation_matrix
 from quad_common.params import ParamError, from_mapping
 from quad_common.reference import Reference
 from quad_control.core import controllers, indi, loops, pid, se3
@@ -330,7 +330,7 @@ def test_se3_position_linearised_poles_are_where_the_gains_put_them():
 
 def _point_mass_step(x, out, m, dt, force=(0.0, 0.0, 0.0)):
     """Exact ZOH step of m x'' = T R(phi, theta, psi) e3 - m g e3 + F (floats, as an array)."""
-    r = se3.rot_from_euler((out.roll_rad, out.pitch_rad, out.yaw_rad), math)
+    r = rotation_matrix((out.roll_rad, out.pitch_rad, out.yaw_rad))
     t = float(out.thrust_n)
     a = [t * r[j][2] / m + force[j] / m for j in range(3)]
     a[2] -= G

@@ -63,6 +63,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from quad_common.frames import rotation_matrix
 from quad_common.ops import ops_for
 from quad_common.params import spec
 
@@ -83,18 +84,6 @@ def param_values(params):
 
 
 # --------------------------------------------------------------------------- rotation helpers
-
-def rot_from_euler(eta, xp):
-    """R(eta) = Rz(psi) Ry(theta) Rx(phi) (body -> world) as a tuple of rows."""
-    sf, cf = xp.sin(eta[0]), xp.cos(eta[0])
-    st, ct = xp.sin(eta[1]), xp.cos(eta[1])
-    sp, cp = xp.sin(eta[2]), xp.cos(eta[2])
-    return (
-        (ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp),
-        (ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp),
-        (-st, sf * ct, cf * ct),
-    )
-
 
 def euler_from_rot(r, xp):
     """ZYX Euler angles (phi, theta, psi) of a rotation matrix (rows), theta in [-pi/2, pi/2]."""
@@ -273,8 +262,8 @@ class Se3Attitude:
         """Setpoint eta_d, measured eta (rad) and body rates (rad/s) -> torque (N m)."""
         p = self.params
         xp = ops_for(*eta_rad, *eta_d_rad, *omega_b_rad_s, *state.e_i, *self.param_values)
-        r_d = rot_from_euler(eta_d_rad, xp)
-        r = rot_from_euler(eta_rad, xp)
+        r_d = rotation_matrix(eta_d_rad, xp)
+        r = rotation_matrix(eta_rad, xp)
         e_r, psi = attitude_errors(r_d, r)
         w = omega_b_rad_s
         j = p.inertia_kg_m2

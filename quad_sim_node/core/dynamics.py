@@ -25,19 +25,8 @@ offsets small against the arm length.)
 
 from __future__ import annotations
 
+from quad_common.frames import rotation_matrix  # noqa: F401 - R(eta), used here and by MuJoCo
 from quad_common.ops import SCALAR, ops_for
-
-
-def rotation_matrix(eta, xp=SCALAR):
-    """R(eta) from {B} to {I}, exactly as printed in the paper, as a tuple of rows."""
-    sf, cf = xp.sin(eta[0]), xp.cos(eta[0])
-    st, ct = xp.sin(eta[1]), xp.cos(eta[1])
-    sp, cp = xp.sin(eta[2]), xp.cos(eta[2])
-    return (
-        (ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp),
-        (ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp),
-        (-st, sf * ct, cf * ct),
-    )
 
 
 def euler_rate_matrix(eta, xp=SCALAR):

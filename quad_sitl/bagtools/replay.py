@@ -118,10 +118,7 @@ def replay_cores(src: BagSource, sc, position_params=None, attitude_params=None)
     nodes decode it, each tick through quad_control.core.loops as the nodes step it."""
     rep = Replay()
     out = rep.outputs
-    pos_law = controllers.position_law(sc.controller.position)
-    att_law = controllers.attitude_law(sc.controller.attitude)
-    ap = position_params or sc.position_params
-    dp = attitude_params or sc.attitude_params
+    pos_law, ap, att_law, dp = sc.laws(position_params, attitude_params)
     rates = sc.rates
     outer_ns, inner_ns = rates.outer_ns, rates.inner_ns
     outer_dt_s = outer_ns * 1e-9  # as asmc_position_node: its period in integer ns
