@@ -141,3 +141,75 @@ def format_table(results: dict, title: str = "results") -> str:
     if "real_time_factor" in results:
         lines.append(f"\nreal-time factor: {results['real_time_factor']:.1f}x")
     return "\n".join(lines)
+
+
+def _moving_average(x, n):
+    """Centred moving average over n samples along axis 0 (edges: the shorter window)."""
+    x = np.asarray(x, dtype=float)
+    c = np.cumsum(np.concatenate([np.zeros((1,) + x.shape[1:]), x]), axis=0)
+    i = np.arange(x.shape[0])
+    lo = np.clip(i - n // 2, 0, x.shape[0])
+    hi = np.clip(i + n // 2 + 1, 0, x.shape[0])
+    w = (hi - lo).reshape((-1,) + (1,) * (x.ndim - 1))
+    return (c[hi] - c[lo]) / w
+
+
+def torque_oscillation(t, tau, t0, t1, smooth_s=0.2):
+    """RMS (N m) of the torque's high-frequency part on [t0, t1): ``tau`` minus its centred moving
+    average over ``smooth_s`` (what is left is content above ~1 / smooth_s Hz: an oscillation,
+    not the manoeuvre)."""
+    t = np.asarray(t)
+    dt = float(np.median(np.diff(t)))
+    hf = np.asarray(tau) - _moving_average(tau, max(1, int(round(smooth_s / dt))))
+    return _rms(hf, (t >= t0) & (t < t1))
+
+
+def mass_event_metrics(data: dict, event_times, *, settle_band=0.05, settle_within_s=1.0,
+                       window_s=5.0, quiet_s=3.0, smooth_s=0.2) -> list:
+    """Per payload event, what docs/mass_estimation.md tabulates (JSON-ready, floats or lists).
+
+    - ``settle_s``: time after the event from which |m_hat - m| <= settle_band m to the next
+      event (NaN: never); ``settled_within``: settle_s <= settle_within_s;
+    - ``mass_bias_pct``: mean of (m_hat - m) / m from settle_within_s after the event to the next,
+      and ``mass_err_max_pct`` its largest |.| there ("it stays there");
+    - ``roll_pitch_excursion_deg``: max over [t0, t0 + window_s) of |angle - angle at t0|, the
+      larger of roll and pitch;
+    - ``z_transient_m``: max |z - z_ref| over [t0, t0 + window_s);
+    - ``torque_hf_nm`` / ``torque_hf_before_nm``: :func:`torque_oscillation` of tau_x and tau_y
+      (the larger) over [t0, t0 + quiet_s) and over the quiet_s before the event; an oscillation
+      of the torques is an after/before ratio well above 1.
+    """
+    t = np.asarray(data["t_s"])
+    m = np.asarray(data["mass_kg"])
+    mh = np.asarray(data["mass_est_kg"])
+    rel = (mh - m) / m
+    ends = list(event_times[1:]) + [math.inf]
+    out = []
+    for te, t_next in zip(event_times, ends):
+        seg = (t >= te) & (t < t_next)
+        late = seg & (t >= te + settle_within_s)
+        win = (t >= te) & (t < te + window_s)
+        i0 = max(int(np.searchsorted(t, te)) - 1, 0)
+        ok = np.abs(rel) <= settle_band
+        settle = _settle_time(t[seg], ok[seg], te)
+        exc = [np.degrees(_max(np.asarray(data[c]) - np.asarray(data[c])[i0], win))
+               for c in ("roll_rad", "pitch_rad")]
+        hf = [torque_oscillation(t, data[c], te, te + quiet_s, smooth_s)
+              for c in ("tau_x_nm", "tau_y_nm")]
+        hf0 = [torque_oscillation(t, data[c], te - quiet_s, te, smooth_s)
+               for c in ("tau_x_nm", "tau_y_nm")]
+        z_err = np.asarray(data["z_m"]) - np.asarray(data["z_ref_m"])
+        out.append({
+            "t_s": float(te),
+            "mass_after_kg": _f(m[min(int(np.searchsorted(t, te)), len(m) - 1)]),
+            "settle_s": _f(settle),
+            "settled_within": _f(np.asarray(settle) <= settle_within_s),
+            "mass_bias_pct": _f(100.0 * (np.mean(rel[late], axis=0) if late.any()
+                                         else np.full(rel.shape[1:], np.nan))),
+            "mass_err_max_pct": _f(100.0 * _max(rel, late)),
+            "roll_pitch_excursion_deg": _f(np.maximum(exc[0], exc[1])),
+            "z_transient_m": _f(_max(z_err, win)),
+            "torque_hf_nm": _f(np.maximum(hf[0], hf[1])),
+            "torque_hf_before_nm": _f(np.maximum(hf0[0], hf0[1])),
+        })
+    return out

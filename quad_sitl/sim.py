@@ -22,6 +22,7 @@ for one vehicle.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -98,8 +99,8 @@ def run(scenario: Scenario, *, asmc_params=None, adrc_params=None, batch: int = 
     ps = plant_core.initial_state(veh, pay0, sc.payload.offset_b_m, x0=x0)
     a_state = asmc_core.initial_state(ap)
     if batch:
-        a_state = asmc_core.AsmcState(_batched(a_state.mass_hat_kg, batch),
-                                      _batched(a_state.delta_hat_n, batch))
+        a_state = asmc_core.AsmcState(**{f.name: _batched(getattr(a_state, f.name), batch)
+                                         for f in dataclasses.fields(a_state)})
     inner = adrc_core.Adrc(dp, 1.0 / rates.inner_hz)
     d_state = None  # from the first odometry, as the node does
     event_steps = [(int(round(ev.t_s * rates.physics_hz)), ev) for ev in sc.events]

@@ -65,6 +65,9 @@ class AdrcParams:
     td_r_rad_s2: Vec3 = spec((400.0, 400.0, 200.0), 1e-3, 1e6, "rad/s^2", "TD speed factor r")
     td_h0_s: float = spec(0.01, 1e-5, 1.0, "s", "TD filter horizon h0")
     torque_max_nm: Vec3 = spec((5.0, 5.0, 5.0), 0.0, 1e3, "N m", "|tau_i| limit")
+    td_in_p_term: bool = spec(False, doc="P term on the tracking differentiator's output "
+                              "instead of the raw setpoint (Han's form): a setpoint step is "
+                              "followed without overshoot")
     use_applied_torque: bool = spec(False, doc="feed the ESO the torque the vehicle reports "
                                     "as applied (wrench_applied), not the one commanded")
 
@@ -168,7 +171,8 @@ class Adrc:
             x1 = state.td1[i] + h * state.td2[i]
             x2 = state.td2[i] + h * fhan(d1, state.td2[i], p.td_r_rad_s2[i], p.td_h0_s, xp)
             # PD on the estimates, disturbance cancellation
-            err = ref - z1
+            # (td_in_p_term: the TD's output, Han's form; else the raw setpoint)
+            err = (x1 if p.td_in_p_term else ref) - z1
             if i == 2:
                 err = wrap_angle(err, xp)
             u0 = self.kp[i] * err + self.kd[i] * (x2 - z2)

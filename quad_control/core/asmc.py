@@ -51,6 +51,7 @@ from quad_common.ops import ops_for
 from quad_common.params import spec
 
 Vec3 = tuple[float, float, float]
+ESTIMATORS = ("paper", "composite", "reid")
 
 
 @dataclass(frozen=True)
@@ -76,6 +77,32 @@ class AsmcParams:
                                       "|s_z| above this marks a payload event")
     event_window_s: float = spec(2.0, 0.0, 60.0, "s", "how long the boost lasts after |s_z| "
                                  "last exceeded the threshold")
+    tilt_floor_frac: float = spec(0.0, 0.0, 2.0, "", "the tilt of the attitude setpoint is "
+                                  "that of U_1 with U_1z >= this fraction of m_hat g (0: the "
+                                  "paper's extraction)")
+    # mass estimators beyond the paper's law (docs/mass_estimation.md); "paper" is the law above
+    estimator: str = spec("paper", unit="", doc="mass estimator: paper (sliding-variable "
+                          "gradient), composite (+ prediction error, Slotine-Li), reid (event-"
+                          "triggered least squares re-identification)",
+                          choices=ESTIMATORS)
+    thrust_lag_s: float = spec(0.0, 0.0, 1.0, "s", "first-order lag of the applied thrust behind "
+                               "the command, as the estimator models it (0: none)")
+    composite_gain: float = spec(0.0, 0.0, 1e3, "1/s", "composite: prediction-error gain "
+                                 "(normalised by (a + g)^2 + 1)")
+    reid_threshold_m_s2: float = spec(1.5, 1e-3, 1e3, "m/s^2", "reid: |filtered unexplained "
+                                      "vertical acceleration| above this opens a window")
+    reid_detect_filter_s: float = spec(0.03, 0.0, 10.0, "s", "reid: time constant of the "
+                                       "residual filter of the detector")
+    reid_window_s: float = spec(1.0, 0.0, 60.0, "s", "reid: length of the re-identification "
+                                "window after the residual last exceeded the threshold")
+    reid_mass_sd_kg: float = spec(2.0, 1e-6, 1e3, "kg", "reid: standard deviation of the mass "
+                                  "step assumed at a reset (covariance resetting)")
+    reid_force_sd_n: float = spec(0.5, 1e-6, 1e3, "N", "reid: standard deviation of the force "
+                                  "step assumed at a reset (the wind is smooth: small)")
+    reid_noise_sd_m_s2: float = spec(1.0, 1e-6, 1e3, "m/s^2", "reid: noise of one measured "
+                                     "acceleration sample (weights the data against the prior)")
+    reid_forget_s: float = spec(0.0, 0.0, 1e3, "s", "reid: forgetting time constant inside a "
+                                "window (0: none, plain least squares)")
 
     def __post_init__(self):
         if not np.all((0.0 < np.asarray(self.mass_min_kg))
@@ -90,6 +117,16 @@ class AsmcState:
     mass_hat_kg: float
     delta_hat_n: Vec3 = (0.0, 0.0, 0.0)
     boost_s: float = 0.0  #: time left of the faster mass adaptation after a detected event (s)
+    # the estimators beyond the paper's (docs/mass_estimation.md); unused by "paper"
+    primed: float = 0.0  #: 1 once vel_prev_z / u_prev_z hold the previous step's values
+    vel_prev_z: float = 0.0  #: measured vertical velocity at the previous step (m/s)
+    u_prev_z: float = 0.0  #: U_1z commanded at the previous step (N)
+    u_app_z: float = 0.0  #: modelled applied U_1z at this step's start (thrust_lag_s) (N)
+    resid_f: float = 0.0  #: filtered unexplained vertical acceleration (m/s^2)
+    window_s: float = 0.0  #: reid: time left of the re-identification window (s)
+    p11: float = 0.0  #: reid: covariance of (1/m, F_z/m), entries 11, 12, 22
+    p12: float = 0.0
+    p22: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -121,6 +158,11 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
     xp = ops_for(*pos_w_m, *vel_w_m_s, state.mass_hat_kg, *params.lambda_, *params.k)
     lam, kk, g1 = params.lambda_, params.k, params.gamma1
     g = params.gravity_m_s2
+    est = params.estimator
+    if est != "paper":
+        # measurement update from this step's velocity and the previous step's thrust, before
+        # the law uses m_hat (docs/mass_estimation.md)
+        state, hold_z = _estimate(state, vel_w_m_s[2], dt_s, params, xp)
     e = tuple(pos_w_m[i] - ref.pos_m[i] for i in range(3))
     ed = tuple(vel_w_m_s[i] - ref.vel_m_s[i] for i in range(3))
     s = tuple(ed[i] + lam[i] * e[i] for i in range(3))
@@ -140,6 +182,14 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
     saturated = (uz != u[2]) | (scale < 1.0)
     ux, uy = u[0] * scale, u[1] * scale
 
+    # thrust dips (a release): the tilt is taken with U_1z at least tilt_floor_frac m_hat g, so
+    # the attitude setpoint does not swing while the thrust is small; the horizontal force is
+    # then short of U_1's (scaled by uz / uz_dir) and the step is marked saturated
+    uz_dir = xp.maximum(uz, params.tilt_floor_frac * m_hat * g)
+    short = uz / uz_dir
+    saturated = saturated | (short < 1.0)
+    ux, uy = ux * short, uy * short
+
     psi = ref.yaw_rad
     sp, cp = xp.sin(psi), xp.cos(psi)
     theta = xp.arctan((ux * cp + uy * sp) / uz)
@@ -148,8 +198,12 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
 
     # adaptive laws, forward Euler, frozen while saturated; projection = clip
     run = xp.where(saturated, 0.0, 1.0)
+    run_z = run
+    if est != "paper":
+        run_z = run * (1.0 - hold_z)  # reid: the window's least squares owns m_hat, Delta_hat_z
     dmax = params.delta_max_n
-    dh_next = tuple(xp.clip(dh[i] + run * dt_s * g1[i] * s[i], -dmax, dmax) for i in range(3))
+    dh_next = tuple(xp.clip(dh[i] + (run_z if i == 2 else run) * dt_s * g1[i] * s[i], -dmax, dmax)
+                    for i in range(3))
     sub = s[0] * ubar[0] + s[1] * ubar[1] + s[2] * ubar[2]
     # faster adaptation after a detected event: |s_z| above the threshold (re)starts a window in
     # which gamma_2 is multiplied by event_gamma2_boost (1 = off, the paper's law)
@@ -157,9 +211,87 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
     trig = (xp.abs(s[2]) > params.event_threshold_m_s) & (boost > 1.0)
     left = xp.where(trig, params.event_window_s, xp.maximum(state.boost_s - dt_s, 0.0))
     g2 = params.gamma2 * xp.where(left > 0.0, boost, 1.0)
-    m_next = xp.clip(m_hat - run * dt_s * g2 * sub, params.mass_min_kg, params.mass_max_kg)
+    m_next = xp.clip(m_hat - run_z * dt_s * g2 * sub, params.mass_min_kg, params.mass_max_kg)
     out = AsmcOutput(thrust, phi, theta, psi, (ux, uy, uz), s, e, saturated)
-    return out, AsmcState(m_next, dh_next, left)
+    if est == "paper":
+        return out, replace(state, mass_hat_kg=m_next, delta_hat_n=dh_next, boost_s=left)
+    return out, replace(state, mass_hat_kg=m_next, delta_hat_n=dh_next, boost_s=left,
+                        primed=1.0 + 0.0 * m_next, vel_prev_z=vel_w_m_s[2] + 0.0 * m_next,
+                        u_prev_z=uz)
+
+
+def _applied_thrust(state: AsmcState, dt_s, params: AsmcParams, xp):
+    """(mean, end) of the modelled applied U_1z over the last step: the command held (zero-order
+    hold) through a first-order lag of ``thrust_lag_s`` (none: the command itself)."""
+    u, u0 = state.u_prev_z, state.u_app_z
+    tau = params.thrust_lag_s
+    e = xp.exp(-dt_s / xp.maximum(tau, 1e-9))  # tau = 0: e = 0, mean = end = the command
+    return u + (u0 - u) * (tau / dt_s) * (1.0 - e), u + (u0 - u) * e
+
+
+def _estimate(state: AsmcState, vel_z, dt_s, params: AsmcParams, xp):
+    """The measurement update of the composite / reid estimators; (state, hold_z).
+
+    Vertical model over the last step (world z up): m a = U_1z - m g + F_z, a = the measured
+    velocity difference / dt, U_1z the applied thrust's vertical component (the previous
+    command, through the modelled lag), i.e. y = a + g = U_1z / m + F_z / m. ``hold_z`` is 1 where
+    the paper's integrators of m_hat and Delta_hat_z are to be held this step (inside a reid
+    window), else 0.
+    """
+    g = params.gravity_m_s2
+    on = state.primed  # 0 at the first step: no previous velocity yet
+    u_mean, u_end = _applied_thrust(state, dt_s, params, xp)
+    y = (vel_z - state.vel_prev_z) / dt_s + g
+    m = state.mass_hat_kg
+    dz = state.delta_hat_n[2]
+    mmin, mmax = params.mass_min_kg, params.mass_max_kg
+    if params.estimator == "composite":
+        # Slotine-Li composite term: normalised gradient of the squared prediction error of the
+        # applied force, eps = m_hat y - Delta_hat_z - U_1z (N), on (m_hat, Delta_hat_z)
+        eps = m * y - dz - u_mean
+        gc = on * dt_s * params.composite_gain / (1.0 + y * y)
+        m_new = xp.clip(m - gc * y * eps, mmin, mmax)
+        dz_new = xp.clip(dz + gc * eps, -params.delta_max_n, params.delta_max_n)
+        st = replace(state, mass_hat_kg=m_new,
+                     delta_hat_n=(state.delta_hat_n[0], state.delta_hat_n[1], dz_new),
+                     u_app_z=u_end)
+        return st, 0.0 * m
+    # reid: theta = (1/m, F_z/m), prior from (m_hat, Delta_hat_z)
+    th1, th2 = 1.0 / m, dz / m
+    r = on * (y - th1 * u_mean - th2)  # unexplained vertical acceleration (m/s^2)
+    bd = dt_s / (params.reid_detect_filter_s + dt_s)
+    rf = state.resid_f + bd * (r - state.resid_f)
+    trig = xp.abs(rf) > params.reid_threshold_m_s2
+    fresh = trig & (state.window_s <= 0.0)  # a new window: covariance reset from the prior
+    sm2 = (params.reid_mass_sd_kg / (m * m)) ** 2  # var(1/m) = sd_m^2 / m^4 (delta method)
+    q11 = sm2
+    q12 = dz * sm2
+    q22 = (params.reid_force_sd_n / m) ** 2 + dz * dz * sm2
+    p11 = xp.where(fresh, q11, state.p11)
+    p12 = xp.where(fresh, q12, state.p12)
+    p22 = xp.where(fresh, q22, state.p22)
+    left = xp.where(trig, params.reid_window_s, xp.maximum(state.window_s - dt_s, 0.0))
+    win = xp.where(left > 0.0, on, 0.0)
+    # one RLS step with regressor h = (U_1z, 1), noise variance R, forgetting lam inside windows
+    h1 = u_mean
+    ph1 = p11 * h1 + p12
+    ph2 = p12 * h1 + p22
+    den = h1 * ph1 + ph2 + params.reid_noise_sd_m_s2 ** 2
+    k1, k2 = win * ph1 / den, win * ph2 / den
+    tf = params.reid_forget_s
+    lam = xp.where(tf > 0.0, xp.exp(-dt_s / xp.maximum(tf, 1e-9)), 1.0)
+    fl = win / lam + (1.0 - win)
+    p11n = (p11 - k1 * ph1) * fl
+    p12n = (p12 - k1 * ph2) * fl
+    p22n = (p22 - k2 * ph2) * fl
+    th1 = xp.clip(th1 + k1 * r, 1.0 / mmax, 1.0 / mmin)
+    th2 = th2 + k2 * r
+    m_new = xp.clip(1.0 / th1, mmin, mmax)
+    dz_new = xp.clip(th2 / th1, -params.delta_max_n, params.delta_max_n)
+    st = replace(state, mass_hat_kg=m_new,
+                 delta_hat_n=(state.delta_hat_n[0], state.delta_hat_n[1], dz_new),
+                 u_app_z=u_end, resid_f=rf, window_s=left * on, p11=p11n, p12=p12n, p22=p22n)
+    return st, win
 
 
 def feedforward_mass_change(state: AsmcState, delta_kg, params: AsmcParams) -> AsmcState:

@@ -1,0 +1,15 @@
+# The paper's scenario and tuned gains with the event-triggered least-squares mass estimator
+# (docs/mass_estimation.md): no payload feed-forward, no bound on the disturbance.
+base: paper.yaml
+name: paper_reid
+description: >-
+  paper.yaml with asmc.estimator reid: m_hat re-identified from the measured acceleration under
+  the commanded thrust in a short window after each detected event; no feed-forward, no bound.
+feedforward_payload: false
+asmc:
+  estimator: reid
+  gamma2: 0.0                   # m_hat moves only in re-identification windows
+  delta_max_n: 100.0            # no bound on the disturbance (the wind's bound is not known)
+  tilt_floor_frac: 1.0          # no attitude swing while the thrust dips after a release
+adrc:
+  td_in_p_term: true            # no overshoot when the attitude setpoint steps
