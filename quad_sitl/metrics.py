@@ -165,7 +165,7 @@ def torque_oscillation(t, tau, t0, t1, smooth_s=0.2):
 
 
 def mass_event_metrics(data: dict, event_times, *, settle_band=0.05, settle_within_s=1.0,
-                       window_s=5.0, quiet_s=3.0, smooth_s=0.2) -> list:
+                       window_s=5.0, quiet_s=3.0, smooth_s=0.2, manoeuvre_s=0.5) -> list:
     """Per payload event, what docs/mass_estimation.md tabulates (JSON-ready, floats or lists).
 
     - ``settle_s``: time after the event from which |m_hat - m| <= settle_band m to the next
@@ -173,11 +173,15 @@ def mass_event_metrics(data: dict, event_times, *, settle_band=0.05, settle_with
     - ``mass_bias_pct``: mean of (m_hat - m) / m from settle_within_s after the event to the next,
       and ``mass_err_max_pct`` its largest |.| there ("it stays there");
     - ``roll_pitch_excursion_deg``: max over [t0, t0 + window_s) of |angle - angle at t0|, the
-      larger of roll and pitch;
+      larger of roll and pitch; ``roll_pitch_overshoot_deg``: max over [t0, t0 + quiet_s) of how
+      far the angle goes beyond the band between its value before the event and its new
+      equilibrium (mean over [t0 + quiet_s - 1, t0 + quiet_s));
     - ``z_transient_m``: max |z - z_ref| over [t0, t0 + window_s);
     - ``torque_hf_nm`` / ``torque_hf_before_nm``: :func:`torque_oscillation` of tau_x and tau_y
-      (the larger) over [t0, t0 + quiet_s) and over the quiet_s before the event; an oscillation
-      of the torques is an after/before ratio well above 1.
+      (the larger) over [t0 + manoeuvre_s, t0 + quiet_s) and over the quiet_s before the event;
+      an oscillation of the torques is an after/before ratio well above 1 (the first
+      manoeuvre_s are left out: moving to the new attitude takes a torque pulse, which is not an
+      oscillation); ``torque_hf_first_nm``: the same over [t0, t0 + manoeuvre_s).
     """
     t = np.asarray(data["t_s"])
     m = np.asarray(data["mass_kg"])
@@ -194,8 +198,22 @@ def mass_event_metrics(data: dict, event_times, *, settle_band=0.05, settle_with
         settle = _settle_time(t[seg], ok[seg], te)
         exc = [np.degrees(_max(np.asarray(data[c]) - np.asarray(data[c])[i0], win))
                for c in ("roll_rad", "pitch_rad")]
-        hf = [torque_oscillation(t, data[c], te, te + quiet_s, smooth_s)
+        # overshoot: beyond the band from the attitude before the event to the new equilibrium
+        # (the mean over the last second of [t0, t0 + quiet_s)): the payload's change of the
+        # tilt that the disturbances need is physics, a swing past it is not
+        over = []
+        w_q = (t >= te) & (t < te + quiet_s)
+        w_end = (t >= te + quiet_s - 1.0) & (t < te + quiet_s)
+        for c in ("roll_rad", "pitch_rad"):
+            a = np.asarray(data[c])
+            a_new = np.mean(a[w_end], axis=0) if w_end.any() else a[i0]
+            lo, hi = np.minimum(a[i0], a_new), np.maximum(a[i0], a_new)
+            beyond = np.maximum(np.maximum(a - hi, lo - a), 0.0)
+            over.append(np.degrees(_max(beyond, w_q)))
+        hf = [torque_oscillation(t, data[c], te + manoeuvre_s, te + quiet_s, smooth_s)
               for c in ("tau_x_nm", "tau_y_nm")]
+        hf1 = [torque_oscillation(t, data[c], te, te + manoeuvre_s, smooth_s)
+               for c in ("tau_x_nm", "tau_y_nm")]
         hf0 = [torque_oscillation(t, data[c], te - quiet_s, te, smooth_s)
                for c in ("tau_x_nm", "tau_y_nm")]
         z_err = np.asarray(data["z_m"]) - np.asarray(data["z_ref_m"])
@@ -208,8 +226,10 @@ def mass_event_metrics(data: dict, event_times, *, settle_band=0.05, settle_with
                                          else np.full(rel.shape[1:], np.nan))),
             "mass_err_max_pct": _f(100.0 * _max(rel, late)),
             "roll_pitch_excursion_deg": _f(np.maximum(exc[0], exc[1])),
+            "roll_pitch_overshoot_deg": _f(np.maximum(over[0], over[1])),
             "z_transient_m": _f(_max(z_err, win)),
             "torque_hf_nm": _f(np.maximum(hf[0], hf[1])),
             "torque_hf_before_nm": _f(np.maximum(hf0[0], hf0[1])),
+            "torque_hf_first_nm": _f(np.maximum(hf1[0], hf1[1])),
         })
     return out
