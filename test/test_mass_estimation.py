@@ -1,0 +1,202 @@
+"""Mass estimation ground truth (docs/mass_estimation.md), ROS-free.
+
+A vertical point mass m a = U - m g + F under the ASMC's own thrust (the thrust it commanded is
+known), integrated exactly over each outer step (zero-order hold), so every estimator sees exact
+data and its response can be compared with the analytic one.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from quad_common import scenario_file
+from quad_control.core import asmc
+from quad_control.core.trajectory import Reference
+from quad_sitl import metrics, scenario, sim
+
+G = 9.81
+DT = 0.01
+HOVER = Reference((0.0, 0.0, 2.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+TUNED = dict(lambda_=(2.0, 2.0, 7.0), k=(4.0, 4.0, 16.0), gamma1=(20.0, 20.0, 300.0),
+             mass_min_kg=0.5, mass_max_kg=6.0, delta_max_n=100.0)
+REID = dict(TUNED, estimator="reid", gamma2=0.0)
+
+
+def fly(p, m_of_t, f_of_t, t_end, st=None, z=2.0, v=0.0):
+    """Vertical hover at z = 2 m; returns (t, m_hat, Delta_hat_z, z, U_z) per outer step."""
+    st = st or asmc.initial_state(p)
+    rows = []
+    for k in range(int(round(t_end / DT))):
+        t = k * DT
+        out, st = asmc.step(st, HOVER, (0.0, 0.0, z), (0.0, 0.0, v), DT, p)
+        m, f = m_of_t(t), f_of_t(t)
+        a = out.u1_n[2] / m - G + f / m  # constant over the step: exact ZOH integration
+        z, v = z + v * DT + 0.5 * a * DT * DT, v + a * DT
+        rows.append((t, st.mass_hat_kg, st.delta_hat_n[2], z, out.u1_n[2]))
+    return np.array(rows), st
+
+
+def settled(p, m0):
+    """Hover at m0 until everything is at rest (no force)."""
+    _, st = fly(p, lambda t: m0, lambda t: 0.0, 3.0)
+    return st
+
+
+@pytest.mark.parametrize("est", ["paper", "composite"])
+@pytest.mark.parametrize("kind", ["mass", "force"])
+def test_paper_and_composite_laws_split_a_hover_step_by_the_gain_ratio(kind, est):
+    # in hover Ubar ~ g e3: m_hat and Delta_hat_z both integrate s_z, m_hat at -gamma2 g s_z and
+    # Delta_hat_z at Gamma_1z s_z. The new equilibrium needs m_hat g - Delta_hat_z to change by
+    # dF_eq = dm g - dF, so a fraction gamma2 g^2 / (gamma2 g^2 + Gamma_1z) of it goes to m_hat,
+    # whatever the step was: a mass step and a force step end in the same place (to first order:
+    # s^T Ubar has terms in s (lambda e_dot + K s) too, hence a small step). The composite law
+    # adds the prediction error through the same gains, y ~ g in hover: the same split, sooner
+    p = asmc.AsmcParams(**dict(TUNED, gamma2=0.8, gamma1=(20.0, 20.0, 100.0), initial_mass_kg=2.0,
+                               estimator=est, composite_gain=0.05))
+    st0 = settled(p, 2.0)
+    dm, df = (0.05, 0.0) if kind == "mass" else (0.0, -0.05 * G)
+    rows, st = fly(p, lambda t: 2.0 + dm, lambda t: df, 20.0, st=st0)
+    frac = p.gamma2 * G * G / (p.gamma2 * G * G + p.gamma1[2])
+    d_eq = dm * G - df  # the equivalent vertical force step (N)
+    assert st.mass_hat_kg - st0.mass_hat_kg == pytest.approx(frac * d_eq / G, rel=0.02)
+    assert st.delta_hat_n[2] - st0.delta_hat_n[2] == pytest.approx(-(1 - frac) * d_eq, rel=0.02)
+
+
+def _batch_ls(p, st0, u, y):
+    """The least-squares estimate with the reset prior of st0: theta = (1/m, F/m) Gaussian."""
+    m, f = st0.mass_hat_kg, st0.delta_hat_n[2]
+    sm2 = (p.reid_mass_sd_kg / m**2) ** 2
+    P0 = np.array([[sm2, f * sm2], [f * sm2, (p.reid_force_sd_n / m) ** 2 + f * f * sm2]])
+    H = np.column_stack([u, np.ones_like(u)])
+    R = p.reid_noise_sd_m_s2**2
+    info = np.linalg.inv(P0) + H.T @ H / R
+    th = np.linalg.solve(info, np.linalg.inv(P0) @ np.array([1 / m, f / m]) + H.T @ y / R)
+    return 1.0 / th[0], th[1] / th[0]
+
+
+@pytest.mark.parametrize("dm, df", [(-1.0, 0.0), (0.8, 0.0), (0.0, 6.0)])
+def test_reid_window_is_the_least_squares_estimate_of_its_data(dm, df):
+    # inside a window the recursive update is exactly the batch least squares of the samples it
+    # saw (thrust commanded at step k-1, acceleration (v_k - v_{k-1}) / dt + g), with the prior
+    # set at the reset: the estimator's analytic response to a step
+    p = asmc.AsmcParams(**REID, initial_mass_kg=2.5, reid_window_s=0.3)
+    st = settled(p, 2.5)
+    m1, z, v = 2.5 + dm, 2.0, 0.0
+    us, ys, seen = [], [], []
+    for _k in range(20):
+        out, st_n = asmc.step(st, HOVER, (0.0, 0.0, z), (0.0, 0.0, v), DT, p)
+        if st_n.window_s > 0.0 and st.window_s <= 0.0:
+            st_reset = st  # the prior the window starts from
+            us, ys = [], []
+        if st_n.window_s > 0.0:
+            us.append(st.u_prev_z)
+            ys.append((v - st.vel_prev_z) / DT + G)
+            seen.append((st_n.mass_hat_kg, st_n.delta_hat_n[2], list(us), list(ys), st_reset))
+        a = out.u1_n[2] / m1 - G + df / m1
+        z, v = z + v * DT + 0.5 * a * DT * DT, v + a * DT
+        st = st_n
+    assert seen, "no window opened"
+    for m_hat, d_hat, u, y, st_r in seen:
+        m_ls, f_ls = _batch_ls(p, st_r, np.array(u), np.array(y))
+        assert m_hat == pytest.approx(m_ls, rel=1e-9) and d_hat == pytest.approx(f_ls, abs=1e-8)
+
+
+def test_reid_identifies_a_mass_step_within_a_few_steps_and_holds_it():
+    p = asmc.AsmcParams(**REID, initial_mass_kg=3.375)
+    st0 = settled(p, 3.375)
+    rows, st = fly(p, lambda t: 0.875, lambda t: 0.0, 5.0, st=st0)
+    err = np.abs(rows[:, 1] - 0.875) / 0.875
+    assert np.all(err[10:] < 0.02) and err[-1] < 0.01  # 2 % from 0.1 s on, then 1 %
+    assert np.max(np.abs(rows[:, 3] - 2.0)) < 0.02  # the 2.5 kg release costs < 2 cm
+    assert abs(st.delta_hat_n[2]) < 0.1
+
+
+def test_reid_force_step_moves_mass_by_at_most_what_the_prior_allows():
+    # a 3 N vertical force step in hover is a 0.31 kg mass step to the thrust balance; the
+    # window's data (the closed loop's transient) and the reset prior (sd 2 kg against 0.5 N)
+    # decide the split: measured here, and documented (docs/mass_estimation.md)
+    p = asmc.AsmcParams(**REID, initial_mass_kg=2.0)
+    st0 = settled(p, 2.0)
+    rows, st = fly(p, lambda t: 2.0, lambda t: 3.0, 5.0, st=st0)
+    assert np.max(np.abs(rows[-100:, 3] - 2.0)) < 1e-3  # no offset in position
+    assert abs(st.mass_hat_kg - 2.0) < 0.35
+    assert st.mass_hat_kg * G - st.delta_hat_n[2] == pytest.approx(2.0 * G - 3.0, abs=0.02)
+
+
+def test_reid_does_not_drift_under_a_constant_force_in_hover():
+    # a force that builds up smoothly (wind) is taken by Delta_hat_z; no window opens, m_hat
+    # does not move at all, and it still does not after a minute of the constant force
+    p = asmc.AsmcParams(**REID, initial_mass_kg=2.0)
+    st0 = settled(p, 2.0)
+    rows, st = fly(p, lambda t: 2.0, lambda t: 2.0 * min(t / 5.0, 1.0), 60.0, st=st0)
+    assert np.all(rows[:, 1] == 2.0)
+    assert st.delta_hat_n[2] == pytest.approx(2.0, abs=1e-3)
+    assert abs(rows[-1, 3] - 2.0) < 1e-4
+
+
+def test_paper_law_drifts_under_a_constant_force_in_hover_as_predicted():
+    p = asmc.AsmcParams(**dict(TUNED, gamma2=0.8, initial_mass_kg=2.0))
+    st0 = settled(p, 2.0)
+    _, st = fly(p, lambda t: 2.0, lambda t: 0.3, 30.0, st=st0)
+    frac = p.gamma2 * G * G / (p.gamma2 * G * G + p.gamma1[2])
+    assert st.mass_hat_kg - 2.0 == pytest.approx(-frac * 0.3 / G, rel=0.03)
+
+
+@pytest.mark.parametrize("est", ["composite", "reid"])
+def test_estimator_batch_equals_single_runs_to_the_bit(est):
+    p_kw = dict(REID, estimator=est, composite_gain=10.0, initial_mass_kg=2.0)
+    masses = np.array([0.9, 2.0, 3.3])
+    p = asmc.AsmcParams(**p_kw)
+
+    def run(m, f, st):
+        z, v = np.full_like(m, 1.9), np.zeros_like(m)
+        hist = []
+        for k in range(150):
+            mk = np.where(k >= 40, m, 2.0)
+            out, st = asmc.step(st, HOVER, (0 * z, 0 * z, z), (0 * v, 0 * v, v), DT, p)
+            a = out.u1_n[2] / mk - G + f / mk
+            z, v = z + v * DT + 0.5 * a * DT * DT, v + a * DT
+            hist.append([np.asarray(getattr(st, fl.name), dtype=float).copy()
+                         for fl in dataclasses.fields(st) if fl.name != "delta_hat_n"]
+                        + [np.asarray(st.delta_hat_n[2]), z.copy()])
+        return hist
+
+    def state_n(n):
+        st = asmc.initial_state(p)
+        return asmc.AsmcState(**{fl.name: (tuple(np.full(n, c) for c in getattr(st, fl.name))
+                                            if fl.name == "delta_hat_n"
+                                            else np.full(n, getattr(st, fl.name)))
+                                 for fl in dataclasses.fields(st)})
+
+    forces = np.array([0.0, 1.5, -2.0])
+    batch = run(masses, forces, state_n(3))
+    for i in range(3):
+        one = run(masses[i:i + 1], forces[i:i + 1], state_n(1))
+        for hb, ho in zip(batch, one):
+            for xb, xo in zip(hb, ho):
+                assert np.array_equal(np.asarray(xb)[i], np.asarray(xo)[0])
+
+
+def _short(name):
+    # the paper's payload schedule compressed: 3.875 kg, -1.5 kg at 4 s, +1 kg at 7 s, -2.5 kg
+    # at 10 s, in hover at 2 m (2 s climb from the ground) with the scenario's disturbances
+    data, path = scenario_file.load_mapping(name, {"duration_s": 13.0, "payload": {"events": [
+        {"t_s": 4.0, "delta_kg": -1.5}, {"t_s": 7.0, "delta_kg": 1.0},
+        {"t_s": 10.0, "delta_kg": -2.5}]}})
+    data["trajectory"] = {"type": "hover", "position_m": [0.0, 0.0, 2.0], "climb_s": 2.0}
+    return scenario.from_dict(data, str(path))
+
+
+@pytest.mark.parametrize("name, z_max", [("paper_reid", 0.02), ("realistic_reid", 0.10)])
+def test_short_payload_schedule_meets_the_acceptance_figures(name, z_max):
+    sc = _short(name)
+    tr = sim.run(sc)
+    assert not sc.feedforward_payload
+    ev = metrics.mass_event_metrics(tr.data, [e.t_s for e in sc.events], quiet_s=2.0)
+    for e in ev:
+        assert e["settle_s"] <= 1.0, e
+        assert abs(e["mass_err_max_pct"]) <= 5.0, e
+        assert e["roll_pitch_overshoot_deg"] <= 3.0, e
+        assert e["torque_hf_nm"] <= 3.0 * e["torque_hf_before_nm"] + 0.02, e
+    assert ev[-1]["z_transient_m"] <= z_max
