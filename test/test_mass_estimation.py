@@ -200,3 +200,17 @@ def test_short_payload_schedule_meets_the_acceptance_figures(name, z_max):
         assert e["roll_pitch_overshoot_deg"] <= 3.0, e
         assert e["torque_hf_nm"] <= 3.0 * e["torque_hf_before_nm"] + 0.02, e
     assert ev[-1]["z_transient_m"] <= z_max
+
+
+def test_sim_batch_with_the_reid_estimator_equals_single_runs_to_the_bit():
+    sc = dataclasses.replace(_short("paper_reid"),
+                             events=(scenario.PayloadEvent(t_s=1.0, delta_kg=-1.5),))
+    g1 = np.array([200.0, 300.0])
+    ap = dataclasses.replace(sc.asmc, gamma1=(20.0, 20.0, g1))
+    batch = sim.run(sc, asmc_params=ap, batch=2, duration_s=1.5)
+    for i in range(2):
+        api = dataclasses.replace(sc.asmc, gamma1=(20.0, 20.0, g1[i:i + 1]))
+        one = sim.run(sc, asmc_params=api, batch=1, duration_s=1.5)
+        for col in ("z_m", "mass_est_kg", "thrust_n", "delta_hat_z_n", "tau_x_nm"):
+            np.testing.assert_array_equal(batch[col][:, i], one[col][:, 0], err_msg=col)
+    assert np.all(np.abs(batch["mass_est_kg"][-1] - 2.375) < 0.05 * 2.375)

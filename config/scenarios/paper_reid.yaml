@@ -10,6 +10,6 @@ asmc:
   estimator: reid
   gamma2: 0.0                   # m_hat moves only in re-identification windows
   delta_max_n: 100.0            # no bound on the disturbance (the wind's bound is not known)
-  tilt_floor_frac: 1.0          # no attitude swing while the thrust dips after a release
+  tilt_floor_frac: 0.95          # no attitude swing while the thrust dips after a release
 adrc:
-  td_in_p_term: true            # no overshoot when the attitude setpoint steps
+  td_reference: true            # no overshoot when the attitude setpoint steps

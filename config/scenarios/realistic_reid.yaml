@@ -11,9 +11,9 @@ asmc:
   gamma2: 0.0
   delta_max_n: 100.0
   thrust_lag_s: 0.025           # the rotors' time constant (motor_time_constant_s)
-  tilt_floor_frac: 1.0
+  tilt_floor_frac: 0.95
   # odometry noise (2 cm/s at 100 Hz: 2.8 m/s^2 per differenced sample): a slower detector
   reid_detect_filter_s: 0.1
   reid_noise_sd_m_s2: 3.0
 adrc:
-  td_in_p_term: true            # no overshoot when the attitude setpoint steps
+  td_reference: true            # no overshoot when the attitude setpoint steps

@@ -65,9 +65,9 @@ class AdrcParams:
     td_r_rad_s2: Vec3 = spec((400.0, 400.0, 200.0), 1e-3, 1e6, "rad/s^2", "TD speed factor r")
     td_h0_s: float = spec(0.01, 1e-5, 1.0, "s", "TD filter horizon h0")
     torque_max_nm: Vec3 = spec((5.0, 5.0, 5.0), 0.0, 1e3, "N m", "|tau_i| limit")
-    td_in_p_term: bool = spec(False, doc="P term on the tracking differentiator's output "
-                              "instead of the raw setpoint (Han's form): a setpoint step is "
-                              "followed without overshoot")
+    td_reference: bool = spec(False, doc="track the tracking differentiator's profile (P on "
+                              "x1, D on x2, its acceleration fed forward) instead of P on the raw "
+                              "setpoint: a setpoint step is followed without overshoot")
     use_applied_torque: bool = spec(False, doc="feed the ESO the torque the vehicle reports "
                                     "as applied (wrench_applied), not the one commanded")
 
@@ -169,13 +169,17 @@ class Adrc:
             if i == 2:
                 d1 = wrap_angle(d1, xp)
             x1 = state.td1[i] + h * state.td2[i]
-            x2 = state.td2[i] + h * fhan(d1, state.td2[i], p.td_r_rad_s2[i], p.td_h0_s, xp)
+            fh = fhan(d1, state.td2[i], p.td_r_rad_s2[i], p.td_h0_s, xp)
+            x2 = state.td2[i] + h * fh
             # PD on the estimates, disturbance cancellation
-            # (td_in_p_term: the TD's output, Han's form; else the raw setpoint)
-            err = (x1 if p.td_in_p_term else ref) - z1
+            # (td_reference: on the TD's profile x1, x2 with its acceleration fed forward; else
+            # P on the raw setpoint, D on x2)
+            err = (x1 if p.td_reference else ref) - z1
             if i == 2:
                 err = wrap_angle(err, xp)
             u0 = self.kp[i] * err + self.kd[i] * (x2 - z2)
+            if p.td_reference:
+                u0 = u0 + fh
             tau = (u0 - z3) / b0
             tmax = p.torque_max_nm[i]
             tau_c = xp.clip(tau, -tmax, tmax)

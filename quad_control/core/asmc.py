@@ -77,9 +77,11 @@ class AsmcParams:
                                       "|s_z| above this marks a payload event")
     event_window_s: float = spec(2.0, 0.0, 60.0, "s", "how long the boost lasts after |s_z| "
                                  "last exceeded the threshold")
-    tilt_floor_frac: float = spec(0.0, 0.0, 2.0, "", "the tilt of the attitude setpoint is "
-                                  "that of U_1 with U_1z >= this fraction of m_hat g (0: the "
-                                  "paper's extraction)")
+    thrust_floor_frac: float = spec(0.0, 0.0, 1.0, "", "U_1z is at least this fraction of the "
+                                    "hover thrust m_hat g - Delta_hat_z (0: only min_thrust_n)")
+    tilt_floor_frac: float = spec(0.0, 0.0, 1.0, "", "the tilt of the attitude setpoint is "
+                                  "that of U_1 with U_1z >= this fraction of the hover thrust "
+                                  "m_hat g - Delta_hat_z (0: the paper's extraction)")
     # mass estimators beyond the paper's law (docs/mass_estimation.md); "paper" is the law above
     estimator: str = spec("paper", unit="", doc="mass estimator: paper (sliding-variable "
                           "gradient), composite (+ prediction error, Slotine-Li), reid (event-"
@@ -87,8 +89,8 @@ class AsmcParams:
                           choices=ESTIMATORS)
     thrust_lag_s: float = spec(0.0, 0.0, 1.0, "s", "first-order lag of the applied thrust behind "
                                "the command, as the estimator models it (0: none)")
-    composite_gain: float = spec(0.0, 0.0, 1e3, "1/s", "composite: prediction-error gain "
-                                 "(normalised by (a + g)^2 + 1)")
+    composite_gain: float = spec(0.0, 0.0, 100.0, "s", "composite: weight of the prediction "
+                                 "error (per unit mass, m/s^2) beside s in both adaptive laws")
     reid_threshold_m_s2: float = spec(1.5, 1e-3, 1e3, "m/s^2", "reid: |filtered unexplained "
                                       "vertical acceleration| above this opens a window")
     reid_detect_filter_s: float = spec(0.03, 0.0, 10.0, "s", "reid: time constant of the "
@@ -174,7 +176,9 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
 
     # U_1z <= 0 and tilt limiting (see module docstring)
     t_max = params.max_thrust_n
-    uz = xp.minimum(xp.maximum(u[2], params.min_thrust_n), t_max)
+    hover = m_hat * g - dh[2]  # the vertical thrust the estimates say hovering takes
+    uz_min = xp.maximum(params.min_thrust_n, params.thrust_floor_frac * hover)
+    uz = xp.minimum(xp.maximum(u[2], uz_min), t_max)
     h = xp.hypot(u[0], u[1])
     h_max = xp.minimum(uz * xp.tan(params.max_tilt_rad),
                        xp.sqrt(xp.maximum(t_max * t_max - uz * uz, 0.0)))
@@ -182,10 +186,11 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
     saturated = (uz != u[2]) | (scale < 1.0)
     ux, uy = u[0] * scale, u[1] * scale
 
-    # thrust dips (a release): the tilt is taken with U_1z at least tilt_floor_frac m_hat g, so
-    # the attitude setpoint does not swing while the thrust is small; the horizontal force is
-    # then short of U_1's (scaled by uz / uz_dir) and the step is marked saturated
-    uz_dir = xp.maximum(uz, params.tilt_floor_frac * m_hat * g)
+    # thrust dips (a release): the tilt is taken with U_1z at least tilt_floor_frac times the
+    # hover thrust the estimates ask for (m_hat g - Delta_hat_z), so the attitude setpoint does
+    # not swing while the thrust is small; the horizontal force is then short of U_1's (scaled
+    # by uz / uz_dir) and the step is marked saturated (the integrators hold)
+    uz_dir = xp.maximum(uz, params.tilt_floor_frac * hover)
     short = uz / uz_dir
     saturated = saturated | (short < 1.0)
     ux, uy = ux * short, uy * short
@@ -246,12 +251,14 @@ def _estimate(state: AsmcState, vel_z, dt_s, params: AsmcParams, xp):
     dz = state.delta_hat_n[2]
     mmin, mmax = params.mass_min_kg, params.mass_max_kg
     if params.estimator == "composite":
-        # Slotine-Li composite term: normalised gradient of the squared prediction error of the
-        # applied force, eps = m_hat y - Delta_hat_z - U_1z (N), on (m_hat, Delta_hat_z)
-        eps = m * y - dz - u_mean
-        gc = on * dt_s * params.composite_gain / (1.0 + y * y)
-        m_new = xp.clip(m - gc * y * eps, mmin, mmax)
-        dz_new = xp.clip(dz + gc * eps, -params.delta_max_n, params.delta_max_n)
+        # Slotine-Li composite term with the tracking law's own gains (gamma_2, Gamma_1z): the
+        # prediction error of the applied force eps = m_hat y - Delta_hat_z - U_1z (N), per unit
+        # of m_hat and weighted by composite_gain (s), is added to the sliding variable
+        eps = on * (m * y - dz - u_mean) / m
+        kc = dt_s * params.composite_gain
+        m_new = xp.clip(m - kc * params.gamma2 * y * eps, mmin, mmax)
+        dz_new = xp.clip(dz + kc * params.gamma1[2] * eps, -params.delta_max_n,
+                         params.delta_max_n)
         st = replace(state, mass_hat_kg=m_new,
                      delta_hat_n=(state.delta_hat_n[0], state.delta_hat_n[1], dz_new),
                      u_app_z=u_end)
