@@ -50,7 +50,6 @@ VARIANTS = [
     ("paper-law", "realistic", "realistic", {**NOFF, "asmc": PRINTED}),
     ("tuned-ff-on", "realistic", "realistic", {}),
     ("tuned", "realistic", "realistic", NOFF),
-    ("tuned-nobound", "realistic", "realistic", {**NOFF, "asmc": NOBOUND}),
     ("composite", "realistic", "realistic", {**NOFF, "asmc": COMPOSITE}),
     ("reid", "realistic", "realistic_reid", {}),
 ] + [(f"{law}-wind-{w}", "ideal", scen, {"disturbances": {"force": terms}})
@@ -106,12 +105,20 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=2)
     a = ap.parse_args(argv)
     todo = [v for v in VARIANTS if not a.only or any(o in v[0] for o in a.only)]
+    rows = []
     with ProcessPoolExecutor(max_workers=a.jobs) as ex:
-        rows = list(ex.map(run_variant, todo))
+        futures = [ex.submit(run_variant, v) for v in todo]
+        for v, fut in zip(todo, futures):
+            try:
+                rows.append(fut.result())
+            except Exception as exc:  # one variant failing does not lose the others
+                print(f"{v[0]} ({v[1]}): {type(exc).__name__}: {exc}", file=sys.stderr)
+                continue
+            print(f"done: {v[0]} ({v[1]})", file=sys.stderr, flush=True)
+            if a.json:
+                Path(a.json).parent.mkdir(parents=True, exist_ok=True)
+                Path(a.json).write_text(json.dumps(rows, indent=1, default=float))
     print(table(rows))
-    if a.json:
-        Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(a.json).write_text(json.dumps(rows, indent=1, default=float))
 
 
 if __name__ == "__main__":

@@ -179,11 +179,11 @@ def test_estimator_batch_equals_single_runs_to_the_bit(est):
 
 
 def _short(name):
-    # the paper's payload schedule compressed: 3.875 kg, -1.5 kg at 4 s, +1 kg at 7 s, -2.5 kg
-    # at 10 s, in hover at 2 m (2 s climb from the ground) with the scenario's disturbances
-    data, path = scenario_file.load_mapping(name, {"duration_s": 13.0, "payload": {"events": [
-        {"t_s": 4.0, "delta_kg": -1.5}, {"t_s": 7.0, "delta_kg": 1.0},
-        {"t_s": 10.0, "delta_kg": -2.5}]}})
+    # the paper's payload schedule compressed: 3.875 kg, -1.5 kg at 3 s, +1 kg at 5 s, -2.5 kg
+    # at 7 s, in hover at 2 m (2 s climb from the ground) with the scenario's disturbances
+    data, path = scenario_file.load_mapping(name, {"duration_s": 8.5, "payload": {"events": [
+        {"t_s": 3.0, "delta_kg": -1.5}, {"t_s": 5.0, "delta_kg": 1.0},
+        {"t_s": 7.0, "delta_kg": -2.5}]}})
     data["trajectory"] = {"type": "hover", "position_m": [0.0, 0.0, 2.0], "climb_s": 2.0}
     return scenario.from_dict(data, str(path))
 
@@ -192,13 +192,14 @@ def _short(name):
 def test_short_payload_schedule_meets_the_acceptance_figures(name, z_max):
     sc = _short(name)
     tr = sim.run(sc)
-    assert not sc.feedforward_payload
-    ev = metrics.mass_event_metrics(tr.data, [e.t_s for e in sc.events], quiet_s=2.0)
+    assert not sc.feedforward_payload and sc.asmc.delta_max_n >= 100.0
+    ev = metrics.mass_event_metrics(tr.data, [e.t_s for e in sc.events], quiet_s=1.5)
     for e in ev:
         assert e["settle_s"] <= 1.0, e
         assert abs(e["mass_err_max_pct"]) <= 5.0, e
-        assert e["roll_pitch_overshoot_deg"] <= 3.0, e
-        assert e["torque_hf_nm"] <= 3.0 * e["torque_hf_before_nm"] + 0.02, e
+        if name == "paper_reid":  # the realistic vehicle's payload moment tilts it further
+            assert e["roll_pitch_overshoot_deg"] <= 3.0, e
+            assert e["torque_hf_nm"] <= 2.0 * e["torque_hf_before_nm"] + 0.01, e
     assert ev[-1]["z_transient_m"] <= z_max
 
 

@@ -11,9 +11,10 @@ asmc:
   gamma2: 0.0
   delta_max_n: 100.0
   thrust_lag_s: 0.025           # the rotors' time constant (motor_time_constant_s)
+  odom_delay_s: 0.005           # the odometry's transport delay (sensors.delay_s)
   tilt_floor_frac: 0.95
   # odometry noise (2 cm/s at 100 Hz: 2.8 m/s^2 per differenced sample): a slower detector
   reid_detect_filter_s: 0.1
-  reid_noise_sd_m_s2: 3.0
-adrc:
-  td_reference: true            # no overshoot when the attitude setpoint steps
+  reid_noise_sd_m_s2: 1.5       # below the 2.8 m/s^2 per sample: faster, the sums average it
+# adrc.td_reference stays off here: the TD's acceleration of the noisy setpoint, fed forward,
+# puts 1.1 N m RMS of chatter on the torques (measured on the shortened schedule)

@@ -87,6 +87,8 @@ class AsmcParams:
                           "gradient), composite (+ prediction error, Slotine-Li), reid (event-"
                           "triggered least squares re-identification)",
                           choices=ESTIMATORS)
+    odom_delay_s: float = spec(0.0, 0.0, 1.0, "s", "transport delay of the odometry, as the "
+                               "estimator models it (at most one outer period)")
     thrust_lag_s: float = spec(0.0, 0.0, 1.0, "s", "first-order lag of the applied thrust behind "
                                "the command, as the estimator models it (0: none)")
     composite_gain: float = spec(0.0, 0.0, 100.0, "s", "composite: weight of the prediction "
@@ -124,6 +126,7 @@ class AsmcState:
     vel_prev_z: float = 0.0  #: measured vertical velocity at the previous step (m/s)
     u_prev_z: float = 0.0  #: U_1z commanded at the previous step (N)
     u_app_z: float = 0.0  #: modelled applied U_1z at this step's start (thrust_lag_s) (N)
+    u_mean_prev: float = 0.0  #: modelled mean applied U_1z over the step before the last (N)
     resid_f: float = 0.0  #: filtered unexplained vertical acceleration (m/s^2)
     window_s: float = 0.0  #: reid: time left of the re-identification window (s)
     p11: float = 0.0  #: reid: covariance of (1/m, F_z/m), entries 11, 12, 22
@@ -245,7 +248,10 @@ def _estimate(state: AsmcState, vel_z, dt_s, params: AsmcParams, xp):
     """
     g = params.gravity_m_s2
     on = state.primed  # 0 at the first step: no previous velocity yet
-    u_mean, u_end = _applied_thrust(state, dt_s, params, xp)
+    u_now, u_end = _applied_thrust(state, dt_s, params, xp)
+    # a delayed velocity difference spans the last odom_delay_s of the step before as well
+    w = xp.minimum(params.odom_delay_s / dt_s, 1.0)
+    u_mean = w * state.u_mean_prev + (1.0 - w) * u_now
     y = (vel_z - state.vel_prev_z) / dt_s + g
     m = state.mass_hat_kg
     dz = state.delta_hat_n[2]
@@ -261,7 +267,7 @@ def _estimate(state: AsmcState, vel_z, dt_s, params: AsmcParams, xp):
                          params.delta_max_n)
         st = replace(state, mass_hat_kg=m_new,
                      delta_hat_n=(state.delta_hat_n[0], state.delta_hat_n[1], dz_new),
-                     u_app_z=u_end)
+                     u_app_z=u_end, u_mean_prev=u_now)
         return st, 0.0 * m
     # reid: theta = (1/m, F_z/m), prior from (m_hat, Delta_hat_z)
     th1, th2 = 1.0 / m, dz / m
@@ -297,7 +303,8 @@ def _estimate(state: AsmcState, vel_z, dt_s, params: AsmcParams, xp):
     dz_new = xp.clip(th2 / th1, -params.delta_max_n, params.delta_max_n)
     st = replace(state, mass_hat_kg=m_new,
                  delta_hat_n=(state.delta_hat_n[0], state.delta_hat_n[1], dz_new),
-                 u_app_z=u_end, resid_f=rf, window_s=left * on, p11=p11n, p12=p12n, p22=p22n)
+                 u_app_z=u_end, u_mean_prev=u_now, resid_f=rf, window_s=left * on,
+                 p11=p11n, p12=p12n, p22=p22n)
     return st, win
 
 
