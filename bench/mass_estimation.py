@@ -81,8 +81,8 @@ def _fmt(v, spec):
 
 def table(rows) -> str:
     out = ["| vehicle | estimator | X/Y/Z ss max (mm) | event | settle (s) | bias (%) | "
-           "max err after 1 s (%) | roll/pitch overshoot / excursion (deg) | Z transient (cm) | "
-           "torque HF after / before (N m) |", "|" + "---|" * 10]
+           "max abs err after 1 s (%) | roll/pitch overshoot / excursion (deg) | "
+           "Z transient (cm) | torque HF after / before (N m) |", "|" + "---|" * 10]
     for r in rows:
         ss = r["steady_state_max_m"]
         ss_txt = "/".join(f"{1000 * ss[a]:.1f}" for a in "xyz")
@@ -90,7 +90,7 @@ def table(rows) -> str:
             out.append(
                 f"| {r['vehicle'] if i == 0 else ''} | {r['name'] if i == 0 else ''} | "
                 f"{ss_txt if i == 0 else ''} | {e['t_s']:.0f} s | {_fmt(e['settle_s'], 's')} | "
-                f"{_fmt(e['mass_bias_pct'], 'pct')} | {_fmt(e['mass_err_max_pct'], 'pct')} | "
+                f"{_fmt(e['mass_bias_pct'], 'pct')} | {_fmt(e['mass_err_max_pct'], 'deg')} | "
                 f"{_fmt(e['roll_pitch_overshoot_deg'], 'deg')} / "
                 f"{_fmt(e['roll_pitch_excursion_deg'], 'deg')} | "
                 f"{_fmt(100 * e['z_transient_m'], 'cm')} | {_fmt(e['torque_hf_nm'], 'nm')} / "
