@@ -4,6 +4,7 @@ the ideal and the realistic vehicle, payload feed-forward off; and the wind case
     .venv/bin/python bench/mass_estimation.py                 # everything (~20 min on 2 cores)
     .venv/bin/python bench/mass_estimation.py --only reid     # variants whose name contains it
     .venv/bin/python bench/mass_estimation.py --json out/mass_estimation.json --jobs 2
+    .venv/bin/python bench/mass_estimation.py --json out/mass_estimation.json --update --only wind
 
 Each variant is a scenario file of config/scenarios plus the overrides printed beside it, so one
 row is also ``quad-sitl sim SCENARIO`` with those keys set in a file with ``base: SCENARIO``.
@@ -30,11 +31,12 @@ NOBOUND = {"delta_max_n": 100.0}
 PRINTED = {"lambda_": [0.1, 0.2, 2.3], "k": [6.3, 6.1, 3.9], "gamma1": [0.7, 0.7, 0.4],
            "gamma2": 0.1}
 COMPOSITE = {"estimator": "composite", "composite_gain": 0.05, **NOBOUND}
+A3 = 3.0 / 3 ** 0.5  # per axis: a wind force of 3 N magnitude when the axes are in phase
 WIND = {
-    "sin0.1": [{"amplitude": [3.0, 3.0, 3.0], "omega_rad_s": 0.1}],
-    "sin0.5": [{"amplitude": [3.0, 3.0, 3.0], "omega_rad_s": 0.5}],
-    "steps": [{"bias": [3.0, -3.0, 3.0], "start_s": 20.0, "end_s": 45.0},
-              {"bias": [-3.0, 3.0, -3.0], "start_s": 65.0, "end_s": 100.0}],
+    "sin0.1": [{"amplitude": [A3, A3, A3], "omega_rad_s": 0.1}],
+    "sin0.5": [{"amplitude": [A3, A3, A3], "omega_rad_s": 0.5}],
+    "steps": [{"bias": [A3, -A3, A3], "start_s": 20.0, "end_s": 45.0},
+              {"bias": [-A3, A3, -A3], "start_s": 65.0, "end_s": 100.0}],
 }
 WIND_STEPS_S = (20.0, 45.0, 65.0, 100.0)
 
@@ -102,10 +104,18 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", action="append", default=[], help="variant names containing this")
     ap.add_argument("--json", help="write the rows as JSON")
+    ap.add_argument("--vehicle", choices=("ideal", "realistic"), help="only this vehicle's rows")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--update", action="store_true",
+                    help="with --json: replace only the rows run now, keep the file's others")
     a = ap.parse_args(argv)
-    todo = [v for v in VARIANTS if not a.only or any(o in v[0] for o in a.only)]
+    todo = [v for v in VARIANTS if (not a.only or any(o in v[0] for o in a.only))
+            and (not a.vehicle or v[1] == a.vehicle)]
     rows = []
+    if a.json and a.update and Path(a.json).exists():  # keep the rows not rerun now
+        names = {(v[0], v[1]) for v in todo}
+        rows = [r for r in json.loads(Path(a.json).read_text())
+                if (r["name"], r["vehicle"]) not in names]
     with ProcessPoolExecutor(max_workers=a.jobs) as ex:
         futures = [ex.submit(run_variant, v) for v in todo]
         for v, fut in zip(todo, futures):
@@ -118,6 +128,10 @@ def main(argv=None):
             if a.json:
                 Path(a.json).parent.mkdir(parents=True, exist_ok=True)
                 Path(a.json).write_text(json.dumps(rows, indent=1, default=float))
+    order = {(v[0], v[1]): i for i, v in enumerate(VARIANTS)}
+    rows.sort(key=lambda r: order.get((r["name"], r["vehicle"]), len(order)))
+    if a.json:
+        Path(a.json).write_text(json.dumps(rows, indent=1, default=float))
     print(table(rows))
 
 

@@ -192,10 +192,10 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
     # thrust dips (a release): the tilt is taken with U_1z at least tilt_floor_frac times the
     # hover thrust the estimates ask for (m_hat g - Delta_hat_z), so the attitude setpoint does
     # not swing while the thrust is small; the horizontal force is then short of U_1's (scaled
-    # by uz / uz_dir) and the step is marked saturated (the integrators hold)
+    # by uz / uz_dir). Not marked saturated: the dips are short, and a hover thrust taken from
+    # a wrong Delta_hat_z must not hold the integrators that would correct it
     uz_dir = xp.maximum(uz, params.tilt_floor_frac * hover)
     short = uz / uz_dir
-    saturated = saturated | (short < 1.0)
     ux, uy = ux * short, uy * short
 
     psi = ref.yaw_rad
@@ -297,8 +297,11 @@ def _estimate(state: AsmcState, vel_z, dt_s, params: AsmcParams, xp):
     p11n = (p11 - k1 * ph1) * fl
     p12n = (p12 - k1 * ph2) * fl
     p22n = (p22 - k2 * ph2) * fl
-    th1 = xp.clip(th1 + k1 * r, 1.0 / mmax, 1.0 / mmin)
-    th2 = th2 + k2 * r
+    # projection onto the mass bounds: theta_1 clipped, theta_2 its conditional mean given the
+    # clipped theta_1 (so a step beyond the bounds does not leak into the force estimate)
+    th1u = th1 + k1 * r
+    th1 = xp.clip(th1u, 1.0 / mmax, 1.0 / mmin)
+    th2 = th2 + k2 * r + (p12n / xp.maximum(p11n, 1e-300)) * (th1 - th1u)
     m_new = xp.clip(1.0 / th1, mmin, mmax)
     dz_new = xp.clip(th2 / th1, -params.delta_max_n, params.delta_max_n)
     st = replace(state, mass_hat_kg=m_new,
