@@ -192,11 +192,12 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
     # thrust dips (a release): the tilt is taken with U_1z at least tilt_floor_frac times the
     # hover thrust the estimates ask for (m_hat g - Delta_hat_z), so the attitude setpoint does
     # not swing while the thrust is small; the horizontal force is then short of U_1's (scaled
-    # by uz / uz_dir). Not marked saturated: the dips are short, and a hover thrust taken from
-    # a wrong Delta_hat_z must not hold the integrators that would correct it
+    # by uz / uz_dir) and Delta_hat_x, Delta_hat_y hold. Not marked saturated: a hover thrust
+    # taken from a wrong Delta_hat_z must not hold the z integrator that corrects it
     uz_dir = xp.maximum(uz, params.tilt_floor_frac * hover)
     short = uz / uz_dir
     ux, uy = ux * short, uy * short
+    hold_xy = short < 1.0
 
     psi = ref.yaw_rad
     sp, cp = xp.sin(psi), xp.cos(psi)
@@ -210,8 +211,9 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
     if est != "paper":
         run_z = run * (1.0 - hold_z)  # reid: the window's least squares owns m_hat, Delta_hat_z
     dmax = params.delta_max_n
-    dh_next = tuple(xp.clip(dh[i] + (run_z if i == 2 else run) * dt_s * g1[i] * s[i], -dmax, dmax)
-                    for i in range(3))
+    run_xy = run * xp.where(hold_xy, 0.0, 1.0)
+    dh_next = tuple(xp.clip(dh[i] + (run_z if i == 2 else run_xy) * dt_s * g1[i] * s[i], -dmax,
+                            dmax) for i in range(3))
     sub = s[0] * ubar[0] + s[1] * ubar[1] + s[2] * ubar[2]
     # faster adaptation after a detected event: |s_z| above the threshold (re)starts a window in
     # which gamma_2 is multiplied by event_gamma2_boost (1 = off, the paper's law)
