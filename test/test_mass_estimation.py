@@ -112,15 +112,15 @@ def test_reid_identifies_a_mass_step_within_a_few_steps_and_holds_it():
     assert abs(st.delta_hat_n[2]) < 0.1
 
 
-def test_reid_force_step_moves_mass_by_at_most_what_the_prior_allows():
-    # a 3 N vertical force step in hover is a 0.31 kg mass step to the thrust balance; the
-    # window's data (the closed loop's transient) and the reset prior (sd 2 kg against 0.5 N)
-    # decide the split: measured here, and documented (docs/mass_estimation.md)
+def test_reid_force_step_below_the_threshold_goes_to_the_force_estimate():
+    # a 3 N vertical force step in hover is a 0.31 kg mass step to the thrust balance; on 2 kg
+    # its 1.5 m/s^2 stays at the detector's threshold, no window opens and Delta_hat_z takes
+    # it all. Larger steps are read largely as mass (docs/mass_estimation.md, "Limits")
     p = asmc.AsmcParams(**REID, initial_mass_kg=2.0)
     st0 = settled(p, 2.0)
     rows, st = fly(p, lambda t: 2.0, lambda t: 3.0, 5.0, st=st0)
     assert np.max(np.abs(rows[-100:, 3] - 2.0)) < 1e-3  # no offset in position
-    assert abs(st.mass_hat_kg - 2.0) < 0.35
+    assert st.mass_hat_kg == 2.0
     assert st.mass_hat_kg * G - st.delta_hat_n[2] == pytest.approx(2.0 * G - 3.0, abs=0.02)
 
 
