@@ -3,15 +3,17 @@
 base: paper.yaml
 name: paper_reid
 description: >-
-  paper.yaml (Gamma_1 x, y 100) with asmc.estimator reid: m_hat re-identified from the measured
+  paper.yaml (Gamma_1 x, y 60) with asmc.estimator reid: m_hat re-identified from the measured
   acceleration under the commanded thrust in a short window after each detected event; no
   payload feed-forward, no bound on the disturbance.
 feedforward_payload: false
 asmc:
   estimator: reid
   gamma2: 0.0                   # m_hat moves only in re-identification windows
-  gamma1: [100.0, 100.0, 300.0] # x, y: 20 -> 100, so a 3 N wind at 0.5 rad/s leaves < 1 cm
-                                # (error ~ F omega / (lambda Gamma_1), docs/printed_gains.md)
+  gamma1: [60.0, 60.0, 300.0]   # x, y: 20 -> 60, so a 3 N wind at 0.5 rad/s leaves < 1 cm
+                                # (error ~ F omega / (lambda Gamma_1), docs/printed_gains.md);
+                                # 100 also does, but the attitude setpoint of the 0.875 kg
+                                # vehicle gets busy (0.31 deg of attitude error, measured)
   delta_max_n: 100.0            # no bound on the disturbance (the wind's bound is not known)
   tilt_floor_frac: 0.95          # no attitude swing while the thrust dips after a release
 adrc:
