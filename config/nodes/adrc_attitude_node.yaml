@@ -22,6 +22,8 @@
     td_h0_s: 0.01
     # |tau_i| limit ([0.0, 1000.0] N m)
     torque_max_nm: [5.0, 5.0, 5.0]
+    # track the tracking differentiator's profile (P on x1, D on x2, its acceleration fed forward) instead of P on the raw setpoint: a setpoint step is followed without overshoot
+    td_reference: false
     # feed the ESO the torque the vehicle reports as applied (wrench_applied), not the one commanded
     use_applied_torque: false
     # time mode (one of ['lockstep', 'realtime'])

@@ -40,6 +40,32 @@
     event_threshold_m_s: 0.1
     # how long the boost lasts after |s_z| last exceeded the threshold ([0.0, 60.0] s)
     event_window_s: 2.0
+    # U_1z is at least this fraction of the hover thrust m_hat g - Delta_hat_z (0: only min_thrust_n) ([0.0, 1.0])
+    thrust_floor_frac: 0.0
+    # the tilt of the attitude setpoint is that of U_1 with U_1z >= this fraction of the hover thrust m_hat g - Delta_hat_z (0: the paper's extraction) ([0.0, 1.0])
+    tilt_floor_frac: 0.0
+    # mass estimator: paper (sliding-variable gradient), composite (+ prediction error, Slotine-Li), reid (event-triggered least squares re-identification) (one of ['paper', 'composite', 'reid'])
+    estimator: paper
+    # transport delay of the odometry, as the estimator models it (at most one outer period) ([0.0, 1.0] s)
+    odom_delay_s: 0.0
+    # first-order lag of the applied thrust behind the command, as the estimator models it (0: none) ([0.0, 1.0] s)
+    thrust_lag_s: 0.0
+    # composite: weight of the prediction error (per unit mass, m/s^2) beside s in both adaptive laws ([0.0, 100.0] s)
+    composite_gain: 0.0
+    # reid: |filtered unexplained vertical acceleration| above this opens a window ([0.001, 1000.0] m/s^2)
+    reid_threshold_m_s2: 1.5
+    # reid: time constant of the residual filter of the detector ([0.0, 10.0] s)
+    reid_detect_filter_s: 0.03
+    # reid: length of the re-identification window after the residual last exceeded the threshold ([0.0, 60.0] s)
+    reid_window_s: 1.0
+    # reid: standard deviation of the mass step assumed at a reset (covariance resetting) ([1e-06, 1000.0] kg)
+    reid_mass_sd_kg: 2.0
+    # reid: standard deviation of the force step assumed at a reset (the wind is smooth: small) ([1e-06, 1000.0] N)
+    reid_force_sd_n: 0.5
+    # reid: noise of one measured acceleration sample (weights the data against the prior) ([1e-06, 1000.0] m/s^2)
+    reid_noise_sd_m_s2: 1.0
+    # reid: forgetting time constant inside a window (0: none, plain least squares) ([0.0, 1000.0] s)
+    reid_forget_s: 0.0
     # time mode (one of ['lockstep', 'realtime'])
     mode: lockstep
 

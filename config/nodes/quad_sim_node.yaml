@@ -30,6 +30,8 @@
     resend_after_s: 0.5
     # publish wrench_applied at every odometry tick (for an ESO fed the applied torque), not only on outer ticks
     applied_every_tick: false
+    # publish world -> <ns>/base_link on /tf (outer ticks, while someone listens), the rotor frames on /tf_static, the flown path and a vehicle marker
+    publish_tf: true
 
     # largest |x|, |y|, |z| accepted ([1.0, 10000000.0] m)
     validation.max_abs_position_m: 1000.0
