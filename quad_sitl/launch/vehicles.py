@@ -37,16 +37,22 @@ BUILTIN = {
     "template": "quad_sim_node.bridge_template",  # the minimal bridge (realtime only)
 }
 #: vehicles that publish every vehicle-side topic of the contract (the simulators); for any
-#: other vehicle the launcher does not wait for the optional ones (:data:`OPTIONAL_TOPICS`)
+#: other vehicle the launcher waits for the contract's required part only (:func:`optional_topics`)
 FULL = SIM_MODULES
-#: vehicle-side topics a bridge may leave out (docs/interfaces.md, "Vehicle bridge")
-OPTIONAL_TOPICS = ("/clock", "ground_truth/odom", "wrench_applied", "payload/mass",
-                   "payload/inertia", "payload/event")
 
 
-def optional_topics(spec: NodeSpec) -> tuple:
-    """The vehicle-side topics the launcher must not wait for with this vehicle."""
-    return () if spec.module in FULL and spec.argv is None else OPTIONAL_TOPICS
+def is_ours(spec: NodeSpec) -> bool:
+    """One of this package's simulators (they publish every vehicle-side topic)."""
+    return spec.module in FULL and spec.argv is None
+
+
+def optional_topics(spec: NodeSpec, mode: str = "lockstep") -> tuple:
+    """The vehicle-side topics the launcher must not wait for with this vehicle in ``mode``:
+    for ours none, for any other what the contract does not require in that mode
+    (quad_common.ros.contract, imported here: it needs rclpy, the CLI starts without it)."""
+    from quad_common.ros import contract
+
+    return () if is_ours(spec) else contract.not_required(mode)
 
 
 def _entry_points():
