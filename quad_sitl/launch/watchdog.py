@@ -1,9 +1,11 @@
 """Hang detection for a running graph: which node is alive but not responding.
 
 A node is hung when its /diagnostics heartbeat (1 Hz, wall clock) has been silent for
-``timeout_s``, or, in lockstep, when simulation time has not advanced for that long (the step
-timeout) -- then the hung node is the one whose heartbeat is oldest, or the one the kernel
-reports stopped. A hung node cannot act on SIGINT/SIGTERM: :func:`hung` SIGKILLs it.
+``timeout_s`` (a node that never reported, e.g. a vehicle without /diagnostics, has no
+heartbeat to lose: only the step timeout applies to it), or, in lockstep, when simulation
+time has not advanced for that long (the step timeout) -- then the hung node is the one
+whose heartbeat is oldest, or the one the kernel reports stopped. A hung node cannot act on
+SIGINT/SIGTERM: :func:`hung` SIGKILLs it.
 """
 
 from __future__ import annotations
@@ -36,7 +38,12 @@ def hung(mon, procs, *, lockstep: bool, timeout_s: float) -> str | None:
     ages = []
     for p in procs:
         beat = mon.heartbeats.get(p.spec.name)
-        ages.append((now - (beat[0] if beat else mon.first_clock_wall), p, proc_state(p.pid)))
+        # a node that has never reported (a vehicle need not publish /diagnostics: it is not in
+        # the contract's required part) is judged by the lockstep step timeout only
+        if beat is None and not stalled:
+            continue
+        ages.append((now - (beat[0] if beat else mon.clock_wall), p, proc_state(p.pid),
+                     beat is not None))
     # a runnable process (R) while the graph still advances is most likely starved of CPU by a
     # loaded machine, not hung: it gets twice the time
     suspects = [s for s in ages if s[0] > timeout_s
@@ -49,7 +56,8 @@ def hung(mon, procs, *, lockstep: bool, timeout_s: float) -> str | None:
         return (f"lockstep step timeout: simulation time stuck at "
                 f"t={mon.clock_ns * 1e-9:.3f} s for {now - mon.clock_wall:.1f} s, and every "
                 "node still reports on /diagnostics (no node identified as hung)")
-    age, p, state = max(suspects, key=lambda s: (s[2] == "T", s[0]))
+    # a stopped process first, then one whose heartbeat went silent, then one that never had
+    age, p, state, beat = max(suspects, key=lambda s: (s[2] == "T", s[3], s[0]))
     what = (f"lockstep step timeout: simulation time stuck at t={mon.clock_ns * 1e-9:.3f} s "
             f"for {now - mon.clock_wall:.1f} s; " if stalled else "")
     kstate = _KERNEL_STATES.get(state, state or "unknown")
@@ -57,6 +65,8 @@ def hung(mon, procs, *, lockstep: bool, timeout_s: float) -> str | None:
         os.kill(p.pid, signal.SIGKILL)  # it cannot act on SIGINT/SIGTERM
     except ProcessLookupError:
         pass
-    return (f"{what}node {p.spec.name} (pid {p.pid}) is not responding (hung): no "
-            f"/diagnostics report for {age:.1f} s, process {kstate}; killed. "
+    silent = (f"no /diagnostics report for {age:.1f} s" if beat
+              else "it publishes no /diagnostics")
+    return (f"{what}node {p.spec.name} (pid {p.pid}) is not responding (hung): {silent}, "
+            f"process {kstate}; killed. "
             f"Its last output:\n{p.tail()}")
