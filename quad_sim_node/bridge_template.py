@@ -133,9 +133,12 @@ class BridgeTemplate(Node):
                                                "no wrench_cmd for this long: fail safe")
         self.vehicle = ToyNedAutopilot(scenario)
         q = interface
-        self.pub_odom = self.create_publisher(Odometry, q.ODOM, q.CONTROL_QOS)
+        # realtime QoS, as the controllers use it (quad_common.ros.contract): the ADRC publishes
+        # wrench_cmd best effort, keep last 1, which a reliable reader would never match
+        cq = q.control_qos("realtime")
+        self.pub_odom = self.create_publisher(Odometry, q.ODOM, cq)
         self.pub_mass = self.create_publisher(Float64, q.PAYLOAD_MASS, q.TELEMETRY_QOS)
-        self.create_subscription(WrenchStamped, q.WRENCH_CMD, self.on_wrench, q.CONTROL_QOS)
+        self.create_subscription(WrenchStamped, q.WRENCH_CMD, self.on_wrench, cq)
         self.last_cmd_wall = None
         self.failsafe = False
         self.n = 0
