@@ -147,6 +147,8 @@ def build_parser():
                    help="configured odometry rate (default: the scenario's inner rate)")
     s.add_argument("--timeout", type=float, default=60.0,
                    help="give up after SECONDS of wall time (default 60)")
+    s.add_argument("--mode", choices=("auto", "lockstep", "realtime"), default="auto",
+                   help="the vehicle's time mode (default auto: lockstep if it publishes /clock)")
     s.set_defaults(func=cmd_check_vehicle)
 
     s = sub.add_parser("play", help="publish a bag with its recorded timing and QoS")
@@ -248,7 +250,8 @@ def cmd_vehicle(args):
 def cmd_check_vehicle(args):
     return vehicle_check.main_check(args.namespace, domain_id=args.domain_id,
                                     scenario=args.scenario, rate_hz=args.rate_hz,
-                                    timeout_s=args.timeout)
+                                    timeout_s=args.timeout,
+                                    mode=None if args.mode == "auto" else args.mode)
 
 
 def cmd_play(args):

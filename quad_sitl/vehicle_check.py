@@ -3,10 +3,11 @@
 Joins a running vehicle's ROS domain and namespace (docs/interfaces.md, "Vehicle bridge"), acts as
 its controller for a short wrench programme and prints a PASS/FAIL line per item of the contract:
 
-* graph: ``odom`` is published as nav_msgs/Odometry, with a reliable writer in lockstep (any in
-  realtime, where the controllers read best effort); ``wrench_cmd`` is
-  subscribed as geometry_msgs/WrenchStamped; the optional ``/clock`` and ``payload/mass`` have
-  their contract types;
+* graph: every item of the contract table (quad_common.ros.contract.VEHICLE, the same table
+  the launcher waits for): a required one present with its type and a QoS that matches the
+  controllers' end in the mode (``odom`` reliable in lockstep; ``wrench_cmd`` read best effort
+  in realtime, as the ADRC writes it), an optional one SKIPped when absent, checked when
+  present, a forbidden one (``/clock`` in realtime) absent;
 * odometry: ``header.frame_id`` ``world`` and ``child_frame_id`` ``base_link``, every number
   finite, a unit quaternion, stamps strictly increasing (an identical re-send of a lockstep tick
   is allowed), the stamp period equal to the configured inner rate (``--rate-hz``, default the
@@ -17,8 +18,9 @@ its controller for a short wrench programme and prints a PASS/FAIL line per item
 
 In lockstep the vehicle waits for the wrench of each tick: the checker answers every ``odom``
 with the wrench of the programme, stamped like it (as the ADRC does). In realtime it does the
-same, which is a wrench at the odometry rate. Lockstep or realtime is detected: a vehicle that
-publishes ``/clock`` stamps in simulation time.
+same, which is a wrench at the odometry rate, published best effort as the ADRC does. Lockstep
+or realtime is detected (``--mode``, default auto): a vehicle that publishes ``/clock`` stamps
+in simulation time.
 
 The programme (seconds from the first odometry): 0-0.2 no thrust; 0.2-0.5 hover; 0.5-0.7 thrust
 +20 %; 0.7-0.8 hover; then per axis roll, pitch, yaw 0.1 s of +τ0 and 0.1 s of −τ0 (the pair
@@ -265,9 +267,12 @@ def _stamp_ns(st):
 
 
 class _Checker:
-    """The checker node: answers each odometry message with the programme's wrench."""
+    """The checker node: answers each odometry message with the programme's wrench, on the
+    topics and with the QoS the controllers use in ``mode`` (quad_common.ros.contract): in
+    realtime the ADRC publishes ``wrench_cmd`` best effort, so a vehicle that reads it reliable
+    gets nothing here either."""
 
-    def __init__(self, node, namespace, g):
+    def __init__(self, node, namespace, g, mode="lockstep"):
         from geometry_msgs.msg import InertiaStamped, WrenchStamped
         from nav_msgs.msg import Odometry
         from rosgraph_msgs.msg import Clock
@@ -275,7 +280,7 @@ class _Checker:
 
         from quad_common.ros import interface as q
 
-        self.node, self.ns, self.g = node, namespace, g
+        self.node, self.ns, self.g, self.mode = node, namespace, g, mode
         self.topic = {n: q.resolve(namespace, n) for n in
                       (q.ODOM, q.WRENCH_CMD, q.PAYLOAD_MASS, q.PAYLOAD_INERTIA)}
         self.samples: list[Sample] = []
@@ -286,11 +291,14 @@ class _Checker:
         self.mass_at_start = None
         self.done = threading.Event()
         self._Wrench = WrenchStamped
-        self.pub = node.create_publisher(WrenchStamped, self.topic[q.WRENCH_CMD], q.CONTROL_QOS)
-        # best effort matches a reliable (lockstep) and a best-effort (realtime) odom writer;
-        # lockstep re-sends a tick whose answer does not come, so nothing hangs on a loss
+        # as the ADRC publishes it (lockstep reliable, realtime best effort keep last 1)
+        self.pub = node.create_publisher(WrenchStamped, self.topic[q.WRENCH_CMD],
+                                         q.control_qos(mode))
+        # as the controllers read it: lockstep reliable (a best-effort writer does not match),
+        # realtime best effort (deeper than their keep last 1, so that the checker loses none)
         node.create_subscription(Odometry, self.topic[q.ODOM], self.on_odom,
-                                 q.REALTIME_LISTENER_QOS)
+                                 q.CONTROL_QOS if mode == "lockstep" and not
+                                 q.realtime_reliable() else q.REALTIME_LISTENER_QOS)
         node.create_subscription(Clock, q.CLOCK, self.on_clock, q.CLOCK_QOS)
         node.create_subscription(Float64, self.topic[q.PAYLOAD_MASS], self.on_mass,
                                  q.TELEMETRY_QOS)
@@ -345,48 +353,65 @@ class _Checker:
         self.pub.publish(w)
 
 
-def _graph_items(rep: Report, node, ns, lockstep=True):
-    from rclpy.qos import ReliabilityPolicy
-
+def _graph_items(rep: Report, node, ns, mode="lockstep"):
+    """One ``<topic> type`` item per item of the contract (quad_common.ros.contract.VEHICLE),
+    and a ``<topic> QoS`` item for each that is present: compatible with the controllers' end
+    in ``mode``. A missing optional item is a SKIP, a missing required one a FAIL."""
+    from quad_common.ros import contract as c
     from quad_common.ros import interface as q
 
-    def types_of(name, pubs):
-        infos = (node.get_publishers_info_by_topic(name) if pubs
-                 else node.get_subscriptions_info_by_topic(name))
-        return [i for i in infos if i.node_name != node.get_name()], infos
+    for it in c.VEHICLE:
+        topic = q.resolve(ns, it.name)
+        eps = c.vehicle_endpoints(node, it, ns)
+        need = it.need(mode)
+        verb = "published" if it.direction == c.PUBLISHES else "subscribed"
+        if not eps:
+            if need == c.REQUIRED:
+                rep.add(f"{it.name} type", False, f"{topic}: not {verb} by the vehicle "
+                        f"(required in {mode}; want {it.type})")
+            else:
+                rep.add(f"{it.name} type", True, f"not {verb} ({need} in {mode})",
+                        optional=True)
+            continue
+        if need == c.FORBIDDEN:
+            rep.add(f"{it.name} type", False, f"{topic}: {verb} by the vehicle, which {mode} "
+                    "forbids (a realtime vehicle publishes no /clock)")
+            continue
+        types = sorted({e.topic_type for e in eps})
+        rep.add(f"{it.name} type", types == [it.type],
+                f"{topic}: {verb} as {', '.join(types)} (want {it.type})")
+        peer = it.peer_qos(mode)
+        got = sorted({c.describe_qos(e.qos_profile) for e in eps})
+        ok = all(c.qos_compatible(e.qos_profile, peer) if it.direction == c.PUBLISHES
+                 else c.qos_compatible(peer, e.qos_profile) for e in eps)
+        side = "reader" if it.direction == c.PUBLISHES else "writer"
+        rep.add(f"{it.name} QoS", ok,
+                f"{', '.join(got)}: matches the controllers' {side} ({c.describe_qos(peer)}, "
+                f"{mode})" if ok else f"{', '.join(got)}: does not match the controllers' "
+                f"{side} ({c.describe_qos(peer)} in {mode})")
+
+
+def detect_mode(node, ex, ns, timeout_s) -> str | None:
+    """lockstep if the vehicle publishes /clock, realtime if not (once its odom is discovered
+    and 0.5 s more for the rest of its endpoints); None if no odom publisher shows up."""
+    from quad_common.ros import interface as q
 
     odom = q.resolve(ns, q.ODOM)
-    infos, _ = types_of(odom, True)
-    types = sorted({i.topic_type for i in infos})
-    rep.add("odom type", types == ["nav_msgs/msg/Odometry"],
-            f"{odom}: {', '.join(types) or 'no publisher'} (want nav_msgs/msg/Odometry)")
-    rel = [i.qos_profile.reliability for i in infos]
-    reliable = bool(rel) and all(r == ReliabilityPolicy.RELIABLE for r in rel)
-    if lockstep:
-        rep.add("odom QoS", reliable, "reliable writer" if reliable else
-                "lockstep: odom must be published reliable (the controllers subscribe reliable)")
-    else:  # realtime: the controllers' readers are best effort, keep last 1: either matches
-        rep.add("odom QoS", bool(rel), "reliable writer" if reliable else
-                "best-effort writer (realtime: what the controllers subscribe with)")
-    wr = q.resolve(ns, q.WRENCH_CMD)
-    infos, _ = types_of(wr, False)
-    types = sorted({i.topic_type for i in infos})
-    rep.add("wrench_cmd type", types == ["geometry_msgs/msg/WrenchStamped"],
-            f"{wr}: subscribed as {', '.join(types) or 'nothing (no subscriber)'} "
-            "(want geometry_msgs/msg/WrenchStamped)")
-    for name, want in ((q.CLOCK, "rosgraph_msgs/msg/Clock"),
-                       (q.resolve(ns, q.PAYLOAD_MASS), "std_msgs/msg/Float64")):
-        infos, _ = types_of(name, True)
-        types = sorted({i.topic_type for i in infos})
-        if not types:
-            rep.add(f"{name} type", True, "not published (optional)", optional=True)
-        else:
-            rep.add(f"{name} type", types == [want], f"{', '.join(types)} (want {want})")
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and node.count_publishers(odom) == 0:
+        ex.spin_once(timeout_sec=0.05)
+    if node.count_publishers(odom) == 0:
+        return None
+    settle = time.monotonic() + 0.5
+    while time.monotonic() < settle:
+        ex.spin_once(timeout_sec=0.05)
+    return "lockstep" if node.count_publishers(q.CLOCK) else "realtime"
 
 
 def check(namespace="/quad", *, domain_id=None, scenario=None, rate_hz=None,
-          timeout_s=60.0, label=None) -> Report:
-    """Run the conformance check against the vehicle in ``namespace``; returns the Report."""
+          timeout_s=60.0, label=None, mode=None) -> Report:
+    """Run the conformance check against the vehicle in ``namespace``; returns the Report.
+    ``mode`` None: detected (lockstep if the vehicle publishes /clock)."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
@@ -406,24 +431,27 @@ def check(namespace="/quad", *, domain_id=None, scenario=None, rate_hz=None,
     ex = make_executor(context=ctx)
     ex.add_node(node)
     try:
-        chk = _Checker(node, ns, g)
+        t_begin = time.monotonic()
+        found = detect_mode(node, ex, ns, timeout_s)
+        mode = mode or found or "lockstep"
+        lockstep = mode == "lockstep"
+        chk = _Checker(node, ns, g, mode)
         st0 = plant.initial_state(veh, sc.payload.initial_kg, sc.payload.offset_b_m)
         chk.fallback_mass = float(st0.mass_kg(veh))
-        deadline = time.monotonic() + timeout_s
+        deadline = t_begin + timeout_s
         graph_checked = False
         while time.monotonic() < deadline and not chk.done.is_set():
             ex.spin_once(timeout_sec=0.05)
             if not graph_checked and chk.samples:
-                _graph_items(rep, node, ns, lockstep=bool(chk.clock))
+                _graph_items(rep, node, ns, mode)
                 graph_checked = True
         if not graph_checked:
-            _graph_items(rep, node, ns, lockstep=bool(chk.clock))
-        lockstep = bool(chk.clock)
+            _graph_items(rep, node, ns, mode)
         inertia = chk.inertia or tuple(float(v) for v in st0.inertia[0:3])
         m, src = chk.mass_at_start or (chk.fallback_mass, "the scenario")
         analyse(rep, list(chk.samples), rate_hz=rate, mass_kg=m or 0.0, inertia=inertia,
                 g=g, realtime=not lockstep, mass_source=src)
-        if lockstep and chk.samples:
+        if lockstep and chk.samples and chk.clock:
             clk = chk.clock
             mono = all(b >= a for a, b in zip(clk, clk[1:]))
             last = max(s.t_ns for s in chk.samples)
@@ -441,10 +469,10 @@ def check(namespace="/quad", *, domain_id=None, scenario=None, rate_hz=None,
 
 
 def main_check(namespace="/quad", *, domain_id=None, scenario=None, rate_hz=None,
-               timeout_s=60.0) -> int:
+               timeout_s=60.0, mode=None) -> int:
     """``quad-sitl check-vehicle``: :func:`check`, its report printed; the exit code."""
     rep = check(namespace, domain_id=domain_id, scenario=scenario, rate_hz=rate_hz,
-                timeout_s=timeout_s)
+                timeout_s=timeout_s, mode=mode)
     print(rep.format(), flush=True)
     return 0 if rep.passed else 1
 
