@@ -32,7 +32,7 @@ from pathlib import Path
 import rclpy
 from rclpy.signals import SignalHandlerOptions
 
-from quad_common.ros import interface
+from quad_common.ros import contract, interface
 from quad_common.ros.convert import peek_stamp_ns
 from quad_common.ros.runtime import make_executor, spin
 from quad_sitl import scenario as scenario_mod
@@ -48,7 +48,7 @@ from quad_sitl.launch.specs import NodeSpec, derived_scenario, node_specs, selec
 from quad_sitl.progress import progress_printer
 from quad_sitl.results import write_outputs
 
-__all__ = ["GraphDied", "RunOptions", "RunResult", "Runner", "main_run"]
+__all__ = ["GraphDied", "RunOptions", "RunResult", "Runner", "VehicleRefused", "main_run"]
 
 
 #: stamped topics the results table is built from (their last tick must be in before stopping)
@@ -59,7 +59,12 @@ _RESULT_TOPICS = (interface.GROUND_TRUTH, interface.REFERENCE, interface.ATTITUD
 
 
 class GraphDied(RuntimeError):
-    """A node of the graph exited while a caller was waiting on it."""
+    """A node of the graph exited while a caller was waiting on it, or the graph did not start
+    (the first line of the message says what; the rest is the node's last output)."""
+
+
+class VehicleRefused(GraphDied):
+    """The vehicle breaks the contract (quad_common.ros.contract): refused before the flight."""
 
 
 @dataclass(frozen=True)
@@ -123,7 +128,8 @@ class Runner:
             vehicle = vehicles.resolve(vehicle)
         #: vehicle-side topics not waited for at start (a bridge may not publish them)
         self.vehicle_optional = tuple(interface.resolve(self.namespace, n)
-                                      for n in vehicles.optional_topics(vehicle))
+                                      for n in vehicles.optional_topics(vehicle, mode))
+        self.vehicle_ours = vehicles.is_ours(vehicle)
         if self.vehicle_optional and self.listen_all is None:
             self.listen_all = True  # no ground_truth/odom from a bridge: results from odom
         # listeners on odom: ASMC, ADRC (and the monitor when it records, not waited for); on
@@ -181,18 +187,59 @@ class Runner:
         # what is published before a match is lost to that reader).
         optional = (interface.DIAGNOSTICS,) + ((interface.CLOCK,) if self.mode != "lockstep"
                                                 else ()) + self.vehicle_optional
-        ok = self.wait_until(lambda: not self.monitor.unmatched(optional), self.start_timeout_s)
-        if not ok:
-            missing = ", ".join(self.monitor.unmatched(optional))  # before the listener goes
+        try:
+            ok = self.wait_until(lambda: self._started_up(optional), self.start_timeout_s)
+        except GraphDied:
             self.__exit__(None, None, None)
-            raise GraphDied(f"publishers not matched after {self.start_timeout_s:g} s: "
-                            f"{missing}")
+            raise
+        if not ok:
+            why = self._start_failure(optional)  # before the listener goes
+            self.__exit__(None, None, None)
+            raise GraphDied(why)
         self._calls.put(self.monitor.open_gate)
         if self.mode == "realtime":
             # realtime: the flight's duration counts from here, when every topic is matched
             # (discovery across a lossy link can take seconds; docs/interfaces.md)
             self._t_start = time.monotonic()
         return self
+
+    def _contract_problems(self, present_only: bool) -> list:
+        """What the vehicle's endpoints break of the contract (quad_common.ros.contract), as
+        the listener sees them; ``present_only``: only the wrong ones, not the missing ones
+        (they may still come: discovery takes its time)."""
+        out = []
+        for it in contract.VEHICLE:
+            eps = contract.vehicle_endpoints(self.monitor, it, self.namespace,
+                                             vehicles.VEHICLE_NODE)
+            if eps or not present_only:
+                out += contract.problems(it, self.mode, eps)
+        return out
+
+    def _started_up(self, optional) -> bool:
+        """Every publisher matched and the vehicle takes what it must; raises VehicleRefused
+        at once when a vehicle endpoint has the wrong type or QoS."""
+        now = time.monotonic()
+        if now - getattr(self, "_last_contract_check", 0.0) >= 0.25:
+            self._last_contract_check = now
+            bad = self._contract_problems(present_only=True)
+            if bad:
+                raise VehicleRefused("; ".join(bad))
+        if self.monitor.unmatched(optional):
+            return False
+        for it in contract.required(self.mode, contract.ACCEPTS):
+            if not contract.vehicle_endpoints(self.monitor, it, self.namespace,
+                                              vehicles.VEHICLE_NODE):
+                return False
+        return True
+
+    def _start_failure(self, optional) -> str:
+        """One line: what is missing after the start timeout, contract items first."""
+        bad = self._contract_problems(present_only=False)
+        mine = {interface.resolve(self.namespace, it.name) for it in contract.VEHICLE}
+        rest = [t for t in self.monitor.unmatched(optional) if t not in mine]
+        parts = bad + ([f"no publisher of {', '.join(rest)}"] if rest else [])
+        return (f"not started after {self.start_timeout_s:g} s: "
+                + "; ".join(parts or ["publishers not matched"]))
 
     def __exit__(self, *exc):
         """Stop every process by PID, then the listener."""
@@ -210,7 +257,10 @@ class Runner:
             dead = self.graph.dead()
             if dead:
                 p, rc = dead[0]
-                raise GraphDied(f"node {p.spec.name} exited with code {rc}:\n{p.tail()}")
+                tail = p.tail()
+                last = next((ln.strip() for ln in reversed(tail.splitlines()) if ln.strip()),
+                            "no output")
+                raise GraphDied(f"node {p.spec.name} exited with code {rc}: {last}\n{tail}")
             if predicate():
                 return True
             time.sleep(poll_s)
@@ -364,6 +414,13 @@ def main_run(scenario=None, options: RunOptions | None = None, *, json_path=None
     res = None
     try:
         res = runner.run()
+    except GraphDied as exc:  # start-up: one line naming what is missing, no traceback
+        first = str(exc).splitlines()[0]
+        what = "vehicle refused (docs/interfaces.md, \"Vehicle bridge\")" \
+            if isinstance(exc, VehicleRefused) else "did not start"
+        print(f"quad-sitl run: {what}: {first} (logs in {runner.graph.workdir})",
+              file=sys.stderr, flush=True)
+        return 1
     finally:
         if recorder is not None:
             stats = _close_recorder(recorder, runner, res)
