@@ -119,6 +119,10 @@ def build_parser():
     s.add_argument("--controller", default=None, metavar="POSITION[/ATTITUDE]",
                    help="the controllers to fly, e.g. se3/se3, pid/pid, asmc/indi (registered: "
                         "quad_control.core.controllers; default: the scenario's, asmc/adrc)")
+    _vehicle_param_arg(s)
+    s.add_argument("--start-timeout", type=float, default=60.0, metavar="SECONDS",
+                   help="give up when the graph (the vehicle's required topics, "
+                        "docs/interfaces.md) is not up after SECONDS of wall time (default 60)")
     s.set_defaults(func=cmd_run)
 
     s = sub.add_parser("vehicle", help="start only the vehicle process (for check-vehicle or "
@@ -132,6 +136,7 @@ def build_parser():
     s.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     s.add_argument("--duration", type=float, default=None, help="stop after SECONDS")
     s.add_argument("--workdir", default=None)
+    _vehicle_param_arg(s)
     s.set_defaults(func=cmd_vehicle)
 
     s = sub.add_parser("check-vehicle",
@@ -215,11 +220,63 @@ def build_parser():
     return p
 
 
+def _vehicle_param_arg(s):
+    s.add_argument("--vehicle-param", action="append", default=[], metavar="KEY=VALUE",
+                   help="a parameter of the vehicle's own (repeatable; VALUE is YAML: 3.4, "
+                        "true, [0.4, -0.3, 0]); written into params.yaml for the vehicle node")
+
+
+#: parameters of the vehicle node the launcher sets itself (specs.node_specs)
+_LAUNCHER_VEHICLE_KEYS = ("scenario", "mode", "duration_s", "expected_odom_subscribers",
+                          "expected_clock_subscribers", "step_timeout_s")
+
+
+def vehicle_params(items) -> dict:
+    """``--vehicle-param KEY=VALUE`` items as a mapping; ParamError (exit 2) naming a bad one."""
+    import yaml
+
+    out = {}
+    for item in items or ():
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ParamError(f"--vehicle-param {item!r}: expected KEY=VALUE")
+        if key in _LAUNCHER_VEHICLE_KEYS:
+            raise ParamError(f"--vehicle-param {key}: set by the launcher (--mode, --duration, "
+                             "the scenario), not a vehicle parameter")
+        try:
+            val = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            raise ParamError(f"--vehicle-param {key}: {value!r} is not a YAML value "
+                             f"({exc.__class__.__name__})") from None
+        if isinstance(val, list):
+            kinds = {bool if isinstance(v, bool) else float if isinstance(v, (int, float))
+                     else type(v) for v in val}
+            if len(kinds) != 1 or not kinds <= {bool, float, str}:
+                raise ParamError(f"--vehicle-param {key}: a list must be non-empty and of one "
+                                 "type: numbers, bools or strings (a ROS parameter array)")
+            if kinds == {float} and any(isinstance(v, float) for v in val):
+                val = [float(v) for v in val]
+        elif val is None or isinstance(val, dict):
+            raise ParamError(f"--vehicle-param {key}: {value!r} is not a parameter value "
+                             "(a number, a string, a bool or a list)")
+        out[key] = val
+    return out
+
+
 # run, play, report and replay-check need rclpy (their modules import it): imported when they
 # run, so that the other commands start without it.
 def cmd_run(args):
+    vparams = vehicle_params(args.vehicle_param)
     if args.compose:
         from quad_sitl.launch.compose import main_composed
+
+        if (args.vehicle or "sim") != "sim" or vparams:
+            print(f"quad-sitl run: error: --compose hosts only the built-in vehicle 'sim' (its "
+                  f"node class in this process), not --vehicle {args.vehicle}"
+                  + (" with --vehicle-param" if vparams else "")
+                  + ": run it without --compose", file=sys.stderr)
+            return 2
 
         if args.mode != "lockstep" or args.record is not None:
             print("quad-sitl run: error: --compose runs lockstep only, without --record",
@@ -234,7 +291,9 @@ def cmd_run(args):
     opts = RunOptions(namespace=args.namespace, domain_id=args.domain_id, mode=args.mode,
                       duration_s=args.duration, workdir=args.workdir, vehicle=args.vehicle,
                       nodes=args.nodes, plots=bool(args.plot),
-                      scenario_overrides=_controller(args))
+                      scenario_overrides=_controller(args),
+                      start_timeout_s=args.start_timeout,
+                      node_params={"quad_sim_node": vparams} if vparams else None)
     return main_run(args.scenario, opts, json_path=args.json, plot_path=args.plot,
                     quiet=args.quiet, record=args.record, record_topics=args.record_topics,
                     report_bag=not args.no_report)
@@ -244,7 +303,8 @@ def cmd_vehicle(args):
     check_vehicle(args.vehicle)
     return vehicle_check.main_vehicle(args.vehicle, args.scenario, namespace=args.namespace,
                                       domain_id=args.domain_id, mode=args.mode,
-                                      duration_s=args.duration, workdir=args.workdir)
+                                      duration_s=args.duration, workdir=args.workdir,
+                                      params=vehicle_params(args.vehicle_param))
 
 
 def cmd_check_vehicle(args):

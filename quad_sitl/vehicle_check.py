@@ -479,9 +479,10 @@ def main_check(namespace="/quad", *, domain_id=None, scenario=None, rate_hz=None
 
 # --------------------------------------------------------------------- the vehicle, alone
 def vehicle_alone_graph(vehicle=None, scenario=None, *, namespace="/quad", domain_id=None,
-                        mode="lockstep", duration_s=None, workdir=None, env=None):
+                        mode="lockstep", duration_s=None, workdir=None, env=None, params=None):
     """A :class:`Graph` with only the vehicle process, its parameters set up for one external
-    controller (a checker): one odometry and one /clock subscriber, no step timeout."""
+    controller (a checker): one odometry and one /clock subscriber, no step timeout;
+    ``params``: the vehicle's own parameters (``--vehicle-param``)."""
     path = str(scenario_mod.resolve(scenario or "check").resolve())
     sc = scenario_mod.load(path)
     spec = vehicles.resolve(vehicle) if vehicle is None or isinstance(vehicle, str) else vehicle
@@ -489,16 +490,17 @@ def vehicle_alone_graph(vehicle=None, scenario=None, *, namespace="/quad", domai
                        expected_odom_subscribers=1,
                        expected_clock_subscribers=1 if mode == "lockstep" else 0,
                        step_timeout_s=3600.0, vehicle=spec)[:1]
+    specs[0].params.update(params or {})
     return graph_mod.Graph(specs, namespace=namespace, domain_id=domain_id, workdir=workdir,
                            env=env)
 
 
 def main_vehicle(vehicle=None, scenario="check", *, namespace="/quad", domain_id=None,
-                 mode="lockstep", duration_s=None, workdir=None) -> int:
+                 mode="lockstep", duration_s=None, workdir=None, params=None) -> int:
     """``quad-sitl vehicle``: start only the vehicle process; wait for Ctrl-C or its end."""
     g = vehicle_alone_graph(vehicle, scenario, namespace=namespace,
                             domain_id=domain_from_env(domain_id), mode=mode,
-                            duration_s=duration_s, workdir=workdir)
+                            duration_s=duration_s, workdir=workdir, params=params)
     stop = threading.Event()
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, lambda *_: stop.set())
