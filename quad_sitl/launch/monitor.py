@@ -179,7 +179,8 @@ def build_trace(mon, namespace: str, outer_period_ns: int, end_ns: int):
     # torques commanded (wrench_cmd, inner rate) when it was heard, else applied (outer rate)
     wr = _by_stamp(_try(q.WRENCH_CMD) or _try(q.WRENCH_APPLIED), lambda m: (
         m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z))
-    mass = _by_stamp(decoded(ns(q.PAYLOAD_INERTIA)), lambda m: m.inertia.m)
+    # the true mass, when the vehicle reports it (payload/inertia; NaN for a bridge without it)
+    mass = _by_stamp(_try(q.PAYLOAD_INERTIA), lambda m: m.inertia.m)
     mhat = _by_stamp(decoded(ns(q.INERTIA_ESTIMATE)), lambda m: m.inertia.m)
     vec = lambda m: (m.vector.x, m.vector.y, m.vector.z)  # noqa: E731
     s = _by_stamp(decoded(ns(q.SLIDING_SURFACE)), vec)
@@ -190,7 +191,7 @@ def build_trace(mon, namespace: str, outer_period_ns: int, end_ns: int):
     for t in range(0, end_ns, outer_period_ns):
         try:
             (p, e), r, a = odom[t], ref[t], att[t]
-            row = (t * 1e-9, *p, *r, *e, *a, mass[t], mhat[t], thr[t], *wr[t],
+            row = (t * 1e-9, *p, *r, *e, *a, mass.get(t, nan3[0]), mhat[t], thr[t], *wr[t],
                    *nan3, *s.get(t, nan3), *dh.get(t, nan3), *eso.get(t, nan3))
         except KeyError:
             missing += 1

@@ -24,6 +24,8 @@ class RunResult:
     monitor: object = None  #: the listener, with every message received (``decoded(topic)``)
     realtime: dict | None = None  #: realtime mode: quad_sitl.launch.realtime_stats.compute
     fault_wall: float | None = None  #: time.monotonic() when a dead or hung node was noticed
+    #: one line: which payload events the results took (the vehicle's reports) and from where
+    events_source: str = ""
 
     @property
     def real_time_factor(self):
@@ -36,8 +38,16 @@ def fill_results(res: RunResult, mon, namespace: str, sc, end_ns: int):
     outer_ns = sc.rates.outer_ns
     data, _missing = monitor_mod.build_trace(mon, namespace, outer_ns,
                                              min(end_ns, int(res.sim_s * 1e9) + 1))
-    evs = [t for t in monitor_mod.event_times(mon, namespace, [e.t_s for e in sc.events])
-           if t < res.sim_s]
+    # the payload events the vehicle reported (payload/event), not the scenario's schedule: a
+    # vehicle that made no release at 30 s reported none, and the window is not cut there
+    evs = [t for t in monitor_mod.event_times(mon, namespace, []) if t < res.sim_s]
+    scheduled = [e.t_s for e in sc.events if e.t_s < res.sim_s]
+    res.events_source = (
+        "payload events: " + (", ".join(f"{t:g}" for t in evs) + " s" if evs else "none")
+        + " as the vehicle reported them on payload/event"
+        + ("" if evs == scheduled else " (the scenario's schedule, "
+           + (", ".join(f"{t:g}" for t in scheduled) + " s" if scheduled else "none")
+           + ", is not used)"))
     if len(data["t_s"]):
         res.results = metrics.compute_for(data, evs, sc.metrics,
                                           real_time_factor=res.real_time_factor)

@@ -438,6 +438,8 @@ def main_run(scenario=None, options: RunOptions | None = None, *, json_path=None
     if res.results is not None:
         write_outputs(res.results, res.data, runner.sc, "node graph", json_path=json_path,
                       plot_path=plot_path)
+        if res.events_source:
+            print(res.events_source)
     if res.realtime is not None:
         _write_realtime(res.realtime, runner, json_path)
     if recorder is not None and report_bag:
