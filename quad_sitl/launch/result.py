@@ -42,12 +42,13 @@ def fill_results(res: RunResult, mon, namespace: str, sc, end_ns: int):
     # vehicle that made no release at 30 s reported none, and the window is not cut there
     evs = [t for t in monitor_mod.event_times(mon, namespace, []) if t < res.sim_s]
     scheduled = [e.t_s for e in sc.events if e.t_s < res.sim_s]
+    listed = lambda ts: ", ".join(f"{t:g}" for t in ts) + " s"  # noqa: E731
     res.events_source = (
-        "payload events: " + (", ".join(f"{t:g}" for t in evs) + " s" if evs else "none")
-        + " as the vehicle reported them on payload/event"
-        + ("" if evs == scheduled else " (the scenario's schedule, "
-           + (", ".join(f"{t:g}" for t in scheduled) + " s" if scheduled else "none")
-           + ", is not used)"))
+        (f"payload events: {listed(evs)}, as the vehicle reported them on payload/event"
+         if evs else "payload events: none reported by the vehicle on payload/event")
+        + ("" if evs == scheduled else
+           f" (the scenario's schedule, {listed(scheduled) if scheduled else 'none'}, is not "
+           "used)"))
     if len(data["t_s"]):
         res.results = metrics.compute_for(data, evs, sc.metrics,
                                           real_time_factor=res.real_time_factor)
