@@ -24,8 +24,6 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from geometry_msgs.msg import WrenchStamped  # noqa: E402
-from nav_msgs.msg import Odometry  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from quad_common.ros import interface  # noqa: E402
@@ -52,27 +50,32 @@ class _ThrustFlipped:
 class BrokenVehicle(QuadSimNode):
     def __init__(self, **kw):
         super().__init__(**kw)
-        q = interface
         if DEFECT == "frame":
             self.w_odom = OdometryWriter("map", interface.BODY_FRAME)
-        elif DEFECT in ("no_odom", "odom_type", "odom_best_effort"):
-            self.destroy_publisher(self.pub_odom)
-            topic, cls, qos = {"no_odom": ("odom_elsewhere", Odometry, q.CONTROL_QOS),
-                               "odom_type": (q.ODOM, String, q.CONTROL_QOS),
-                               "odom_best_effort": (q.ODOM, Odometry, q.REALTIME_CONTROL_QOS),
-                               }[DEFECT]
-            self.pub_odom = self.create_publisher(cls, topic, qos)
-        elif DEFECT == "no_clock" and self.pub_clock is not None:
-            self.destroy_publisher(self.pub_clock)
-            self.pub_clock = None
-        elif DEFECT in ("no_wrench", "wrench_reliable"):
-            for sub in list(self.subscriptions):
-                if sub.topic_name.endswith("/" + q.WRENCH_CMD):
-                    self.destroy_subscription(sub)
-            if DEFECT == "wrench_reliable":
-                self.create_subscription(WrenchStamped, q.WRENCH_CMD, self.on_wrench,
-                                         q.CONTROL_QOS, raw=True)
         self.get_logger().warn(f"deliberately broken vehicle: {DEFECT}")
+
+    # the topic defects are made where the endpoints are created (none exists even for a moment)
+    def create_publisher(self, msg_type, topic, qos, **kw):
+        q = interface
+        if topic == q.ODOM:
+            if DEFECT == "no_odom":
+                topic = "odom_elsewhere"
+            elif DEFECT == "odom_type":
+                msg_type = String
+            elif DEFECT == "odom_best_effort":
+                qos = q.REALTIME_CONTROL_QOS
+        if topic == q.CLOCK and DEFECT == "no_clock":
+            topic = "/clock_elsewhere"
+        return super().create_publisher(msg_type, topic, qos, **kw)
+
+    def create_subscription(self, msg_type, topic, callback, qos, **kw):
+        q = interface
+        if topic == q.WRENCH_CMD:
+            if DEFECT == "no_wrench":
+                topic = "wrench_elsewhere"
+            elif DEFECT == "wrench_reliable":
+                qos = q.CONTROL_QOS
+        return super().create_subscription(msg_type, topic, callback, qos, **kw)
 
     def make_physics(self):
         return _ThrustFlipped if DEFECT == "thrust_sign" else plant

@@ -55,6 +55,8 @@ class Monitor(Node):
         #: launcher's heartbeat of each node (quad_sitl.launch.run, hang detection)
         self.heartbeats = {}
         self._subs = {}
+        #: topic -> the last incompatible QoS policy a publisher offered it (rclpy's event)
+        self.incompatible = {}
         self._input_only = {interface.resolve(namespace, n) for n in interface.INPUT_ONLY}
         self._gate = None
         for name, type_str, qos in topics:
@@ -70,8 +72,16 @@ class Monitor(Node):
             self._subscribe(full, type_str, qos)
 
     def _subscribe(self, full, type_str, qos):
+        from rclpy.event_handler import SubscriptionEventCallbacks
+
+        # an incompatible publisher is recorded, not logged by rclpy: the launcher names it in
+        # one line (quad_sitl.launch.run, the contract check)
+        events = SubscriptionEventCallbacks(
+            incompatible_qos=lambda ev, t=full: self.incompatible.__setitem__(
+                t, str(getattr(ev, "last_policy_kind", ""))))
         self._subs[full] = self.create_subscription(get_message(type_str), full,
-                                                    self._cb(full, type_str), qos, raw=True)
+                                                    self._cb(full, type_str), qos, raw=True,
+                                                    event_callbacks=events)
 
     def subscribed(self) -> set:
         """The topics (absolute names) this listener subscribes to."""

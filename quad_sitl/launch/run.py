@@ -193,9 +193,9 @@ class Runner:
             self.__exit__(None, None, None)
             raise
         if not ok:
-            why = self._start_failure(optional)  # before the listener goes
+            why, refused = self._start_failure(optional)  # before the listener goes
             self.__exit__(None, None, None)
-            raise GraphDied(why)
+            raise (VehicleRefused if refused else GraphDied)(why)
         self._calls.put(self.monitor.open_gate)
         if self.mode == "realtime":
             # realtime: the flight's duration counts from here, when every topic is matched
@@ -218,28 +218,33 @@ class Runner:
     def _started_up(self, optional) -> bool:
         """Every publisher matched and the vehicle takes what it must; raises VehicleRefused
         at once when a vehicle endpoint has the wrong type or QoS."""
-        now = time.monotonic()
-        if now - getattr(self, "_last_contract_check", 0.0) >= 0.25:
-            self._last_contract_check = now
+        def refuse_if_wrong():
             bad = self._contract_problems(present_only=True)
             if bad:
                 raise VehicleRefused("; ".join(bad))
+
+        now = time.monotonic()
+        if now - getattr(self, "_last_contract_check", 0.0) >= 0.25:
+            self._last_contract_check = now
+            refuse_if_wrong()
         if self.monitor.unmatched(optional):
             return False
         for it in contract.required(self.mode, contract.ACCEPTS):
             if not contract.vehicle_endpoints(self.monitor, it, self.namespace,
                                               vehicles.VEHICLE_NODE):
                 return False
+        refuse_if_wrong()  # every endpoint is there now: judged once more before the start
         return True
 
-    def _start_failure(self, optional) -> str:
-        """One line: what is missing after the start timeout, contract items first."""
+    def _start_failure(self, optional) -> tuple[str, bool]:
+        """One line: what is missing after the start timeout, contract items first; and
+        whether the vehicle broke the contract."""
         bad = self._contract_problems(present_only=False)
         mine = {interface.resolve(self.namespace, it.name) for it in contract.VEHICLE}
         rest = [t for t in self.monitor.unmatched(optional) if t not in mine]
         parts = bad + ([f"no publisher of {', '.join(rest)}"] if rest else [])
-        return (f"not started after {self.start_timeout_s:g} s: "
-                + "; ".join(parts or ["publishers not matched"]))
+        return (f"after {self.start_timeout_s:g} s: "
+                + "; ".join(parts or ["publishers not matched"])), bool(bad)
 
     def __exit__(self, *exc):
         """Stop every process by PID, then the listener."""
@@ -303,7 +308,9 @@ class Runner:
                 break
             if (self.mode == "lockstep" and mon.first_clock_wall is None
                     and time.monotonic() - t_start > self.start_timeout_s):
-                reason, code = f"no /clock after {self.start_timeout_s:g} s: graph did not start", 1
+                bad = self._contract_problems(present_only=False)
+                reason, code = (f"no /clock after {self.start_timeout_s:g} s: graph did not "
+                                "start" + ("; the vehicle: " + "; ".join(bad) if bad else "")), 1
                 break
             now = time.monotonic()
             if self.progress is not None and now - last_prog > 0.5:
@@ -417,7 +424,7 @@ def main_run(scenario=None, options: RunOptions | None = None, *, json_path=None
     except GraphDied as exc:  # start-up: one line naming what is missing, no traceback
         first = str(exc).splitlines()[0]
         what = "vehicle refused (docs/interfaces.md, \"Vehicle bridge\")" \
-            if isinstance(exc, VehicleRefused) else "did not start"
+            if isinstance(exc, VehicleRefused) else "the graph did not start"
         print(f"quad-sitl run: {what}: {first} (logs in {runner.graph.workdir})",
               file=sys.stderr, flush=True)
         return 1
