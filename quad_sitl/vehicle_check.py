@@ -353,7 +353,7 @@ class _Checker:
         self.pub.publish(w)
 
 
-def _graph_items(rep: Report, node, ns, mode="lockstep"):
+def _graph_items(rep: Report, node, ns, mode="lockstep", flags=()):
     """One ``<topic> type`` item per item of the contract (quad_common.ros.contract.VEHICLE),
     and a ``<topic> QoS`` item for each that is present: compatible with the controllers' end
     in ``mode``. A missing optional item is a SKIP, a missing required one a FAIL."""
@@ -363,7 +363,7 @@ def _graph_items(rep: Report, node, ns, mode="lockstep"):
     for it in c.VEHICLE:
         topic = q.resolve(ns, it.name)
         eps = c.vehicle_endpoints(node, it, ns)
-        need = it.need(mode)
+        need = it.need(mode, flags)
         verb = "published" if it.direction == c.PUBLISHES else "subscribed"
         if not eps:
             if need == c.REQUIRED:
@@ -432,6 +432,14 @@ def check(namespace="/quad", *, domain_id=None, scenario=None, rate_hz=None,
     ex.add_node(node)
     try:
         t_begin = time.monotonic()
+        from quad_common.ros import contract as c
+        from quad_control.core import controllers
+
+        # the scenario's flags that make a contract row required (a controller waits for it)
+        flags = c.scenario_flags(
+            use_applied_torque=bool(controllers.attitude_law(sc.controller.attitude)
+                                    .uses_applied_torque(sc.attitude_params)),
+            feedforward_payload=bool(sc.feedforward_payload))
         found = detect_mode(node, ex, ns, timeout_s)
         mode = mode or found or "lockstep"
         lockstep = mode == "lockstep"
@@ -443,10 +451,10 @@ def check(namespace="/quad", *, domain_id=None, scenario=None, rate_hz=None,
         while time.monotonic() < deadline and not chk.done.is_set():
             ex.spin_once(timeout_sec=0.05)
             if not graph_checked and chk.samples:
-                _graph_items(rep, node, ns, mode)
+                _graph_items(rep, node, ns, mode, flags)
                 graph_checked = True
         if not graph_checked:
-            _graph_items(rep, node, ns, mode)
+            _graph_items(rep, node, ns, mode, flags)
         inertia = chk.inertia or tuple(float(v) for v in st0.inertia[0:3])
         m, src = chk.mass_at_start or (chk.fallback_mass, "the scenario")
         analyse(rep, list(chk.samples), rate_hz=rate, mass_kg=m or 0.0, inertia=inertia,

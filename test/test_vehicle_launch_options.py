@@ -77,3 +77,16 @@ def test_a_user_scenario_inherits_a_shipped_one_by_name(tmp_path, monkeypatch):
     (user.parent / "paper.yaml").write_text("base: check\nname: local\n")
     assert scenario_mod.load(str(user)).raw["payload"] == scenario_mod.load("check").raw[
         "payload"]
+
+
+def test_scenario_flags_make_rows_required(tmp_path):
+    """realistic sets adrc.use_applied_torque and feedforward_payload: the ADRC's and the ASMC's
+    lockstep steps then wait for wrench_applied and payload/inertia, so the launcher waits for
+    them from any vehicle (and check-vehicle requires them with that scenario)."""
+    r = Runner("realistic", RunOptions(vehicle=FOREIGN, workdir=str(tmp_path)))
+    assert set(r.contract_flags) == {"use_applied_torque", "feedforward_payload"}
+    for name in (q.WRENCH_APPLIED, q.PAYLOAD_INERTIA):
+        assert q.resolve("/quad", name) not in r.vehicle_optional
+    r = Runner("realistic", RunOptions(vehicle=FOREIGN, mode="realtime",
+                                       workdir=str(tmp_path / "rt")))
+    assert q.resolve("/quad", q.PAYLOAD_INERTIA) in r.vehicle_optional

@@ -31,9 +31,18 @@ class Item:
     realtime: str
     qos: str  #: the profile of the controllers' (or tools') end: "control", "clock", ...
     peer: str  #: who is at the other end
+    #: a scenario flag that makes an optional row required in lockstep (a controller's step
+    #: then waits for it): ``use_applied_torque`` or ``feedforward_payload``
+    when: str = ""
 
-    def need(self, mode: str) -> str:
+    def need(self, mode: str, flags=()) -> str:
+        if mode == "lockstep" and self.when and self.when in flags:
+            return REQUIRED
         return self.lockstep if mode == "lockstep" else self.realtime
+
+    def lockstep_text(self) -> str:
+        """The lockstep cell of the document's table."""
+        return self.lockstep + (f" (required with `{self.when}`)" if self.when else "")
 
     def peer_qos(self, mode: str) -> QoSProfile:
         """The QoS of the other end (the controllers' reader or writer) in ``mode``."""
@@ -62,11 +71,11 @@ VEHICLE = (
     Item(q.GROUND_TRUTH, "nav_msgs/msg/Odometry", PUBLISHES, OPTIONAL, OPTIONAL, "telemetry",
          "results"),
     Item(q.WRENCH_APPLIED, "geometry_msgs/msg/WrenchStamped", PUBLISHES, OPTIONAL, OPTIONAL,
-         "telemetry", "results, adrc_attitude_node (use_applied_torque)"),
+         "telemetry", "results, adrc_attitude_node (use_applied_torque)", "use_applied_torque"),
     Item(q.PAYLOAD_MASS, "std_msgs/msg/Float64", PUBLISHES, OPTIONAL, OPTIONAL, "telemetry",
          "check-vehicle, results"),
     Item(q.PAYLOAD_INERTIA, "geometry_msgs/msg/InertiaStamped", PUBLISHES, OPTIONAL, OPTIONAL,
-         "telemetry", "results, asmc_position_node (feedforward_payload)"),
+         "telemetry", "results, asmc_position_node (feedforward_payload)", "feedforward_payload"),
     Item(q.PAYLOAD_EVENT, "std_msgs/msg/String", PUBLISHES, OPTIONAL, OPTIONAL, "event",
          "results"),
     Item(q.DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", PUBLISHES, OPTIONAL, OPTIONAL,
@@ -83,16 +92,23 @@ def item(name: str) -> Item:
     raise KeyError(name)
 
 
-def required(mode: str, direction: str | None = None) -> tuple:
-    """The items a vehicle must keep in ``mode`` (optionally of one direction)."""
-    return tuple(i for i in VEHICLE if i.need(mode) == REQUIRED
+def required(mode: str, direction: str | None = None, flags=()) -> tuple:
+    """The items a vehicle must keep in ``mode`` (optionally of one direction) for a scenario
+    with ``flags`` (:func:`scenario_flags`)."""
+    return tuple(i for i in VEHICLE if i.need(mode, flags) == REQUIRED
                  and (direction is None or i.direction == direction))
 
 
-def not_required(mode: str) -> tuple:
+def not_required(mode: str, flags=()) -> tuple:
     """Names of what a vehicle publishes that the launcher must not wait for in ``mode``."""
     return tuple(i.name for i in VEHICLE if i.direction == PUBLISHES
-                 and i.need(mode) != REQUIRED)
+                 and i.need(mode, flags) != REQUIRED)
+
+
+def scenario_flags(*, use_applied_torque=False, feedforward_payload=False) -> tuple:
+    """The flags of :attr:`Item.when` a scenario sets."""
+    return tuple(n for n, on in (("use_applied_torque", use_applied_torque),
+                                 ("feedforward_payload", feedforward_payload)) if on)
 
 
 def describe_qos(p) -> str:
@@ -111,13 +127,14 @@ def qos_compatible(writer, reader) -> bool:
                 and writer.durability != DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-def problems(it: Item, mode: str, endpoints) -> list:
+def problems(it: Item, mode: str, endpoints, flags=()) -> list:
     """What is wrong with the vehicle's endpoints (rclpy TopicEndpointInfo, the vehicle's only)
     of item ``it`` in ``mode``, as one-line texts naming the item; [] when it keeps the
     contract (a missing optional item is no problem, a present forbidden one is)."""
-    need = it.need(mode)
+    need = it.need(mode, flags)
     verb = "publish" if it.direction == PUBLISHES else "accept"
-    head = f"{it.name} ({verb}, {need} in {mode})"
+    head = f"{it.name} ({verb}, {need} in {mode}" + (
+        f" with {it.when})" if need == REQUIRED and it.when in flags and it.when else ")")
     eps = list(endpoints)
     if not eps:
         what = "not published" if it.direction == PUBLISHES else "not subscribed"
@@ -153,12 +170,12 @@ def vehicle_endpoints(node, it: Item, namespace: str, vehicle_node=None):
             and (vehicle_node is None or i.node_name == vehicle_node)]
 
 
-def check_graph(node, namespace: str, mode: str, vehicle_node=None) -> list:
+def check_graph(node, namespace: str, mode: str, vehicle_node=None, flags=()) -> list:
     """Every problem of the vehicle's endpoints in ``namespace`` (:func:`problems` of each
     item), as seen by ``node``."""
     out = []
     for it in VEHICLE:
-        out += problems(it, mode, vehicle_endpoints(node, it, namespace, vehicle_node))
+        out += problems(it, mode, vehicle_endpoints(node, it, namespace, vehicle_node), flags)
     return out
 
 
@@ -176,6 +193,6 @@ COLUMNS = ("topic", "type", "vehicle", "lockstep", "realtime", "QoS lockstep", "
 
 def table_rows() -> list:
     """The contract table as rows of cells (:data:`COLUMNS`), as the document must show it."""
-    return [(f"`{i.name}`", i.type, i.direction, i.lockstep, i.realtime,
+    return [(f"`{i.name}`", i.type, i.direction, i.lockstep_text(), i.realtime,
              qos_text(i.peer_qos("lockstep")), qos_text(i.peer_qos("realtime")), i.peer)
             for i in VEHICLE]

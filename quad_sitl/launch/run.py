@@ -35,6 +35,7 @@ from rclpy.signals import SignalHandlerOptions
 from quad_common.ros import contract, interface
 from quad_common.ros.convert import peek_stamp_ns
 from quad_common.ros.runtime import make_executor, spin
+from quad_control.core import controllers
 from quad_sitl import scenario as scenario_mod
 from quad_sitl.bag import BagError
 from quad_sitl.bagtools import record as rec
@@ -127,8 +128,14 @@ class Runner:
         if vehicle is None or isinstance(vehicle, str):  # a --vehicle name (None: our sim)
             vehicle = vehicles.resolve(vehicle)
         #: vehicle-side topics not waited for at start (a bridge may not publish them)
-        self.vehicle_optional = tuple(interface.resolve(self.namespace, n)
-                                      for n in vehicles.optional_topics(vehicle, mode))
+        # the scenario's flags that make a row of the contract required (a controller waits)
+        self.contract_flags = contract.scenario_flags(
+            use_applied_torque=bool(controllers.attitude_law(self.sc.controller.attitude)
+                                    .uses_applied_torque(self.sc.attitude_params)),
+            feedforward_payload=bool(self.sc.feedforward_payload))
+        self.vehicle_optional = tuple(interface.resolve(self.namespace, n) for n in
+                                      vehicles.optional_topics(vehicle, mode,
+                                                               self.contract_flags))
         self.vehicle_ours = vehicles.is_ours(vehicle)
         if self.vehicle_optional and self.listen_all is None:
             self.listen_all = True  # no ground_truth/odom from a bridge: results from odom
@@ -212,7 +219,7 @@ class Runner:
             eps = contract.vehicle_endpoints(self.monitor, it, self.namespace,
                                              vehicles.VEHICLE_NODE)
             if eps or not present_only:
-                out += contract.problems(it, self.mode, eps)
+                out += contract.problems(it, self.mode, eps, self.contract_flags)
         return out
 
     def _started_up(self, optional) -> bool:
@@ -229,7 +236,7 @@ class Runner:
             refuse_if_wrong()
         if self.monitor.unmatched(optional):
             return False
-        for it in contract.required(self.mode, contract.ACCEPTS):
+        for it in contract.required(self.mode, contract.ACCEPTS, self.contract_flags):
             if not contract.vehicle_endpoints(self.monitor, it, self.namespace,
                                               vehicles.VEHICLE_NODE):
                 return False

@@ -46,13 +46,13 @@ def is_ours(spec: NodeSpec) -> bool:
     return spec.module in FULL and spec.argv is None
 
 
-def optional_topics(spec: NodeSpec, mode: str = "lockstep") -> tuple:
+def optional_topics(spec: NodeSpec, mode: str = "lockstep", flags=()) -> tuple:
     """The vehicle-side topics the launcher must not wait for with this vehicle in ``mode``:
     for ours none, for any other what the contract does not require in that mode
     (quad_common.ros.contract, imported here: it needs rclpy, the CLI starts without it)."""
     from quad_common.ros import contract
 
-    return () if is_ours(spec) else contract.not_required(mode)
+    return () if is_ours(spec) else contract.not_required(mode, flags)
 
 
 def _entry_points():
