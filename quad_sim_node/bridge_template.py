@@ -90,10 +90,14 @@ class ToyNedAutopilot:
         self.h_s = 1.0 / sc.rates.physics_hz
         self.cmd_flu = (0.0, (0.0, 0.0, 0.0))
         self.t_wall = None
+        #: on the ground, motors idle, until the first command (docs/interfaces.md, "Start, run,
+        #: end": a vehicle is at rest before its first wrench_cmd)
+        self.armed = False
 
     def set_body_wrench_frd(self, force_frd, torque_frd):
         """The autopilot's 'offboard' body-wrench input: FRD, thrust along −z."""
         self.cmd_flu = (-force_frd[2], frd_to_flu(torque_frd))
+        self.armed = True
 
     def failsafe(self):
         """Hold: level-ish at hover thrust, no torque (a real autopilot would hold or land)."""
@@ -101,8 +105,9 @@ class ToyNedAutopilot:
 
     def update(self, now_s):
         """Integrate to wall time ``now_s`` (the real vehicle does this by itself)."""
-        if self.t_wall is None:
-            self.t_wall = now_s
+        if self.t_wall is None or not self.armed:
+            self.t_wall = now_s  # at rest until the first command
+            return
         n = min(int((now_s - self.t_wall) / self.h_s), 100)
         for _ in range(n):
             self.state, _ = self._plant.step(self.state, self.cmd_flu[0], self.cmd_flu[1],

@@ -1,8 +1,12 @@
 """The bridge template's NED/FRD <-> ENU/FLU conversions (docs/interfaces.md, "Vehicle bridge")."""
 
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 from quad_common.frames import body_to_world, quaternion_from_euler
 from quad_sim_node import bridge_template as bt
@@ -39,3 +43,18 @@ def test_level_north_facing_vehicle():
     """ENU yaw 90 deg (nose north) is NED yaw 0, and level stays level."""
     q_ned = bt.q_flu_enu_to_frd_ned(quaternion_from_euler(0.0, 0.0, math.pi / 2))
     assert np.allclose(np.abs(q_ned), (1.0, 0.0, 0.0, 0.0), atol=1e-12)
+
+
+@pytest.mark.graph
+def test_the_template_flies_the_paper_scenario_in_realtime():
+    """``run --vehicle template --mode realtime`` (issue 13: it waited for odom_outer and died;
+    then its reliable wrench_cmd reader never matched the ADRC's best-effort writer; then it
+    fell from the start, before its first wrench). Measured: max |e| 3.5 mm over 3.4 s."""
+    p = subprocess.run([sys.executable, "-m", "quad_sitl.cli", "run", "paper", "--vehicle",
+                        "template", "--mode", "realtime", "--duration", "5", "--quiet"],
+                       cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True,
+                       timeout=300)
+    print(p.stdout[-2000:], p.stderr[-2000:])
+    assert p.returncode == 0, p.stderr
+    line = next(ln for ln in p.stdout.splitlines() if "tracking over" in ln)
+    assert float(line.split("max |e|")[1].split("m,")[0]) < 0.1
