@@ -13,9 +13,11 @@
 
 Whatever it is, it is started as the node ``quad_sim_node`` of the vehicle namespace with the
 launcher's usual arguments (``--ros-args -r __ns:=NS -r __node:=quad_sim_node --params-file
-params.yaml``), and must keep the vehicle-bridge contract (docs/interfaces.md, "Vehicle bridge").
-The parameters it is given (scenario, mode, duration_s, expected subscribers, step_timeout_s) are
-those of our sim node; a bridge may ignore them.
+params.yaml``), and must keep the vehicle-bridge contract (docs/interfaces.md, "Vehicle bridge";
+quad_common.ros.contract, the table the launcher waits by). Of the parameters it is given,
+``mode``, ``duration_s`` and ``expected_{odom,clock}_subscribers`` are the lockstep start
+handshake and end of run, which a lockstep vehicle honours; ``scenario`` and ``step_timeout_s``
+are our sim node's, which a bridge may ignore; ``--vehicle-param KEY=VALUE`` adds its own.
 """
 
 from __future__ import annotations
