@@ -28,52 +28,26 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from quad_common.frames import quaternion_from_euler, rotate_inverse
+from quad_common.frames import (  # noqa: F401 - the conversions are part of the template's API
+    Q_ENU_NED,
+    Q_FRD_FLU,
+    enu_to_ned,
+    flu_to_frd,
+    frd_to_flu,
+    ned_to_enu,
+    q_flu_enu_to_frd_ned,
+    q_frd_ned_to_flu_enu,
+    quaternion_from_euler,
+    rotate_inverse,
+)
 from quad_common.ros import interface
 from quad_common.ros.params import declare_simple
 from quad_common.ros.runtime import main_for
 from quad_sim_node.core import plant, world
 
 # ---------------------------------------------------------------- frame conversions (bridge only)
-_S = math.sqrt(0.5)
-
-
-def ned_to_enu(v):
-    """A world vector NED (north, east, down) -> ENU (east, north, up)."""
-    return (v[1], v[0], -v[2])
-
-
-enu_to_ned = ned_to_enu  # the same swap, its own inverse
-
-
-def frd_to_flu(v):
-    """A body vector FRD (forward, right, down) -> FLU (forward, left, up)."""
-    return (v[0], -v[1], -v[2])
-
-
-flu_to_frd = frd_to_flu
-
-
-def _qmul(a, b):
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
-
-
-Q_ENU_NED = (0.0, _S, _S, 0.0)  #: rotates NED vectors into ENU (180 deg about (1, 1, 0)/sqrt 2)
-Q_FRD_FLU = (0.0, 1.0, 0.0, 0.0)  #: rotates FLU vectors into FRD (180 deg about x)
-
-
-def q_frd_ned_to_flu_enu(q_ned_frd):
-    """Attitude FRD -> NED (w, x, y, z) as the autopilot reports it -> FLU -> ENU (REP 103)."""
-    return _qmul(_qmul(Q_ENU_NED, q_ned_frd), Q_FRD_FLU)
-
-
-def q_flu_enu_to_frd_ned(q_enu_flu):
-    """The inverse of :func:`q_frd_ned_to_flu_enu` (both constant rotations are their own
-    inverse up to sign)."""
-    return _qmul(_qmul(Q_ENU_NED, q_enu_flu), Q_FRD_FLU)
+# ned_to_enu, frd_to_flu, q_frd_ned_to_flu_enu and their inverses: the tested functions of
+# quad_common.frames (test/test_bridge_template.py, docs/bridges.md), imported above.
 
 
 # ---------------------------------------------------------------- the vehicle (replace this)

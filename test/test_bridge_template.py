@@ -58,3 +58,53 @@ def test_the_template_flies_the_paper_scenario_in_realtime():
     assert p.returncode == 0, p.stderr
     line = next(ln for ln in p.stdout.splitlines() if "tracking over" in ln)
     assert float(line.split("max |e|")[1].split("m,")[0]) < 0.1
+
+
+# ---- hand-worked examples of the conversions (quad_common.frames, docs/bridges.md)
+def test_hand_worked_vectors():
+    from quad_common import frames as f
+
+    # 1 m north, 2 m east, 3 m below the origin = x 2 (east), y 1 (north), z -3 (down) in ENU
+    assert f.ned_to_enu((1.0, 2.0, 3.0)) == (2.0, 1.0, -3.0)
+    assert f.enu_to_ned((2.0, 1.0, -3.0)) == (1.0, 2.0, 3.0)
+    # a hover thrust of 38 N along +z FLU is -38 N along z FRD; a +0.1 N m roll torque stays
+    # +0.1 about x, a +0.2 N m (nose-left) yaw torque is -0.2 about z FRD
+    assert f.flu_to_frd((0.0, 0.0, 38.0)) == (0.0, 0.0, -38.0)
+    assert f.flu_to_frd((0.1, 0.05, 0.2)) == (0.1, -0.05, -0.2)
+
+
+def test_hand_worked_attitudes():
+    from quad_common import frames as f
+
+    s = math.sqrt(0.5)
+    # level, nose north: NED identity; in ENU that is yaw +90 deg about z: (cos 45, 0, 0, sin 45)
+    # (q and -q are the same rotation: compared by |q1 . q2| = 1)
+    same = lambda a, b: abs(abs(float(np.dot(a, b))) - 1.0) < 1e-12  # noqa: E731
+    assert same(f.q_frd_ned_to_flu_enu((1.0, 0.0, 0.0, 0.0)), (s, 0.0, 0.0, s))
+    # level, nose east: NED yaw +90 deg (cos 45, 0, 0, sin 45) is ENU identity (yaw 0)
+    q = f.q_frd_ned_to_flu_enu((s, 0.0, 0.0, s))
+    assert np.allclose(np.abs(q), (1.0, 0.0, 0.0, 0.0))
+    # nose north, rolled right 30 deg (NED roll +30) is ENU yaw +90 deg with roll +30 deg (FLU x
+    # forward: right wing down is a positive roll in both conventions)
+    r = math.radians(30.0)
+    q_ned = (math.cos(r / 2), math.sin(r / 2), 0.0, 0.0)
+    want = quaternion_from_euler(r, 0.0, math.pi / 2)
+    assert abs(abs(np.dot(f.q_frd_ned_to_flu_enu(q_ned), want)) - 1.0) < 1e-12
+
+
+def test_px4_normalised_setpoints_and_guards():
+    from quad_common import frames as f
+
+    assert f.normalised_thrust_frd(26.0, 52.0) == (0.0, 0.0, -0.5)
+    assert f.normalised_thrust_frd(80.0, 52.0) == (0.0, 0.0, -1.0)  # clipped
+    assert f.normalised_thrust_frd(-1.0, 52.0) == (0.0, 0.0, 0.0)  # never negative thrust
+    assert f.normalised_torque_frd((0.1, 0.1, 0.1), (0.2, 0.2, 0.05)) == (0.5, -0.5, -1.0)
+    for bad in ((math.nan, 52.0), (10.0, 0.0), (math.inf, 52.0)):
+        with pytest.raises(ValueError):
+            f.normalised_thrust_frd(*bad)
+    with pytest.raises(ValueError):
+        f.normalised_torque_frd((math.nan, 0.0, 0.0), (1.0, 1.0, 1.0))
+    assert f.check_unit_quaternion((1.0, 0.0, 0.0, 0.0)) == (1.0, 0.0, 0.0, 0.0)
+    for bad in ((1.0, 0.1, 0.0, 0.0), (math.nan, 0.0, 0.0, 1.0)):
+        with pytest.raises(ValueError):
+            f.check_unit_quaternion(bad)
