@@ -28,52 +28,26 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from quad_common.frames import quaternion_from_euler, rotate_inverse
+from quad_common.frames import (  # noqa: F401 - the conversions are part of the template's API
+    Q_ENU_NED,
+    Q_FRD_FLU,
+    enu_to_ned,
+    flu_to_frd,
+    frd_to_flu,
+    ned_to_enu,
+    q_flu_enu_to_frd_ned,
+    q_frd_ned_to_flu_enu,
+    quaternion_from_euler,
+    rotate_inverse,
+)
 from quad_common.ros import interface
 from quad_common.ros.params import declare_simple
 from quad_common.ros.runtime import main_for
 from quad_sim_node.core import plant, world
 
 # ---------------------------------------------------------------- frame conversions (bridge only)
-_S = math.sqrt(0.5)
-
-
-def ned_to_enu(v):
-    """A world vector NED (north, east, down) -> ENU (east, north, up)."""
-    return (v[1], v[0], -v[2])
-
-
-enu_to_ned = ned_to_enu  # the same swap, its own inverse
-
-
-def frd_to_flu(v):
-    """A body vector FRD (forward, right, down) -> FLU (forward, left, up)."""
-    return (v[0], -v[1], -v[2])
-
-
-flu_to_frd = frd_to_flu
-
-
-def _qmul(a, b):
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
-
-
-Q_ENU_NED = (0.0, _S, _S, 0.0)  #: rotates NED vectors into ENU (180 deg about (1, 1, 0)/sqrt 2)
-Q_FRD_FLU = (0.0, 1.0, 0.0, 0.0)  #: rotates FLU vectors into FRD (180 deg about x)
-
-
-def q_frd_ned_to_flu_enu(q_ned_frd):
-    """Attitude FRD -> NED (w, x, y, z) as the autopilot reports it -> FLU -> ENU (REP 103)."""
-    return _qmul(_qmul(Q_ENU_NED, q_ned_frd), Q_FRD_FLU)
-
-
-def q_flu_enu_to_frd_ned(q_enu_flu):
-    """The inverse of :func:`q_frd_ned_to_flu_enu` (both constant rotations are their own
-    inverse up to sign)."""
-    return _qmul(_qmul(Q_ENU_NED, q_enu_flu), Q_FRD_FLU)
+# ned_to_enu, frd_to_flu, q_frd_ned_to_flu_enu and their inverses: the tested functions of
+# quad_common.frames (test/test_bridge_template.py, docs/bridges.md), imported above.
 
 
 # ---------------------------------------------------------------- the vehicle (replace this)
@@ -90,10 +64,14 @@ class ToyNedAutopilot:
         self.h_s = 1.0 / sc.rates.physics_hz
         self.cmd_flu = (0.0, (0.0, 0.0, 0.0))
         self.t_wall = None
+        #: on the ground, motors idle, until the first command (docs/interfaces.md, "Start, run,
+        #: end": a vehicle is at rest before its first wrench_cmd)
+        self.armed = False
 
     def set_body_wrench_frd(self, force_frd, torque_frd):
         """The autopilot's 'offboard' body-wrench input: FRD, thrust along −z."""
         self.cmd_flu = (-force_frd[2], frd_to_flu(torque_frd))
+        self.armed = True
 
     def failsafe(self):
         """Hold: level-ish at hover thrust, no torque (a real autopilot would hold or land)."""
@@ -101,8 +79,9 @@ class ToyNedAutopilot:
 
     def update(self, now_s):
         """Integrate to wall time ``now_s`` (the real vehicle does this by itself)."""
-        if self.t_wall is None:
-            self.t_wall = now_s
+        if self.t_wall is None or not self.armed:
+            self.t_wall = now_s  # at rest until the first command
+            return
         n = min(int((now_s - self.t_wall) / self.h_s), 100)
         for _ in range(n):
             self.state, _ = self._plant.step(self.state, self.cmd_flu[0], self.cmd_flu[1],
@@ -133,9 +112,12 @@ class BridgeTemplate(Node):
                                                "no wrench_cmd for this long: fail safe")
         self.vehicle = ToyNedAutopilot(scenario)
         q = interface
-        self.pub_odom = self.create_publisher(Odometry, q.ODOM, q.CONTROL_QOS)
+        # realtime QoS, as the controllers use it (quad_common.ros.contract): the ADRC publishes
+        # wrench_cmd best effort, keep last 1, which a reliable reader would never match
+        cq = q.control_qos("realtime")
+        self.pub_odom = self.create_publisher(Odometry, q.ODOM, cq)
         self.pub_mass = self.create_publisher(Float64, q.PAYLOAD_MASS, q.TELEMETRY_QOS)
-        self.create_subscription(WrenchStamped, q.WRENCH_CMD, self.on_wrench, q.CONTROL_QOS)
+        self.create_subscription(WrenchStamped, q.WRENCH_CMD, self.on_wrench, cq)
         self.last_cmd_wall = None
         self.failsafe = False
         self.n = 0

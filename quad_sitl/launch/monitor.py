@@ -58,6 +58,8 @@ class Monitor(Node):
         #: launcher's heartbeat of each node (quad_sitl.launch.run, hang detection)
         self.heartbeats = {}
         self._subs = {}
+        #: topic -> the last incompatible QoS policy a publisher offered it (rclpy's event)
+        self.incompatible = {}
         self._input_only = {interface.resolve(namespace, n) for n in interface.INPUT_ONLY}
         self._gate = None
         for name, type_str, qos in topics:
@@ -80,8 +82,16 @@ class Monitor(Node):
             self._subscribe(full, type_str, qos)
 
     def _subscribe(self, full, type_str, qos):
+        from rclpy.event_handler import SubscriptionEventCallbacks
+
+        # an incompatible publisher is recorded, not logged by rclpy: the launcher names it in
+        # one line (quad_sitl.launch.run, the contract check)
+        events = SubscriptionEventCallbacks(
+            incompatible_qos=lambda ev, t=full: self.incompatible.__setitem__(
+                t, str(getattr(ev, "last_policy_kind", ""))))
         self._subs[full] = self.create_subscription(get_message(type_str), full,
-                                                    self._cb(full, type_str), qos, raw=True)
+                                                    self._cb(full, type_str), qos, raw=True,
+                                                    event_callbacks=events)
 
     def subscribed(self) -> set:
         """The topics (absolute names) this listener subscribes to."""
@@ -189,7 +199,8 @@ def build_trace(mon, namespace: str, outer_period_ns: int, end_ns: int):
     # torques commanded (wrench_cmd, inner rate) when it was heard, else applied (outer rate)
     wr = _by_stamp(_try(q.WRENCH_CMD) or _try(q.WRENCH_APPLIED), lambda m: (
         m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z))
-    mass = _by_stamp(decoded(ns(q.PAYLOAD_INERTIA)), lambda m: m.inertia.m)
+    # the true mass, when the vehicle reports it (payload/inertia; NaN for a bridge without it)
+    mass = _by_stamp(_try(q.PAYLOAD_INERTIA), lambda m: m.inertia.m)
     mhat = _by_stamp(decoded(ns(q.INERTIA_ESTIMATE)), lambda m: m.inertia.m)
     vec = lambda m: (m.vector.x, m.vector.y, m.vector.z)  # noqa: E731
     s = _by_stamp(decoded(ns(q.SLIDING_SURFACE)), vec)
@@ -200,7 +211,7 @@ def build_trace(mon, namespace: str, outer_period_ns: int, end_ns: int):
     for t in range(0, end_ns, outer_period_ns):
         try:
             (p, e), r, a = odom[t], ref[t], att[t]
-            row = (t * 1e-9, *p, *r, *e, *a, mass[t], mhat[t], thr[t], *wr[t],
+            row = (t * 1e-9, *p, *r, *e, *a, mass.get(t, nan3[0]), mhat[t], thr[t], *wr[t],
                    *nan3, *s.get(t, nan3), *dh.get(t, nan3), *eso.get(t, nan3))
         except KeyError:
             missing += 1

@@ -13,9 +13,11 @@
 
 Whatever it is, it is started as the node ``quad_sim_node`` of the vehicle namespace with the
 launcher's usual arguments (``--ros-args -r __ns:=NS -r __node:=quad_sim_node --params-file
-params.yaml``), and must keep the vehicle-bridge contract (docs/interfaces.md, "Vehicle bridge").
-The parameters it is given (scenario, mode, duration_s, expected subscribers, step_timeout_s) are
-those of our sim node; a bridge may ignore them.
+params.yaml``), and must keep the vehicle-bridge contract (docs/interfaces.md, "Vehicle bridge";
+quad_common.ros.contract, the table the launcher waits by). Of the parameters it is given,
+``mode``, ``duration_s`` and ``expected_{odom,clock}_subscribers`` are the lockstep start
+handshake and end of run, which a lockstep vehicle honours; ``scenario`` and ``step_timeout_s``
+are our sim node's, which a bridge may ignore; ``--vehicle-param KEY=VALUE`` adds its own.
 """
 
 from __future__ import annotations
@@ -37,16 +39,22 @@ BUILTIN = {
     "template": "quad_sim_node.bridge_template",  # the minimal bridge (realtime only)
 }
 #: vehicles that publish every vehicle-side topic of the contract (the simulators); for any
-#: other vehicle the launcher does not wait for the optional ones (:data:`OPTIONAL_TOPICS`)
+#: other vehicle the launcher waits for the contract's required part only (:func:`optional_topics`)
 FULL = SIM_MODULES
-#: vehicle-side topics a bridge may leave out (docs/interfaces.md, "Vehicle bridge")
-OPTIONAL_TOPICS = ("/clock", "ground_truth/odom", "wrench_applied", "payload/mass",
-                   "payload/inertia", "payload/event")
 
 
-def optional_topics(spec: NodeSpec) -> tuple:
-    """The vehicle-side topics the launcher must not wait for with this vehicle."""
-    return () if spec.module in FULL and spec.argv is None else OPTIONAL_TOPICS
+def is_ours(spec: NodeSpec) -> bool:
+    """One of this package's simulators (they publish every vehicle-side topic)."""
+    return spec.module in FULL and spec.argv is None
+
+
+def optional_topics(spec: NodeSpec, mode: str = "lockstep", flags=()) -> tuple:
+    """The vehicle-side topics the launcher must not wait for with this vehicle in ``mode``:
+    for ours none, for any other what the contract does not require in that mode
+    (quad_common.ros.contract, imported here: it needs rclpy, the CLI starts without it)."""
+    from quad_common.ros import contract
+
+    return () if is_ours(spec) else contract.not_required(mode, flags)
 
 
 def _entry_points():
