@@ -40,9 +40,9 @@ def test_files_carry_what_the_launcher_passes_for_paper(tmp_path):
     """Every parameter ``quad-sitl run paper`` gives a node has that value in its file, but for
     the three documented differences (nodeparams' docstring)."""
     from quad_sitl import scenario as scenario_mod
-    from quad_sitl.launch.run import Runner
+    from quad_sitl.launch.run import Runner, RunOptions
 
-    runner = Runner("paper", workdir=tmp_path)  # builds the specs; starts nothing
+    runner = Runner("paper", RunOptions(workdir=str(tmp_path)))  # builds the specs only
     sc = scenario_mod.load(runner.scenario_path)
     for spec in runner.graph.specs:
         values = _committed(f"{spec.name}.yaml")
