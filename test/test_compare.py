@@ -65,3 +65,20 @@ def test_committed_tuned_gains_set_only_their_pairings_gains(path):
         assert {(sec, k) for k in data.get(sec, {})} <= tuned  # main gains only
     sc = compare.load(path)
     assert str(sc.controller) == pairing
+
+
+def test_payload_feedforward_takes_a_batch_of_masses():
+    """sim.run(batch=N) with feedforward_payload (the realistic vehicle's sweep) feeds each
+    member its own change; a member without a change keeps its state to the bit."""
+    from quad_control.core import controllers, loops
+
+    for name, law in controllers.POSITION.items():
+        p = law.params_cls()
+        st = loops.outer_initial(law, p)
+        from quad_sitl.sim import _batched_state
+        st = loops.OuterState(_batched_state(st.law, 2))
+        st = loops.outer_feedforward(law, p, st, np.array([3.0, 3.0]))
+        st2 = loops.outer_feedforward(law, p, st, np.array([3.0, 2.0]))
+        m0, m1 = law.mass_estimate_kg(st.law), law.mass_estimate_kg(st2.law)
+        assert m1[0] == m0[0], name
+        assert m1[1] == pytest.approx(m0[1] - 1.0), name

@@ -76,7 +76,10 @@ def outer_feedforward(law: PositionLaw, params, st: OuterState, mass_kg: float) 
     """Step the law's mass estimate by the change of the vehicle's reported total mass since
     the previous report it was fed (the first report only sets the reference)."""
     s = st.law
-    if st.ff_mass_kg is not None and mass_kg != st.ff_mass_kg:
+    changed = st.ff_mass_kg is not None and mass_kg != st.ff_mass_kg
+    if hasattr(changed, "any"):  # a batch: every member gets its change (0 for the others)
+        changed = bool(changed.any())
+    if changed:
         if law.feedforward_mass_change is None:
             raise ValueError(f"position controller {law.name!r} takes no payload feed-forward")
         s = law.feedforward_mass_change(s, mass_kg - st.ff_mass_kg, params)
