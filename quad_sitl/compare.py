@@ -38,7 +38,7 @@ from quad_sitl import metrics, sim
 from quad_sitl import scenario as scenario_mod
 
 #: the pairings compared (position/attitude)
-PAIRINGS = ("asmc/adrc", "se3/se3", "pid/pid", "asmc/indi", "se3/adrc", "pid/adrc")
+PAIRINGS = ("asmc/adrc", "se3/se3", "pid/pid", "asmc/indi")
 
 XY, Z, ALL = (0, 1), (2,), None
 
