@@ -18,7 +18,9 @@ docs/comparison_80s.png (3-D position error of every run around the 80 s release
 from __future__ import annotations
 
 import argparse
+import hashlib
 import math
+import pickle
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -35,6 +37,7 @@ from quad_sitl import compare, sim  # noqa: E402
 SCENARIOS = (("paper", "paper (ideal)"), ("realistic", "realistic vehicle"),
              ("figure_eight", "figure eight (ideal)"))
 COMPARE_DIR = ROOT / "config" / "scenarios" / "compare"
+COMPARE_VERSION = 1  #: bump when quad_sitl.compare's metrics change (invalidates --cache)
 
 
 def tuned_sections(pairing, where=COMPARE_DIR):
@@ -52,6 +55,12 @@ def entries():
         secs = tuned_sections(p)
         if secs is not None:
             out.append((f"{p} (sweep)", p, secs, None))
+        elif p != "asmc/adrc":  # not swept (yet): the scenario's / the laws' default gains
+            out.append((f"{p} (not swept)", p, {}, None))
+    # the baselines' own defaults (designs / PX4's, made for real vehicles), on the realistic
+    # vehicle: whether a failure there is the structure's or the ideal-tuned gains'
+    out.append(("se3/se3 (defaults)", "se3/se3", {}, ("realistic",)))
+    out.append(("pid/pid (PX4 defaults)", "pid/pid", {}, ("realistic",)))
     for p in compare.PAIRINGS:
         secs = tuned_sections(p, COMPARE_DIR / "realistic")
         if secs is not None:
@@ -68,11 +77,21 @@ def fly(scn, pairing, secs, duration_s):
     return sc, tr, compare.evaluate(sc, tr), wall
 
 
-def _job(scn, pairing, secs, duration_s):
-    """One run in a worker: (metrics, the columns the figure needs, wall s)."""
+def _job(scn, pairing, secs, duration_s, cache=None):
+    """One run in a worker: (metrics, the columns the figure needs, wall s). With ``cache`` (a
+    folder) a run already flown with the same inputs is read back (the runs are
+    deterministic)."""
+    key = hashlib.sha1(repr((scn, pairing, secs, duration_s, COMPARE_VERSION)).encode())
+    path = cache / f"{key.hexdigest()[:16]}.pkl" if cache is not None else None
+    if path is not None and path.exists():
+        return pickle.loads(path.read_bytes())
     _sc, tr, m, wall = fly(scn, pairing, secs, duration_s)
     cols = ("t_s", "x_m", "y_m", "z_m", "x_ref_m", "y_ref_m", "z_ref_m")
-    return m, {c: np.asarray(tr[c]) for c in cols}, wall
+    out = (m, {c: np.asarray(tr[c]) for c in cols}, wall)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(pickle.dumps(out))
+    return out
 
 
 def _f(v, fmt="{:.4f}"):
@@ -156,6 +175,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="90 s per scenario, output under out/")
     ap.add_argument("--duration", type=float, help="seconds per scenario (output under out/)")
+    ap.add_argument("--cache", help="folder keeping each run's results (reused when the "
+                    "same run is asked again)")
     ap.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     args = ap.parse_args(argv)
     duration = args.duration or (90.0 if args.quick else None)
@@ -166,8 +187,10 @@ def main(argv=None):
     summary = {}
     jobs = [(label, pairing, secs, scn) for label, pairing, secs, only in entries()
             for scn, _title in SCENARIOS if only is None or scn in only]
+    cache = Path(args.cache) if args.cache else None
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        futs = [pool.submit(_job, scn, pairing, secs, duration) for _l, pairing, secs, scn in jobs]
+        futs = [pool.submit(_job, scn, pairing, secs, duration, cache)
+                for _l, pairing, secs, scn in jobs]
         for (label, _pairing, _secs, scn), fut in zip(jobs, futs):
             m, tr, wall = fut.result()
             results[scn].append((label, m))
