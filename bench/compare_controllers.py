@@ -125,7 +125,8 @@ def table(rows, band):
             f"recovery to {band * 100:g} cm 30/55/80 s (s) | saturated (s) | diverged |")
     lines = [head, "|" + "---|" * 8]
     for label, m in rows:
-        exc = "/".join(_f(ev["excursion_m"], "{:.3f}") for ev in m["events"])
+        exc = "/".join(_f(ev["excursion_m"], "{:.3f}") for ev in m["events"]) \
+            if not bool(m["diverged"]) else "—"
         rec = "/".join(_rec(ev["recovery_s"]) for ev in m["events"])
         div = "**yes**" if bool(m["diverged"]) else "no"
         if bool(m["diverged"]):
@@ -179,7 +180,7 @@ def main(argv=None):
     ap.add_argument("--duration", type=float, help="seconds per scenario (output under out/)")
     ap.add_argument("--cache", help="folder keeping each run's results (reused when the "
                     "same run is asked again)")
-    ap.add_argument("--only", help="POS/ATT,...: fly and cache only these pairings (with "
+    ap.add_argument("--only", help="POS/ATT or labels,...: fly and cache only these (with "
                     "--cache), write nothing")
     ap.add_argument("--cached-only", action="store_true", help="with --cache: use only runs "
                     "already cached, list the others as not flown")
@@ -194,7 +195,7 @@ def main(argv=None):
     jobs = [(label, pairing, secs, scn) for label, pairing, secs, only in entries()
             for scn, _title in SCENARIOS if only is None or scn in only]
     if args.only:  # fly (and cache) only these pairings' runs; no output files
-        jobs = [j for j in jobs if j[1] in args.only.split(",")]
+        jobs = [j for j in jobs if j[1] in args.only.split(",") or j[0] in args.only.split(",")]
     cache = Path(args.cache) if args.cache else None
     missing = []
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
