@@ -208,7 +208,7 @@ def main(argv=None):
                 continue
             m, tr, wall = got
             results[scn].append((label, m))
-            traces.append((label, scn, tr))
+            traces.append((label + (" (diverged)" if bool(m["diverged"]) else ""), scn, tr))
             summary.setdefault(label, {})[scn] = m
             print(f"{scn:13s} {label:34s} max ss {_f(m['max_ss_m'])} m, att "
                   f"{_f(m['att_ss_deg'], '{:.3f}')} deg, diverged {bool(m['diverged'])} "
