@@ -237,15 +237,14 @@ def main(argv=None):
     (out_dir / "comparison.md").write_text("\n".join(lines))
     figure(traces, out_dir / "comparison_80s.png")
     head = ["| controller | paper max ss (m) | figure-8 max ss (m) | 80 s excursion paper / "
-            "fig-8 (m) | realistic max ss (m) | realistic, re-tuned there |",
+            "fig-8 (m) | realistic max ss (m) | realistic att ss (deg) |",
             "|---|---|---|---|---|---|"]
     for label, per in summary.items():
-        if label.endswith("(sweep on realistic)"):
-            continue
-        again = summary.get(label.replace("(sweep)", "(sweep on realistic)"), {})
+        real = per.get("realistic")
+        att = "—" if real is None or bool(real["diverged"]) else _f(real["att_ss_deg"], "{:.1f}")
         head.append(f"| {label} | {_cell(per, 'paper')} | {_cell(per, 'figure_eight')} | "
                     f"{_exc(per, 'paper')} / {_exc(per, 'figure_eight')} | "
-                    f"{_cell(per, 'realistic')} | {_cell(again, 'realistic')} |")
+                    f"{_cell(per, 'realistic')} | {att} |")
     (out_dir / "comparison_summary.md").write_text("\n".join(head) + "\n")
     print("wrote", out_dir / "comparison.md", out_dir / "comparison_summary.md",
           out_dir / "comparison_80s.png")
