@@ -68,6 +68,9 @@ setup(
         ],
         # vehicles for `quad-sitl run --vehicle NAME` (quad_sitl/launch/vehicles.py); a bridge
         # package registers its own in this group
+        # the pytest plugin (launch_graph, launch_graph_module, ros_domain, vehicle_check
+        # fixtures; docs/testing.md): installing the package makes them available
+        "pytest11": ["quad_control = quad_sitl.pytest_plugin"],
         "quad_control.vehicles": [
             "sim = quad_sim_node.node:main",
             "mujoco = quad_sim_node.mujoco_node:main",

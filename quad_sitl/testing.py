@@ -11,7 +11,7 @@ the launcher's own API, and works the same on a full ROS install. Use it in your
             assert g.wait_until(lambda: g.monitor.clock_ns >= 5e9, timeout_s=60)
             odom = g.monitor.decoded(g.topic("odom"))
             assert odom[-1][1].header.frame_id == "world"
-        assert g.exit_codes == {n: 0 for n in g.exit_codes}   # after shutdown
+        assert g.exit_codes and set(g.exit_codes.values()) == {0}   # after shutdown
 
     def test_my_gains():
         res = run_scenario("paper", duration_s=40)             # start, fly, stop
@@ -78,6 +78,20 @@ def private_domain_id() -> int:
     raise RuntimeError(f"no free ROS domain id in 1..101 (all locked under {_LOCK_DIR})")
 
 
+def release_domain_id(domain: int):
+    """Give back a domain id claimed by :func:`private_domain_id` (its lock is dropped)."""
+    for i, (d, fd) in enumerate(_claimed):
+        if d == domain:
+            os.close(fd)
+            del _claimed[i]
+            return
+
+
+def domain_held(domain: int) -> bool:
+    """Whether this process still holds the lock of ``domain`` (:func:`private_domain_id`)."""
+    return any(d == domain for d, _ in _claimed)
+
+
 def child_pids(pid: int) -> list:
     """The pids of the direct children of process ``pid`` (every thread's, from /proc)."""
     out = []
@@ -92,7 +106,10 @@ def child_pids(pid: int) -> list:
 class LaunchedGraph(Runner):
     """A :class:`Runner` that exposes its pieces while the graph is up."""
 
-    exit_codes: dict = {}
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        #: the exit code of every process once the graph has stopped (None before)
+        self.exit_codes: dict | None = None
 
     def topic(self, name: str) -> str:
         return interface.resolve(self.namespace, name)
