@@ -191,7 +191,7 @@ class GraphUnderTest:
         self._topics = {self.topic(k): v for k, v in (topics or {}).items()}
         self.exit_codes: dict | None = None
         self.result = None
-        self._shm_before = _shm_names()
+        self._shm: dict = {}  # /dev/shm segment -> the process of the graph that mapped it
         self._pids: dict = {}
         self._stopped = False
         self.proc_output = ProcessOutput(self)
@@ -232,6 +232,7 @@ class GraphUnderTest:
         r.graph.start = start_graph
         try:
             r.__enter__()
+            self._note_shm()
         except GraphDied as exc:
             self._stopped = True
             self.exit_codes = dict(r.graph.exit_codes)
@@ -243,6 +244,7 @@ class GraphUnderTest:
         keeps the exit codes (idempotent)."""
         if not self._stopped:
             self._stopped = True
+            self._note_shm()
             self._runner.__exit__(None, None, None)
             self.exit_codes = dict(self._runner.graph.exit_codes)
         return self.exit_codes
@@ -384,6 +386,7 @@ class GraphUnderTest:
         """Fly to the end of the scenario (or a node's death or hang), stop every process, and
         return the :class:`quad_sitl.launch.result.RunResult` (results table, trace, counts);
         ``exit_codes`` is set."""
+        self._note_shm()
         res = self._runner._watch()
         self.result = res
         self.stop()
@@ -425,13 +428,12 @@ class GraphUnderTest:
         for name, pid in self._pids.items():
             if _alive(pid):
                 out.append(f"process {name} (pid {pid}) still running")
-        new = _shm_names() - self._shm_before
-        if new:
+        left = {seg: who for seg, who in self._shm.items() if (_SHM / seg).exists()}
+        if left:
             mapped = _shm_mapped()
-            for seg in sorted(new):
-                base = seg[:-3] if seg.endswith("_el") else seg
-                if base not in mapped and not _shm_locked(seg):
-                    out.append(f"/dev/shm/{seg} left behind")
+            for seg, who in sorted(left.items()):
+                if seg not in mapped:
+                    out.append(f"/dev/shm/{seg} (of {who}) left behind")
         if not self._own_domain:
             from quad_sitl import testing
 
@@ -443,6 +445,13 @@ class GraphUnderTest:
         """:meth:`leftovers` is empty (the fixtures check it at teardown)."""
         left = self.leftovers()
         assert not left, "left behind after shutdown:\n  " + "\n  ".join(left)
+
+    def _note_shm(self):
+        """Note the Fast DDS segments each process of the graph maps (checked at the end)."""
+        for name, pid in self._pids.items():
+            for seg in _shm_mapped([pid]):
+                if seg.startswith("fastrtps_") and not seg.startswith("fastrtps_port"):
+                    self._shm.setdefault(seg, name)
 
     def _tails(self) -> str:
         return "\n".join(_tail_block(p) for p in self.graph.procs)
@@ -456,22 +465,13 @@ def _alive(pid) -> bool:
         return False
 
 
-def _shm_names() -> set:
-    try:
-        # a participant's segments (fastrtps_<guid>, _el: its lock file); not the port
-        # segments (fastrtps_port<N>), which Fast DDS keeps for the next user of that port
-        return {p.name for p in _SHM.iterdir()
-                if p.name.startswith("fastrtps_") and not p.name.startswith("fastrtps_port")}
-    except OSError:
-        return set()
-
-
-def _shm_mapped() -> set:
-    """Names of the /dev/shm files some process (that this user can see) maps."""
+def _shm_mapped(pids=None) -> set:
+    """Names of the /dev/shm files the processes ``pids`` (default: every process this user can
+    see) map. Fast DDS keeps a participant's segments (``fastrtps_<guid>``) mapped while it
+    lives and removes them when it ends; its port segments (``fastrtps_port<N>``) stay by
+    design, for the next participant on that port."""
     out = set()
-    for pid in os.listdir("/proc"):
-        if not pid.isdigit():
-            continue
+    for pid in pids if pids is not None else (p for p in os.listdir("/proc") if p.isdigit()):
         try:
             with open(f"/proc/{pid}/maps") as f:
                 for line in f:
@@ -481,23 +481,6 @@ def _shm_mapped() -> set:
         except OSError:
             pass
     return out
-
-
-def _shm_locked(seg) -> bool:
-    """Whether someone holds the flock Fast DDS keeps on a segment's ``_el`` file."""
-    import fcntl
-
-    try:
-        fd = os.open(_SHM / seg, os.O_RDONLY)
-    except OSError:
-        return False
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        return True
-    finally:
-        os.close(fd)
-    return False
 
 
 def _factory(request):

@@ -3,11 +3,13 @@
 import rclpy
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64
 
 
 def main():
-    rclpy.init()
+    # SIGINT (how the launcher stops a node) as KeyboardInterrupt: no publish after shutdown
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = Node("altitude_node")
     pub = node.create_publisher(Float64, "altitude", 100)
     node.create_subscription(Odometry, "odom_outer",
@@ -15,8 +17,10 @@ def main():
     node.get_logger().info("altitude_node: up")
     try:
         rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+    except KeyboardInterrupt:
         pass
+    node.destroy_node()
+    rclpy.try_shutdown()
 
 
 if __name__ == "__main__":

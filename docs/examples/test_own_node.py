@@ -17,6 +17,6 @@ def test_my_node_republishes_the_altitude(launch_graph):
     got = g.wait_for_topics(["altitude"], count=50, timeout=60)
     assert all(abs(m.data) < 10.0 for m in got["/quad/altitude"])
     g.run_to_end()
-    g.assert_exit_codes(allowed=(0, -2))     # rclpy.spin's node may end on SIGINT
+    g.assert_exit_codes()                     # ours and yours: 0 (yours ends on SIGINT)
     # not in lockstep with the graph (it does not hold up the ticks): it hears what it can
     assert len(g.history("altitude")) >= 50
