@@ -34,9 +34,15 @@ sim: venv
 	mkdir -p $(OUT)
 	$(SITL) sim $(SCENARIO) --json $(OUT)/$(SCENARIO)-sim.json --plot $(OUT)/$(SCENARIO)-sim.png
 
+# The suite in a random order (pytest-randomly), its seed printed first: `make test SEED=N`
+# repeats an order; every test has a deadline (pytest-timeout, pyproject.toml).
+ifndef SEED
+SEED := $(shell od -An -N2 -tu2 /dev/urandom | tr -d ' ')
+endif
 test: venv
 	$(PY) -m ruff check .
-	$(PY) -m pytest -q --durations=15
+	@echo "make test: random order, seed $(SEED) (repeat it with: make test SEED=$(SEED))"
+	$(PY) -m pytest -q --durations=15 -p randomly --randomly-seed=$(SEED)
 
 lint: venv
 	$(PY) -m ruff check .
