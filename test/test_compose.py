@@ -1,18 +1,18 @@
-"""The four nodes composed in one process (quad_sitl.launch.compose) fly like the graph."""
+"""The four nodes composed in one process (quad_sitl.launch.compose) fly like the graph (each
+test in a private domain of the plugin's ``ros_domain`` fixture, given back after)."""
 
 import numpy as np
 import pytest
 
 from quad_sitl import scenario, sim
-from quad_sitl.testing import private_domain_id
 
 pytestmark = pytest.mark.graph
 
 
-def test_composed_run_matches_the_in_process_run():
+def test_composed_run_matches_the_in_process_run(ros_domain):
     from quad_sitl.launch.compose import run_composed
 
-    res = run_composed("paper", duration_s=12.0, domain_id=private_domain_id())
+    res = run_composed("paper", duration_s=12.0, domain_id=ros_domain)
     assert res.exit_code == 0, res.reason
     assert res.exit_codes == {"quad_sim_node": 0, "trajectory_node": 0,
                               "asmc_position_node": 0, "adrc_attitude_node": 0}
@@ -25,13 +25,13 @@ def test_composed_run_matches_the_in_process_run():
     assert res.counts["/quad/ground_truth/odom"] == 1201  # 0 .. 12 s at 100 Hz
 
 
-def test_run_compose_from_the_cli_writes_the_same_json_keys(tmp_path):
+def test_run_compose_from_the_cli_writes_the_same_json_keys(tmp_path, ros_domain):
     import json
     import os
     import subprocess
     import sys
 
-    env = dict(os.environ, ROS_DOMAIN_ID=str(private_domain_id()))
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
     out = tmp_path / "c.json"
     r = subprocess.run([sys.executable, "-m", "quad_sitl.cli", "run", "paper", "--compose",
                         "--duration", "3", "--quiet", "--json", str(out)],
@@ -44,3 +44,4 @@ def test_run_compose_from_the_cli_writes_the_same_json_keys(tmp_path):
                         "--mode", "realtime"], capture_output=True, text=True, timeout=60,
                        env=env)
     assert r.returncode == 2 and "--compose runs lockstep only" in r.stderr
+
