@@ -2,7 +2,9 @@
 topics with timeouts, and after shutdown assert every exit code.
 
 launch_testing / launch_pytest are not installable here; this module gives the same shape with
-the launcher's own API, and works the same on a full ROS install. Use it in your own tests::
+the launcher's own API, and works the same on a full ROS install. For pytest, the package's
+plugin (quad_sitl.pytest_plugin: the ``launch_graph`` fixtures, registered by installing the
+package; docs/testing.md) is built on it. Use it in your own tests::
 
     from quad_sitl.testing import launched_graph, run_scenario
 
