@@ -2,8 +2,9 @@
 commands, a silent setpoint stream (failsafe and recovery), a hung node, a SIGKILLed node, and
 SIGTERM to the launcher.
 
-One module-scope graph carries the message, payload and failsafe checks in order (CI time); the
-last test hangs one of its nodes and lets the launcher end it. Wall-clock latencies are printed
+One module-scope graph carries the message, payload and failsafe checks (CI time), each of which
+passes alone and in any order; the hung-node test has its own graph (the plugin's), which it
+ends. Wall-clock latencies are printed
 and bounded only generously; the assertions are on what happened.
 """
 
@@ -99,20 +100,31 @@ def recent(g, name, n=3000):
     return [(t, deserialize_message(b, cls)) for t, b in list(g.monitor.msgs.get(full, []))[-n:]]
 
 
+PARAMS = {"adrc_attitude_node": FAST_FAILSAFE, "asmc_position_node": FAST_FAILSAFE}
+HANG_TIMEOUT_S = 4.0
+
+
 @pytest.fixture(scope="module")
-def graph(tmp_path_factory):
-    """The paper scenario without its payload events (the tests make their own), long enough
-    never to end on its own: the last test ends it."""
+def no_events(tmp_path_factory):
+    """The paper scenario without its payload events (the tests make their own)."""
     from quad_sitl import scenario
 
     sc = tmp_path_factory.mktemp("faults") / "paper_no_events.yaml"
     sc.write_text(f"base: {scenario.resolve('paper')}\npayload: {{initial_kg: 3.0, events: []}}\n")
-    params = {"adrc_attitude_node": FAST_FAILSAFE, "asmc_position_node": FAST_FAILSAFE}
-    with launched_graph(str(sc), duration_s=1000.0, node_params=params,
-                        hang_timeout_s=4.0) as g:
+    return str(sc)
+
+
+@pytest.fixture(scope="module")
+def graph(no_events):
+    """``no_events``, long enough never to end on its own, shared by the message, payload and
+    failsafe tests: each of them passes alone and in any order (none ends the graph; each
+    compares with what it saw before it acted)."""
+    with launched_graph(no_events, duration_s=1000.0, node_params=PARAMS,
+                        hang_timeout_s=HANG_TIMEOUT_S) as g:
         assert g.wait_until(lambda: g.monitor.clock_ns >= 10**9, timeout_s=120)
         inj = Injector(g.graph.domain_id)
         g.injector = inj
+        g.injected_stamps = set()  # stamps of the bad messages sent (not the graph's own)
         try:
             yield g
         finally:
@@ -220,7 +232,7 @@ def test_bad_messages_on_every_topic_are_rejected_counted_and_reported(graph):
     # flight ends before it), or 0 for "going backwards"
     t0 = time.time_ns()
     t_bad = (g.monitor.clock_ns // 10**7) * 10**7 + 100 * 10**9
-    g.injected_stamps = {0, t_bad}
+    g.injected_stamps |= {0, t_bad}
     for topic, msg in _bad_messages(t_bad):
         inj.pub(topic, types[topic], interface.CONTROL_QOS).publish(msg)
         if topic == "odom":  # the ASMC reads odom_outer in lockstep (the launcher's remap)
@@ -281,11 +293,13 @@ def test_silent_setpoints_engage_the_failsafe_and_fresh_ones_recover(graph):
     once the setpoints are fresh again."""
     g = graph
     asmc = g.graph.by_name("asmc_position_node")
-    _, _, before = wait_diag(g, "adrc_attitude_node", lambda v: float(v["mass_estimate_kg"]) > 0)
+    _, _, before = wait_diag(g, "adrc_attitude_node", lambda v: float(v["mass_estimate_kg"]) > 0
+                             and v["failsafe"] == "nominal")
+    n_before = int(before["failsafe_engaged_count"])  # another test may have had one
     t_stop = time.monotonic()
     os.kill(asmc.pid, signal.SIGSTOP)
     try:
-        _check_adrc_failsafe(g, t_stop)
+        _check_adrc_failsafe(g, t_stop, n_before)
     finally:
         os.kill(asmc.pid, signal.SIGCONT)
     t_cont = time.monotonic()
@@ -294,15 +308,15 @@ def test_silent_setpoints_engage_the_failsafe_and_fresh_ones_recover(graph):
     _, msg, v = wait_diag(g, "adrc_attitude_node", lambda v: v["failsafe"] == "nominal",
                           timeout_s=180.0)
     print(f"ADRC back to nominal {time.monotonic() - t_cont:.1f} s (wall) after SIGCONT")
-    assert msg == "tracking" and v["failsafe_engaged_count"] == "1"
+    assert msg == "tracking" and int(v["failsafe_engaged_count"]) == n_before + 1
     assert not g.graph.dead()
 
 
-def _check_adrc_failsafe(g, t_stop):
+def _check_adrc_failsafe(g, t_stop, n_before):
     _, msg, v = wait_diag(g, "adrc_attitude_node", lambda v: v["failsafe"] == "descend")
     print(f"failsafe engaged and reported {time.monotonic() - t_stop:.2f} s (wall) after SIGSTOP")
     assert msg.startswith("failsafe descend: setpoints silent")
-    assert v["failsafe_engaged_count"] == "1"
+    assert int(v["failsafe_engaged_count"]) == n_before + 1
     m_hat = float(v["mass_estimate_kg"])
     t_now = g.monitor.clock_ns
     assert g.wait_until(lambda: g.monitor.clock_ns >= t_now + 10**9, timeout_s=60)
@@ -338,7 +352,7 @@ def test_silent_reference_engages_the_asmc_failsafe_and_it_recovers(graph):
     m_hat), reports it; SIGCONT: fresh references bring it back."""
     g = graph
     _, _, v0 = wait_diag(g, "asmc_position_node", lambda v: v["failsafe"] == "nominal")
-    before = int(v0["failsafe_engaged_count"])  # an earlier test of the module may have had one
+    before = int(v0["failsafe_engaged_count"])  # another test of the module may have had one
     traj = g.graph.by_name("trajectory_node")
     os.kill(traj.pid, signal.SIGSTOP)
     try:
@@ -385,16 +399,18 @@ def _check_asmc_failsafe(g):
           f"{min(f for _, f in thr):.2f}..{max(f for _, f in thr):.2f} N")
 
 
-def test_a_hung_node_is_named_and_the_launcher_exits_non_zero(graph):
-    """Last on the module graph: SIGSTOP the ADRC (the lockstep stalls, it stops reporting);
-    the launcher's watch names it, kills it and stops the rest."""
-    g = graph
+def test_a_hung_node_is_named_and_the_launcher_exits_non_zero(launch_graph, no_events):
+    """SIGSTOP the ADRC (the lockstep stalls, it stops reporting); the launcher's watch names
+    it, kills it and stops the rest. (Its own graph: it ends the graph.)"""
+    g = launch_graph(no_events, duration_s=1000.0, node_params=PARAMS,
+                     hang_timeout_s=HANG_TIMEOUT_S)
+    g.run_until(1.0)
     victim = g.graph.by_name("adrc_attitude_node")
     t0 = time.monotonic()
     os.kill(victim.pid, signal.SIGSTOP)
-    res = g._watch()
+    res = g.run_to_end()
     print(f"hang detected {res.fault_wall - t0:.2f} s after SIGSTOP "
-          f"(hang_timeout_s {g.hang_timeout_s:g})")
+          f"(hang_timeout_s {HANG_TIMEOUT_S:g})")
     assert res.exit_code == 1
     assert f"node adrc_attitude_node (pid {victim.pid}) is not responding (hung)" in res.reason
     assert "process stopped" in res.reason
