@@ -6,24 +6,29 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 
 import numpy as np
 import pytest
 
 from quad_common.ros import interface
 from quad_sitl import metrics, scenario, sim
-from quad_sitl.testing import launched_graph, private_domain_id, run_scenario
 
 pytestmark = pytest.mark.graph
 
+NODES = ("quad_sim_node", "trajectory_node", "asmc_position_node", "adrc_attitude_node")
+
 
 @pytest.fixture(scope="module")
-def paper_graph():
+def paper_graph(launch_graph_module):
     """The tuned paper scenario, 120 s, through the four processes (module scope: run once);
-    the listener takes every topic, the 500 Hz ones too (``listen_all``)."""
-    res = run_scenario("paper", listen_all=True)
+    the listener takes every topic, the 500 Hz ones too (the plugin's default). ``wire_types``:
+    the type of each topic as the graph advertises it, taken once every publisher matched."""
+    g = launch_graph_module("paper")
+    wire_types = {name: tuple(types) for name, types in g.monitor.get_topic_names_and_types()}
+    res = g.run_to_end()
     assert res.exit_code == 0, res.reason
+    g.assert_exit_codes()
+    res.wire_types = wire_types
     return res
 
 
@@ -35,8 +40,7 @@ def paper_inprocess():
 
 
 def test_every_node_exits_cleanly(paper_graph):
-    assert paper_graph.exit_codes == {"quad_sim_node": 0, "trajectory_node": 0,
-                                      "asmc_position_node": 0, "adrc_attitude_node": 0}
+    assert paper_graph.exit_codes == dict.fromkeys(NODES, 0)
 
 
 def test_every_contract_topic_appears_with_its_type(paper_graph):
@@ -46,8 +50,11 @@ def test_every_contract_topic_appears_with_its_type(paper_graph):
             continue
         full = interface.resolve("/quad", name)
         assert paper_graph.counts.get(full, 0) > 0, f"{full} carried nothing"
+        assert paper_graph.wire_types.get(full) == (type_str,), full  # the type on the wire
         msgs = mon.decoded(full)
-        assert type(msgs[0][1]).__module__.split(".")[0] == type_str.split("/")[0], full
+        pkg, _, cls = type_str.split("/")
+        assert (type(msgs[0][1]).__module__.split(".")[0], type(msgs[0][1]).__name__) == \
+            (pkg, cls), full
 
 
 def _stamps(mon, name):
@@ -101,20 +108,21 @@ def _policies(pid) -> set:
     return out
 
 
-def test_lockstep_pins_the_critical_path_and_the_asmc_reads_odom_outer():
+def test_lockstep_pins_the_critical_path_and_the_asmc_reads_odom_outer(launch_graph):
     """docs/interfaces.md "CPUs (lockstep)" and ``odom_outer``: the sim, ADRC and ASMC share one
     CPU, the trajectory node and the launcher's threads have the others (restored after); the
     ASMC subscribes to odom_outer, not odom."""
     before = os.sched_getaffinity(0)
-    with launched_graph("paper", duration_s=30.0) as g:
-        assert g.wait_until(lambda: g.monitor.clock_ns >= 10**9, timeout_s=60)
-        cpus = {p.spec.name: _allowed_cpus(p.pid) for p in g.graph.procs}
-        policies = {p.spec.name: _policies(p.pid) for p in g.graph.procs}
-        mine = _policies(os.getpid())
-        during = os.sched_getaffinity(0)
-        readers = {t: {i.node_name for i in g.monitor.get_subscriptions_info_by_topic(t)}
-                   for t in ("/quad/odom", "/quad/odom_outer")}
-        plan = g.graph.cpus
+    g = launch_graph("paper", duration_s=30.0)
+    g.run_until(1.0, timeout=60)
+    cpus = {name: _allowed_cpus(pid) for name, pid in g.processes.items()}
+    policies = {name: _policies(pid) for name, pid in g.processes.items()}
+    mine = _policies(os.getpid())
+    during = os.sched_getaffinity(0)
+    readers = {t: {i.node_name for i in g.monitor.get_subscriptions_info_by_topic(t)}
+               for t in ("/quad/odom", "/quad/odom_outer")}
+    plan = g.graph.cpus
+    g.stop()
     assert "asmc_position_node" in readers["/quad/odom_outer"]
     assert "asmc_position_node" not in readers["/quad/odom"]
     assert "adrc_attitude_node" in readers["/quad/odom"]
@@ -164,26 +172,50 @@ def test_graph_meets_the_acceptance_figures(paper_graph):
     assert len(paper_graph.data["t_s"]) == 12000  # every outer tick was carried
 
 
+#: the graph's trace against the in-process run's, relative to each column's largest value:
+#: the same core takes the same steps; what differs is the nodes' decoding of the body-frame
+#: velocity in odom (a rotation there and back: at most 9e-15 relative over the 120 s paper
+#: flight, measured on tau_x; 2e-16 on x, y, z). 1e-9 leaves room
+#: for that rounding to grow through 120 s of closed loop, and none for a plumbing bug (a
+#: dropped, late or re-ordered message is 1e-4 and more).
+AGREEMENT_RTOL = 1e-9
+AGREED_COLUMNS = ("x_m", "y_m", "z_m", "roll_rad", "pitch_rad", "yaw_rad", "mass_est_kg",
+                  "thrust_n", "tau_x_nm", "tau_y_nm", "tau_z_nm")
+
+
+def _gaps(d, tr) -> dict:
+    """Per column, the largest |d - tr| relative to the column's largest |tr|."""
+    return {col: float(np.max(np.abs(np.asarray(d[col]) - tr[col])))
+            / max(float(np.max(np.abs(tr[col]))), 1e-3) for col in AGREED_COLUMNS}
+
+
+def test_the_agreement_check_fails_on_a_trace_one_tick_late(paper_inprocess):
+    """What AGREEMENT_RTOL catches: the in-process trace against itself one outer tick late
+    (a message used a tick late) is 1e-5 relative and more on every column that moves."""
+    _, tr = paper_inprocess
+    late = {col: np.concatenate([tr[col][:1], tr[col][:-1]]) for col in AGREED_COLUMNS}
+    gaps = _gaps(late, tr)
+    assert min(gaps.values()) > 1e3 * AGREEMENT_RTOL, gaps
+
+
 def test_graph_agrees_with_the_in_process_run(paper_graph, paper_inprocess):
-    """Same core, same steps: a gap above 1 mm / 0.01 deg would be a plumbing bug."""
+    """Same core, same steps: the trace agrees to AGREEMENT_RTOL of each column's scale."""
     r_in, tr = paper_inprocess
     d = paper_graph.data
-    for a in "xyz":
-        np.testing.assert_allclose(d[f"{a}_m"], tr[f"{a}_m"], atol=1e-3)
-    for a in ("roll", "pitch", "yaw"):
-        np.testing.assert_allclose(np.degrees(d[f"{a}_rad"]), np.degrees(tr[f"{a}_rad"]),
-                                   atol=0.01)
-    np.testing.assert_allclose(d["mass_est_kg"], tr["mass_est_kg"], atol=1e-6)
+    assert len(d["t_s"]) == len(tr["t_s"])
+    gaps = _gaps(d, tr)
+    print("graph vs in-process, max relative gap:", {k: f"{v:.1e}" for k, v in gaps.items()})
+    assert all(v <= AGREEMENT_RTOL for v in gaps.values()), gaps
     g, i = paper_graph.results["steady_state"], r_in["steady_state"]
     for a in "xyz":
-        assert g["max_abs_error_m"][a] == pytest.approx(i["max_abs_error_m"][a], abs=1e-4)
+        assert g["max_abs_error_m"][a] == pytest.approx(i["max_abs_error_m"][a], rel=1e-6)
 
 
-def test_two_lockstep_runs_give_identical_metrics(capfd):
+def test_two_lockstep_runs_give_identical_metrics(launch_graph, capfd):
     """...and the listener's fast path (results from ground_truth/odom and wrench_applied, no
     500 Hz subscription: the default of ``quad-sitl run``) gives the same as the full one."""
-    a = run_scenario("paper", duration_s=35.0, listen_all=True)
-    b = run_scenario("paper", duration_s=35.0)
+    a = launch_graph("paper", duration_s=35.0).run_to_end()
+    b = launch_graph("paper", duration_s=35.0, listen_all=None).run_to_end()
     assert "did not receive every topic's last tick" not in capfd.readouterr().err
     assert "/quad/odom" in a.counts and "/quad/odom" not in b.counts
     assert "/quad/asmc/sliding_surface" not in b.counts and np.all(np.isnan(b.data["s_x"]))
@@ -195,23 +227,21 @@ def test_two_lockstep_runs_give_identical_metrics(capfd):
         np.testing.assert_array_equal(a.data[col], b.data[col])
 
 
-def test_killing_a_node_stops_the_rest_and_the_launcher_exits_non_zero():
-    with launched_graph("paper", duration_s=60.0) as g:
-        assert g.wait_until(lambda: g.monitor.clock_ns >= 2 * 10**9, timeout_s=60)
-        victim = g.graph.by_name("asmc_position_node")
-        threading.Timer(0.0, lambda: victim.popen.send_signal(signal.SIGKILL)).start()
-        res = g._watch()
+def test_killing_a_node_stops_the_rest_and_the_launcher_exits_non_zero(launch_graph):
+    g = launch_graph("paper", duration_s=60.0)
+    g.run_until(2.0, timeout=60)
+    os.kill(g.processes["asmc_position_node"], signal.SIGKILL)
+    res = g.run_to_end()
     assert res.exit_code == 1
     assert "asmc_position_node" in res.reason and "code -9" in res.reason
-    codes = g.exit_codes
-    assert codes["asmc_position_node"] == -9
-    assert all(c is not None for c in codes.values())  # everybody was ended
+    assert g.exit_codes["asmc_position_node"] == -9
+    g.assert_exit_codes(allowed=(0,), processes=[n for n in NODES if n != "asmc_position_node"])
 
 
-def test_bad_parameter_file_gives_the_documented_error(tmp_path):
+def test_bad_parameter_file_gives_the_documented_error(tmp_path, ros_domain):
     bad = tmp_path / "bad.yaml"
     bad.write_text("/**:\n  ros__parameters:\n    gamma2: -1.0\n")
-    env = dict(__import__("os").environ, ROS_DOMAIN_ID=str(private_domain_id()))
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain))
     r = subprocess.run([sys.executable, "-m", "quad_control.nodes.asmc_position_node",
                         "--ros-args", "--params-file", str(bad)], capture_output=True,
                        text=True, timeout=60, env=env)
