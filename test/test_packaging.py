@@ -5,8 +5,9 @@ no PYTHONPATH, no editable install) from the wheel and the package registry alon
 configuration and cache apply, which is what makes a second run quick. Then, from a temporary
 working directory outside the repository, so that config/ must come from the installed
 ``share/quad_control/config``: ``quad-sitl sim --duration 2``, ``quad-sitl report`` of the
-reference bag, a 2 s ``quad-sitl run`` in its own ROS_DOMAIN_ID, and the one-line error of the
-missing ``mujoco`` extra.
+reference bag, a 2 s ``quad-sitl run`` in its own ROS_DOMAIN_ID, a worked example of
+docs/testing.md with the wheel's pytest plugin, and the one-line error of the missing ``mujoco``
+extra.
 
 Marked ``graph`` (it starts the node graph, and installing takes minutes without a pip cache).
 Skipped only when there is neither a network nor a pip cache to install from.
@@ -58,6 +59,7 @@ def _run(cmd, cwd, env, timeout):
 
 
 @pytest.mark.graph
+@pytest.mark.timeout(1800)  # builds and installs a venv: 9 min at load 16 on 2 cores
 def test_wheel_in_an_empty_venv_runs_sim_report_and_run(tmp_path):
     if not _network() and not _pip_cache():
         pytest.skip("no network and no pip cache: nothing to install the dependencies from")
@@ -100,6 +102,17 @@ def test_wheel_in_an_empty_venv_runs_sim_report_and_run(tmp_path):
               "--json", work / "run.json"], work, _clean_env(ROS_DOMAIN_ID=str(domain)), 600)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert (work / "run.json").is_file()
+
+    # the pytest plugin comes with the package (its pytest11 entry point): a worked example of
+    # docs/testing.md, alone in a folder outside the repository, runs with the wheel's fixtures
+    r = _run([pip, "install", "pytest"], tmp_path, env, 600)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    user = work / "user_tests"
+    user.mkdir()
+    shutil.copy(REPO / "docs" / "examples" / "test_gains.py", user)
+    r = _run([py, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--rootdir", user,
+              "test_gains.py"], user, _clean_env(), 600)
+    assert r.returncode == 0 and "1 passed" in r.stdout, r.stdout[-3000:] + r.stderr[-3000:]
 
     if subprocess.run([py, "-c", "import mujoco"], capture_output=True).returncode != 0:
         r = _run([sitl, "run", "--vehicle", "mujoco", "--duration", "1"], work, env, 120)
