@@ -453,7 +453,9 @@ def test_sigkilled_node_stops_the_graph_and_the_bag_keeps_everything_before(tmp_
         st = src.stamps(topic)
         uniq = np.unique(st)
         assert uniq[0] == 0 and np.all(np.diff(uniq) == 2_000_000), topic  # no tick lost
-        assert uniq[-1] >= 2 * 10**9
+        # the kill follows /clock 2 s; the odometry of that tick may still be in flight when
+        # the graph is stopped (seen once in a random-order run: 1.998 s): one tick short
+        assert uniq[-1] >= 2 * 10**9 - 2_000_000, (topic, uniq[-1])
     # every message the listener received up to the end is in the bag
     for topic, n in stats.counts.items():
         assert n + stats.dropped.get(topic, 0) == res.counts.get(topic, 0), topic
