@@ -88,9 +88,10 @@ def _batched_state(state, n):
 
 
 def run(scenario: Scenario, *, position_params=None, attitude_params=None, batch: int = 0,
-        duration_s: float | None = None, progress=None) -> Trace:
+        duration_s: float | None = None, progress=None, x0=None, physics=None) -> Trace:
     """Fly ``scenario``; optional Params override those of the scenario's controllers (arrays
-    for a batch)."""
+    for a batch). ``x0``: the initial 12-component state (default at rest at the origin; (N,)
+    arrays for a batch); ``physics``: the vehicle's physics backend (default the RK4 plant)."""
     sc = scenario
     veh = sc.vehicle
     pos_law = controllers.position_law(sc.controller.position)
@@ -103,12 +104,12 @@ def run(scenario: Scenario, *, position_params=None, attitude_params=None, batch
     div_in, div_out = rates.inner_div, rates.outer_div
     n_steps = rates.steps(duration_s or sc.duration_s)
 
-    x0 = None
     pay0 = sc.payload.initial_kg
     if batch:
-        x0 = _batched((0.0,) * 12, batch)
+        x0 = _batched(tuple(x0) if x0 is not None else (0.0,) * 12, batch)
         pay0 = _batched(pay0, batch)
-    vehicle = VehicleSim.for_world(sc, payload_kg=pay0, x0=x0)
+    vehicle = VehicleSim.for_world(sc, payload_kg=pay0, x0=x0,
+                                   **({"physics": physics} if physics is not None else {}))
     outer = loops.outer_initial(pos_law, ap)
     if batch:
         outer = dataclasses.replace(outer, law=_batched_state(outer.law, batch))

@@ -123,6 +123,63 @@ class Wind:
         return (k * c[0] * w[0], k * c[1] * w[1], k * c[2] * w[2])
 
 
+class MemberWind:
+    """One :class:`Wind` per batch member: ``params.seed`` an (N,) integer array, ``mean_m_s``
+    and ``sigma_m_s`` 3-vectors of floats or (N,) arrays (the rest shared). Member i's force is
+    that of ``Wind`` with member i's values to the bit: the same generator stream, the same
+    recursion and interpolation, element by element."""
+
+    CHUNK = Wind.CHUNK
+
+    def __init__(self, params: WindParams):
+        self.params = params
+        seeds = np.asarray(params.seed).astype(np.int64)
+        n = seeds.shape[0]
+        self.dt = 1.0 / params.sample_hz
+        self.a = tuple(math.exp(-self.dt * params.airspeed_m_s / L)
+                       for L in params.length_scale_m)
+        self.rngs = [np.random.Generator(np.random.PCG64(int(s))) for s in seeds]
+        self.sigma = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (n,))
+                               for v in params.sigma_m_s])  # (3, N)
+        self.mean = tuple(np.broadcast_to(np.asarray(v, dtype=float), (n,)).copy()
+                          for v in params.mean_m_s)
+        first = np.stack([g.standard_normal(3) for g in self.rngs], axis=-1)  # (3, N)
+        self.samples = [self.sigma * first]
+
+    def _extend(self, n):
+        while len(self.samples) <= n:
+            white = np.stack([g.standard_normal((self.CHUNK, 3)) for g in self.rngs],
+                             axis=-1)  # (CHUNK, 3, N)
+            a = np.asarray(self.a).reshape(3, 1)
+            gain = self.sigma * np.sqrt(1.0 - a * a)
+            last = self.samples[-1]
+            for row in white:
+                last = a * last + gain * row
+                self.samples.append(last)
+
+    def gust_m_s(self, t_s: float):
+        if t_s <= 0.0:
+            return tuple(self.samples[0])
+        u = t_s / self.dt
+        i = int(u)
+        self._extend(i + 1)
+        f = u - i
+        a, b = self.samples[i], self.samples[i + 1]
+        return tuple(a + f * (b - a))
+
+    def velocity_m_s(self, t_s: float):
+        g = self.gust_m_s(t_s)
+        m = self.mean
+        return (m[0] + g[0], m[1] + g[1], m[2] + g[2])
+
+    def force_w_n(self, t_s: float):
+        w = self.velocity_m_s(t_s)
+        speed = np.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+        k = 0.5 * self.params.air_density_kg_m3 * speed
+        c = self.params.drag_area_m2
+        return (k * c[0] * w[0], k * c[1] * w[1], k * c[2] * w[2])
+
+
 @dataclass(frozen=True)
 class Disturbances:
     """Force terms (world frame, N), torque terms (body frame, N m), and an optional wind."""

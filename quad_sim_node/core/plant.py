@@ -8,8 +8,9 @@ Frames and state layout are those of :mod:`quad_sim_node.core.dynamics`.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
+
+import numpy as np
 
 from quad_common.ops import ops_for
 from quad_sim_node.core import dynamics
@@ -86,7 +87,8 @@ def initial_state(vehicle: VehicleParams, payload_kg=0.0, payload_offset_b_m=(0.
 
 def hover_actuator(vehicle: VehicleParams, payload_kg):
     """Lagged actuator state at hover (the rotors spun up before t = 0), or None without lag."""
-    if vehicle.motor_time_constant_s <= 0.0:
+    tm = vehicle.motor_time_constant_s
+    if ops_for(tm) is not np and tm <= 0.0:  # an (N,) array of time constants is all > 0
         return None
     thrust = (vehicle.mass_kg + payload_kg) * vehicle.gravity_m_s2
     z = 0.0 * thrust
@@ -141,8 +143,10 @@ def _lagged_step(state: PlantState, thrust_n, tau_nm, dt_s, vehicle, disturbance
         target = tuple(xp.sqrt(xp.maximum(wi, 0.0)) for wi in w_cmd)
         saturated = cmd_app.saturated
 
+    xk = ops_for(tm)  # math.exp for one time constant, numpy for an (N,) array of them
+
     def at(s):
-        k = math.exp(-s / tm)
+        k = xk.exp(-s / tm)
         return tuple(c + (a - c) * k for a, c in zip(a0, target))
 
     stages = (a0, at(0.5 * dt_s), at(dt_s))
@@ -175,9 +179,10 @@ def _lagged_step(state: PlantState, thrust_n, tau_nm, dt_s, vehicle, disturbance
 
 def payload_arm(state: PlantState, vehicle: VehicleParams):
     """m_p g r_p, the payload weight's lever (N m) in the body frame, or None for a payload at
-    the centre (the dynamics then skip its moment)."""
+    the centre (the dynamics then skip its moment). An (N,) array of offsets always gives the
+    arm (a zero arm adds an exact zero moment)."""
     off = state.payload_offset_b_m
-    if off[0] != 0.0 or off[1] != 0.0 or off[2] != 0.0:
+    if ops_for(*off) is np or off[0] != 0.0 or off[1] != 0.0 or off[2] != 0.0:
         k = state.payload_kg * vehicle.gravity_m_s2
         return (k * off[0], k * off[1], k * off[2])
     return None

@@ -14,6 +14,12 @@ filled, the oldest state recorded is reported. All options zero = the paper's id
 and :meth:`SensorModel.measure` then returns the state itself (no draw, bit-identical).
 
 The odometry rate is the inner-loop rate (``rates.inner_hz``), below the physics rate.
+
+A batch with one sensor per member: ``seed`` an (N,) integer array (one PCG64 generator per
+member, each drawing 12 normals per measurement exactly as a batch of one with that seed does),
+and any option an (N,) array, ``delay_s`` included (member i reads the state of its own
+``round(delay_s[i] * physics_hz)`` steps ago). A batch of N then equals N batches of one to the
+bit. With an integer seed a batch shares one generator (the draws then depend on N).
 """
 
 from __future__ import annotations
@@ -50,6 +56,11 @@ class SensorParams:
 class SensorModel:
     """Delay buffer + bias + noise; one instance per vehicle (it holds the generator)."""
 
+    def __new__(cls, params: SensorParams, physics_hz: int):
+        if cls is SensorModel and isinstance(params.seed, np.ndarray):
+            return super().__new__(MemberSensorModel)
+        return super().__new__(cls)
+
     def __init__(self, params: SensorParams, physics_hz: int):
         self.params = params
         self.delay_steps = int(round(params.delay_s * physics_hz))
@@ -76,3 +87,56 @@ class SensorModel:
                  + self.bias.reshape(shape))
         out = arr + noise
         return tuple(float(v) for v in out) if arr.ndim == 1 else tuple(out)
+
+
+class MemberSensorModel(SensorModel):
+    """One sensor per batch member (``params.seed`` an (N,) array; module docstring)."""
+
+    BLOCK = 256  #: measurements drawn ahead per member (the same stream as one at a time)
+
+    def __init__(self, params: SensorParams, physics_hz: int):
+        self.params = params
+        seeds = np.asarray(params.seed).astype(np.int64)
+        n = seeds.shape[0]
+        self.n = n
+        delay = np.broadcast_to(np.asarray(params.delay_s, dtype=float), (n,))
+        self.delay = np.rint(delay * physics_hz).astype(np.int64)
+        self.delay_steps = int(self.delay.max())
+        self.ring = np.zeros((self.delay_steps + 1, 12, n))
+        self.count = 0
+        self.rngs = [np.random.Generator(np.random.PCG64(int(s))) for s in seeds]
+        p = params
+
+        def col(v):
+            return np.broadcast_to(np.asarray(v, dtype=float), (n,))
+
+        self.std = np.stack([col(v) for v in [p.pos_noise_m] * 3 + [p.vel_noise_m_s] * 3
+                             + [p.att_noise_rad] * 3 + [p.rate_noise_rad_s] * 3])
+        self.bias = np.stack([col(v) for v in (*p.pos_bias_m, 0.0, 0.0, 0.0, *p.att_bias_rad,
+                                               *p.rate_bias_rad_s)])
+        self.ideal = False
+        self._block = None
+        self._used = self.BLOCK
+        self._members = np.arange(n)
+
+    def push(self, x) -> None:
+        row = self.ring[self.count % self.ring.shape[0]]
+        for c in range(12):
+            row[c] = x[c]  # an (N,) array, or a float for all members
+        self.count += 1
+
+    def _draw(self):
+        if self._used == self.BLOCK:
+            self._block = np.stack([g.standard_normal((self.BLOCK, 12)) for g in self.rngs],
+                                   axis=-1)  # (BLOCK, 12, N)
+            self._used = 0
+        z = self._block[self._used]
+        self._used += 1
+        return z
+
+    def measure(self) -> tuple:
+        newest = self.count - 1
+        j = np.maximum(newest - self.delay, 0) % self.ring.shape[0]
+        x = self.ring[j, :, self._members].T  # (12, N): member i, d_i steps ago
+        out = x + (self._draw() * self.std + self.bias)
+        return tuple(out)
