@@ -22,7 +22,8 @@ setup(
     ],
     install_requires=["setuptools"],
     # heavy optional run-time parts: `pip install 'quad_control[foxglove]'`
-    extras_require={"foxglove": ["foxglove-sdk"]},
+    extras_require={"foxglove": ["foxglove-sdk"],
+                    "campaign": ["dask[distributed]", "pyarrow", "pandas"]},
     zip_safe=True,
     maintainer="quad_control developers",
     maintainer_email="dev@quad-control.local",

@@ -14,6 +14,7 @@ import sys
 import time
 
 from quad_common.params import ParamError
+from quad_sitl.campaign.cli import add_parser as add_campaign_parser
 
 
 def _progress_printer(total_s, stream=sys.stderr, label="sim"):
@@ -225,6 +226,7 @@ def build_parser():
     s.add_argument("--namespace", default=None, help="vehicle namespace (default: detected)")
     s.add_argument("--domain-id", type=int, default=None, help="with --nodes: ROS_DOMAIN_ID")
     s.set_defaults(func=cmd_replay_check)
+    add_campaign_parser(sub)  # quad_sitl.campaign (issue 17)
     return p
 
 

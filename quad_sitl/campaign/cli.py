@@ -1,0 +1,52 @@
+"""``quad-sitl campaign SPEC.yaml [--workers N | --scheduler ADDRESS] [--out DIR] [--resume]``."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+
+def add_parser(sub):
+    """Register the ``campaign`` subcommand on quad_sitl.cli's subparsers."""
+    s = sub.add_parser("campaign", help="Monte Carlo trials, escalations and controller "
+                       "matrices on Dask, results in Parquet (docs/campaigns.md)")
+    s.add_argument("spec", help="campaign file (e.g. config/campaigns/example.yaml)")
+    g = s.add_mutually_exclusive_group()
+    g.add_argument("--workers", type=int, default=None,
+                   help="worker processes of the embedded Dask cluster (default: the cores)")
+    g.add_argument("--scheduler", default=None,
+                   help="an existing Dask scheduler, e.g. tcp://host:8786")
+    s.add_argument("--out", default=None, help="output directory (default: out/campaign-NAME)")
+    s.add_argument("--resume", action="store_true", help="skip the chunks already in --out")
+    s.add_argument("--chunk-size", type=int, default=None,
+                   help="trials per Dask task (default: the spec's chunk_size)")
+    s.add_argument("--quiet", action="store_true", help="no progress line")
+    s.set_defaults(func=main)
+    return s
+
+
+def main(args) -> int:
+    from quad_sitl.campaign import report, runner
+    from quad_sitl.campaign import spec as spec_mod
+
+    try:
+        spec = spec_mod.load(args.spec)
+        if args.workers is not None and args.workers < 1:
+            raise spec_mod.SpecError([f"--workers: {args.workers} is not a positive integer"])
+        if args.chunk_size is not None and args.chunk_size < 1:
+            raise spec_mod.SpecError([f"--chunk-size: {args.chunk_size} is not a positive "
+                                      "integer"])
+        out = Path(args.out or f"out/campaign-{spec.name}")
+        t0 = time.perf_counter()
+        df = runner.run(spec, out, workers=args.workers, scheduler=args.scheduler,
+                        resume=args.resume, chunk_size=args.chunk_size, quiet=args.quiet)
+    except spec_mod.SpecError as exc:
+        for line in exc.lines:
+            print(f"quad-sitl campaign: error: {line}", file=sys.stderr)
+        return 2
+    wall = time.perf_counter() - t0
+    md = report.build(df, spec, out, wall_s=wall)
+    print(md)
+    print(f"results: {out / 'results.parquet'} ({len(df)} trials), report: {out / 'report.md'}")
+    return 0
