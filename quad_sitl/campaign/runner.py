@@ -115,7 +115,7 @@ def connect(workers=None, scheduler=None):
             raise SpecError([f"--scheduler {scheduler}: cannot be reached ({msg})"]) from None
     n = workers or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=40)
+                           dashboard_address=":0", silence_logs=40)
     return Client(cluster)
 
 

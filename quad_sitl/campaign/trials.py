@@ -216,6 +216,12 @@ def batch_scenario(sc, samples: list[dict]):
     return dataclasses.replace(sc, world=world), x0, physics
 
 
+def _mean(x):
+    """Mean over time of a (T, N) array, member by member in the same order whatever N (a
+    contiguous row per member: numpy's pairwise sum; axis 0 of (T, N) would sum row-wise)."""
+    return np.ascontiguousarray(x.T).mean(axis=1)
+
+
 def trial_metrics(tr, sc, n) -> dict:
     """Per-member metrics of a batch trace (arrays of N)."""
     d = tr.data
@@ -234,9 +240,9 @@ def trial_metrics(tr, sc, n) -> dict:
         es = np.abs(e[:, mask])
         for j, a in enumerate("xyz"):
             out[f"max_error_{a}_m"] = es[j].max(axis=0)
-            out[f"rms_error_{a}_m"] = np.sqrt(np.mean(e[j][mask] ** 2, axis=0))
+            out[f"rms_error_{a}_m"] = np.sqrt(_mean(e[j][mask] ** 2))
         out["max_error_m"] = es.max(axis=(0, 1))
-        out["rms_error_m"] = np.sqrt(np.mean(norm[mask] ** 2, axis=0))
+        out["rms_error_m"] = np.sqrt(_mean(norm[mask] ** 2))
         out["max_attitude_deg"] = np.degrees(np.abs(att[:, mask]).max(axis=(0, 1)))
     else:
         for a in "xyz":
@@ -256,7 +262,7 @@ def trial_metrics(tr, sc, n) -> dict:
         calm = seg & ~win
         out[f"ev{j}_t_s"] = np.full(n, te)
         out[f"ev{j}_excursion_m"] = norm[win].max(axis=0) if win.any() else nan
-        out[f"ev{j}_mass_error_kg"] = np.mean(np.abs(mh - m)[calm], axis=0) if calm.any() \
+        out[f"ev{j}_mass_error_kg"] = _mean(np.abs(mh - m)[calm]) if calm.any() \
             else nan
         ok = np.abs(mh - m) <= mp.settle_band * np.abs(m)
         out[f"ev{j}_settle_s"] = metrics_mod._settle_time(t[seg], ok[seg], te) if seg.any() \

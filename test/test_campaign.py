@@ -1,0 +1,229 @@
+"""quad-sitl campaign (issue 17): spec validation, batch = single, determinism across workers and
+chunkings, resume after a killed run, a separate dask scheduler + two workers."""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("distributed")
+pytest.importorskip("pyarrow")
+
+from quad_sitl import cli  # noqa: E402
+from quad_sitl.campaign import runner, trials  # noqa: E402
+from quad_sitl.campaign import spec as spec_mod
+
+HERE = Path(__file__).parent
+TINY = HERE / "data" / "campaign_tiny.yaml"
+BIN = Path(sys.executable).parent
+#: the test's campaign: 0.4 s flights, 32 trials in two families (one per controller)
+FAST = {"seeds": 3, "scenario": {"duration_s": 0.4, "payload": {"events": [
+    {"t_s": 0.2, "delta_kg": -1.0}]}, "metrics": {"steady_start_s": 0.1,
+                                                  "exclude_after_event_s": 0.1}},
+        "escalations": [{"name": "wind", "factor": "wind_mean_m_s",
+                         "levels": [[0, 0, 0], [8, 0, 0]], "seeds": 2},
+                        {"name": "delay", "delay_margin": True, "levels": [0.0, 0.05, 0.2],
+                         "seeds": 2}]}
+
+
+def _spec_file(tmp_path, **over):
+    import yaml
+
+    data = yaml.safe_load(TINY.read_text())
+    data.update(FAST)
+    data.update(over)
+    data["base"] = "paper"
+    p = tmp_path / "spec.yaml"
+    p.write_text(yaml.safe_dump(data))
+    return p
+
+
+def _same(a, b):
+    import pandas.testing as pdt
+
+    pdt.assert_frame_equal(a.reset_index(drop=True), b.reset_index(drop=True), check_exact=True)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The campaign on an embedded 2-worker cluster, default chunks."""
+    d = tmp_path_factory.mktemp("campaign")
+    path = _spec_file(d)
+    sp = spec_mod.load(path)
+    df = runner.run(sp, d / "ref", workers=2, quiet=True)
+    return path, sp, df
+
+
+# ------------------------------------------------------------------ spec and bad input
+def _cli(argv, capsys):
+    rc = cli.main(["campaign", *map(str, argv)])
+    return rc, capsys.readouterr().err.strip().splitlines()
+
+
+def test_example_spec_is_valid():
+    sp = spec_mod.load(Path(cli.__file__).parents[1] / "config/campaigns/example.yaml")
+    assert sp.controllers == ("asmc/adrc", "se3/se3", "pid/pid")
+    assert len(runner.plan(sp)) == 3  # one family (batch) per controller
+
+
+def test_factor_typo_one_line(tmp_path, capsys):
+    p = _spec_file(tmp_path, factors={"payload_ration": {"dist": "uniform", "low": 0.9,
+                                                         "high": 1.1}})
+    rc, err = _cli([p], capsys)
+    assert rc == 2 and len(err) == 1
+    assert "factors.payload_ration: unknown factor" in err[0]
+
+
+def test_impossible_distribution_one_line(tmp_path, capsys):
+    p = _spec_file(tmp_path, factors={"inertia_scale": {"dist": "uniform", "low": 1.2,
+                                                        "high": 0.8}})
+    rc, err = _cli([p], capsys)
+    assert rc == 2 and len(err) == 1 and "impossible distribution" in err[0], err
+    p = _spec_file(tmp_path, factors={"inertia_scale": {"dist": "uniform", "low": -1.0,
+                                                        "high": 0.8}})
+    rc, err = _cli([p], capsys)
+    assert rc == 2 and len(err) == 1 and "leaves inertia_scale's range" in err[0], err
+
+
+def test_one_line_per_bad_key(tmp_path, capsys):
+    p = _spec_file(tmp_path, seedz=3, success={"max_eror_m": 1.0},
+                   factors={"thrust_scale": {"dist": "normal", "mean": 1.0, "std": -1}})
+    rc, err = _cli([p], capsys)
+    assert rc == 2 and len(err) == 3, err
+
+
+def test_unreachable_scheduler_one_line(tmp_path, capsys):
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    rc, err = _cli([_spec_file(tmp_path), "--scheduler", f"tcp://127.0.0.1:{port}", "--out",
+                    tmp_path / "o", "--quiet"], capsys)
+    assert rc == 2 and len(err) == 1 and "cannot be reached" in err[0], err
+
+
+# ------------------------------------------------------------------ the batch
+def test_batch_equals_single_runs_to_the_bit(tmp_path):
+    sp = spec_mod.load(_spec_file(tmp_path))
+    cells = [c for c in trials.cells(sp) if c.controller == "asmc/adrc"]
+    picks = [(cells[1], 0), (cells[1], 2), (cells[-1], 1)]  # windy and a 0.2 s delay
+    batch = trials.fly(sp, picks)
+    for t, row in zip(picks, batch):
+        one = trials.fly(sp, [t])[0]
+        assert one.keys() == row.keys()
+        for k in one:
+            assert one[k] == row[k] or (isinstance(one[k], float) and math.isnan(one[k])
+                                        and math.isnan(row[k])), k
+
+
+def test_member_wind_equals_wind():
+    import dataclasses
+
+    from quad_sim_node.core.disturbances import MemberWind, Wind, WindParams
+
+    base = WindParams(mean_m_s=(2.0, 1.0, 0.0), sigma_m_s=(0.5, 0.5, 0.2))
+    seeds = np.array([3, 11, 42])
+    mw = MemberWind(dataclasses.replace(base, seed=seeds, mean_m_s=(np.array([1.0, 2.0, 3.0]),
+                                                                     1.0, 0.0)))
+    for i, s in enumerate(seeds):
+        w = Wind(dataclasses.replace(base, seed=int(s), mean_m_s=(float(i + 1), 1.0, 0.0)))
+        for t in (0.0, 0.013, 7.5, 41.3, 60.0):
+            assert tuple(f[i] for f in mw.force_w_n(t)) == w.force_w_n(t)
+
+
+def test_trial_reproducible_from_spec_cell_seed(reference, tmp_path):
+    _, sp, df = reference
+    cell = [c for c in trials.cells(sp) if c.group == "delay"][2]
+    row = trials.fly(sp, [(cell, 1)])[0]
+    ref = df[(df["cell"] == cell.key) & (df["seed"] == 1)].iloc[0]
+    assert row["flight_max_error_m"] == ref["flight_max_error_m"]
+    assert (row["seed_entropy"], row["seed_spawn_key"]) == (sp.seed, ref["seed_spawn_key"])
+
+
+# ------------------------------------------------------------------ execution
+def test_results_do_not_depend_on_workers_or_chunks(reference, tmp_path):
+    path, sp, ref = reference
+    assert len(ref) == 32 and ref["success"].any()
+    df = runner.run(sp, tmp_path / "w1", workers=1, chunk_size=5, quiet=True)
+    _same(ref, df)
+    assert (tmp_path / "w1" / "results.parquet").exists()
+
+
+def test_resume_after_killed_run(reference, tmp_path):
+    path, sp, ref = reference
+    out = tmp_path / "killed"
+    cmd = [str(BIN / "quad-sitl"), "campaign", str(path), "--workers", "1", "--chunk-size", "2",
+           "--out", str(out), "--quiet"]
+    p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and len(list((out / "chunks").glob("*.parquet"))) < 3:
+            time.sleep(0.2)
+    finally:
+        os.killpg(p.pid, signal.SIGKILL)  # the run and its worker processes
+        p.wait()
+    done = {f.name: f.stat().st_mtime_ns for f in (out / "chunks").glob("*.parquet")}
+    assert 3 <= len(done) < 16
+    df = runner.run(sp, out, workers=1, resume=True, quiet=True)
+    _same(ref, df)
+    for name, mt in done.items():  # the chunks done before the kill were not flown again
+        assert (out / "chunks" / name).stat().st_mtime_ns == mt
+
+
+def test_separate_scheduler_and_two_workers(reference, tmp_path):
+    path, sp, ref = reference
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    addr = f"tcp://127.0.0.1:{port}"
+    dask = shutil.which("dask", path=str(BIN)) or str(BIN / "dask")
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--no-dashboard"], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)]
+    try:
+        for _ in range(2):
+            procs.append(subprocess.Popen([dask, "worker", addr, "--nthreads", "1",
+                                           "--no-dashboard", "--host", "127.0.0.1"],
+                                          stdout=subprocess.DEVNULL,
+                                          stderr=subprocess.DEVNULL))
+        from dask.distributed import Client
+
+        client = Client(addr, timeout="30s")
+        try:
+            client.wait_for_workers(2, timeout=60)
+            df = runner.run(sp, tmp_path / "sched", client=client, quiet=True)
+        finally:
+            client.close()
+        _same(ref, df)
+    finally:
+        for p in reversed(procs):  # ended by PID
+            os.kill(p.pid, signal.SIGTERM)
+        for p in procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.kill(p.pid, signal.SIGKILL)
+                p.wait()
+
+
+def test_report_figures_and_summary(reference, tmp_path):
+    from quad_sitl.campaign import report
+
+    _, sp, df = reference
+    md = report.build(df, sp, tmp_path)
+    assert "| asmc/adrc | paper | calm | 3 |" in md and "delay margin" in md
+    for f in ("report.md", "summary.json", "box_max_error_m.png", "escalation_delay.png",
+              "escalation_wind.png"):
+        assert (tmp_path / f).stat().st_size > 0
+    lo, hi = report.wilson(8, 10)
+    assert 0.49 < lo < 0.5 and 0.94 < hi < 0.95  # the textbook 8/10: [0.490, 0.943]
