@@ -1,5 +1,5 @@
 # A small campaign (docs/campaigns.md): three controller pairs on the paper vehicle, calm and
-# windy, random payload and vehicle, a wind escalation and the delay margin, 462 six-second
+# windy, random payload and vehicle, a wind escalation and the delay margin, 426 six-second
 # trials: quad-sitl campaign config/campaigns/example.yaml --workers 2
 # Every condition has the same factors (the wind and the delay are factors of the calm cells
 # too, at 0), so each controller's trials form one family and fly as one batch.
