@@ -223,8 +223,10 @@ def figures(df, cells, escs, out: Path) -> list[Path]:
         by_esc.setdefault(r["escalation"], []).append(r)
     for name, rs in by_esc.items():
         fig, ax = plt.subplots(figsize=(6, 4))
-        for r in rs:
-            lv = np.asarray(r["levels"])
+        span = max((max(r["levels"]) - min(r["levels"]) for r in rs if r["levels"]),
+                   default=0.0) or 1.0
+        for k, r in enumerate(rs):  # dodged by 1 % of the span per controller, to see each
+            lv = np.asarray(r["levels"]) + (k - (len(rs) - 1) / 2) * 0.01 * span
             rate = np.asarray(r["rates"])
             ci = np.asarray(r["wilson"]).reshape(-1, 2)
             err = np.clip([rate - ci[:, 0], ci[:, 1] - rate], 0.0, None)
