@@ -15,6 +15,7 @@ import time
 from quad_common.params import ParamError
 from quad_sitl import overrides, scenario, sim, sweep, vehicle_check
 from quad_sitl.bag import BagError
+from quad_sitl.campaign.cli import add_parser as add_campaign_parser
 from quad_sitl.extras import check_vehicle
 from quad_sitl.progress import progress_printer
 from quad_sitl.results import trace_results, write_outputs
@@ -220,6 +221,7 @@ def build_parser():
     s.add_argument("--namespace", default=None, help="vehicle namespace (default: detected)")
     s.add_argument("--domain-id", type=int, default=None, help="with --nodes: ROS_DOMAIN_ID")
     s.set_defaults(func=cmd_replay_check)
+    add_campaign_parser(sub)  # quad_sitl.campaign (issue 17)
     return p
 
 
