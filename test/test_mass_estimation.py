@@ -207,14 +207,15 @@ def test_short_payload_schedule_meets_the_acceptance_figures(name, z_max):
 
 
 def test_sim_batch_with_the_reid_estimator_equals_single_runs_to_the_bit():
-    sc = dataclasses.replace(_short("paper_reid"),
-                             events=(scenario.PayloadEvent(t_s=1.0, delta_kg=-1.5),))
+    sc0 = _short("paper_reid")
+    sc = dataclasses.replace(sc0, world=dataclasses.replace(
+        sc0.world, events=(scenario.PayloadEvent(t_s=1.0, delta_kg=-1.5),)))
     g1 = np.array([200.0, 300.0])
     ap = dataclasses.replace(sc.asmc, gamma1=(20.0, 20.0, g1))
-    batch = sim.run(sc, asmc_params=ap, batch=2, duration_s=1.5)
+    batch = sim.run(sc, position_params=ap, batch=2, duration_s=1.5)
     for i in range(2):
         api = dataclasses.replace(sc.asmc, gamma1=(20.0, 20.0, g1[i:i + 1]))
-        one = sim.run(sc, asmc_params=api, batch=1, duration_s=1.5)
+        one = sim.run(sc, position_params=api, batch=1, duration_s=1.5)
         for col in ("z_m", "mass_est_kg", "thrust_n", "delta_hat_z_n", "tau_x_nm"):
             np.testing.assert_array_equal(batch[col][:, i], one[col][:, 0], err_msg=col)
     assert np.all(np.abs(batch["mass_est_kg"][-1] - 2.375) < 0.05 * 2.375)
