@@ -193,7 +193,10 @@ def test_lockstep_run_records_exactly_what_was_published(tmp_path):
     counts: odometry and wrench per inner tick, telemetry per outer tick, references 0.2 s
     ahead), every stamp once, and the report is written next to the bag."""
     bag = tmp_path / "run3s"
-    r = _sitl("run", "paper", "--duration", 3, "--record", bag, "--quiet")
+    # a re-sent tick (the vehicle re-sends after 0.5 s of wall time without an answer, as on a
+    # loaded machine) repeats its messages: this test counts the protocol, not the re-sends
+    r = _sitl("run", "paper", "--duration", 3, "--record", bag, "--quiet",
+              "--vehicle-param", "resend_after_s=5.0")
     assert r.returncode == 0, r.stdout + r.stderr
     assert "bag finalised" in r.stdout
     assert "DROPPED" not in r.stderr and "counts differ" not in r.stderr
