@@ -108,11 +108,10 @@ def params_yaml(specs, namespace: str) -> str:
 def derived_scenario(path: str, overrides: Mapping, workdir) -> tuple[str, str]:
     """``<workdir>/scenario.yaml``: ``base:`` the scenario file, then ``overrides`` (validated
     first, so that a bad one is one line before anything starts); (its path, the workdir)."""
-    scenario_mod.load(path, dict(overrides))
+    name = scenario_mod.load(path, dict(overrides)).name
     wd = Path(workdir or tempfile.mkdtemp(prefix="quad-sitl-"))
     wd.mkdir(parents=True, exist_ok=True)
     out = wd / "scenario.yaml"
-    name = scenario_mod.load(path).name
     out.write_text(yaml.safe_dump({"base": path, "name": name, **_plain(overrides)},
                                   sort_keys=False))
     return str(out), str(wd)
