@@ -2,7 +2,10 @@
 
 ``rclpy.init()`` (returns None on Jazzy), build the node, spin it on the EventsExecutor from
 rclpy.experimental (about 2x faster than SingleThreadedExecutor here; the latter is the fallback),
-leave on Ctrl-C / SIGTERM / external shutdown, destroy the node, ``try_shutdown``. A bad parameter
+leave on Ctrl-C / SIGTERM / external shutdown, destroy the node, ``try_shutdown``. SIGINT and
+SIGTERM are this module's (:func:`stop_on_signals`), not rclpy's: rclpy's handler shuts the context
+down and then raises KeyboardInterrupt inside whichever callback runs, which logs a FATAL on every
+normal stop and, on a loaded machine, left nodes hung until the launcher's SIGKILL. A bad parameter
 (:class:`ParamError`) prints one line naming it and exits 2; a node that must stop (a lockstep step
 timeout, say) raises :class:`NodeExit` with its exit code.
 """
@@ -10,11 +13,13 @@ timeout, say) raises :class:`NodeExit` with its exit code.
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from quad_common.params import ParamError
 
@@ -70,10 +75,20 @@ def spin(executor, context, stop=None):
             break
 
 
+def stop_on_signals(signals=(signal.SIGINT, signal.SIGTERM)) -> list:
+    """Handle ``signals`` by noting them in the returned list (nothing raised, nothing logged);
+    :func:`spin` with ``stop=lambda: bool(that list)`` then leaves between two callbacks."""
+    caught: list = []
+    for sig in signals:
+        signal.signal(sig, lambda signum, _frame: caught.append(signum))
+    return caught
+
+
 def run(node_cls, args=None, name=None) -> int:
     """Build and spin one node; return the process exit code."""
     os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
-    rclpy.init(args=args)
+    caught = stop_on_signals()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     label = name or getattr(node_cls, "NODE_NAME", node_cls.__name__)
     try:
         node = node_cls()
@@ -85,7 +100,7 @@ def run(node_cls, args=None, name=None) -> int:
     executor = make_executor()
     executor.add_node(node)
     try:
-        spin(executor, node.context)
+        spin(executor, node.context, stop=lambda: bool(caught))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except NodeExit as exc:
