@@ -1,6 +1,7 @@
 """quad_sitl.launch.sched.cpu_plan: which CPUs a lockstep graph's processes get (no ROS)."""
 
 import os
+import threading
 
 import pytest
 
@@ -70,6 +71,48 @@ def test_pin_threads_and_restore(monkeypatch):
     finally:
         sched.restore_pinned(saved)
     assert (os.sched_getaffinity(0), os.sched_getscheduler(0)) == before
+
+
+def _in_a_thread_started_during(change, restore):
+    """Start a thread while ``change()`` is in force, restore, and return that thread's
+    affinity and policy after the restore (the thread still alive)."""
+    seen, go, done = [], threading.Event(), threading.Event()
+
+    def body():
+        seen.append(threading.get_native_id())
+        go.set()
+        done.wait(30)
+
+    saved = change()
+    t = threading.Thread(target=body)
+    t.start()
+    go.wait(30)
+    try:
+        restore(saved)
+        return os.sched_getaffinity(seen[0]), os.sched_getscheduler(seen[0])
+    finally:
+        done.set()
+        t.join()
+
+
+def test_a_thread_started_while_pinned_is_restored_too():
+    """A thread born while the launcher is pinned inherits the pin; a thread that outlives the
+    graph (a DDS thread of a context the process keeps) must not keep it."""
+    before = os.sched_getaffinity(0), os.sched_getscheduler(0)
+    got = _in_a_thread_started_during(lambda: sched.pin_threads({CPUS[0]}, os.SCHED_BATCH),
+                                      sched.restore_pinned)
+    assert got == before
+
+
+def test_a_thread_started_while_promoted_is_restored_too():
+    before = os.sched_getscheduler(0)
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+        os.sched_setscheduler(0, before, os.sched_param(0))
+    except PermissionError:
+        pytest.skip("SCHED_FIFO is not permitted here")
+    got = _in_a_thread_started_during(lambda: sched.promote_threads(10), sched.restore_threads)
+    assert got[1] == before
 
 
 def test_pin_policy_default_switch_and_a_bad_value(monkeypatch, capfd):

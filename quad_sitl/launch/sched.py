@@ -18,6 +18,7 @@ from __future__ import annotations
 import fcntl
 import os
 import tempfile
+import threading
 from dataclasses import dataclass
 
 #: Nodes on the lockstep critical path (every tick waits for them) and their SCHED_FIFO priority.
@@ -67,6 +68,16 @@ def set_realtime(priority: int) -> bool:
         return False
 
 
+def _threads() -> list:
+    return [int(t) for t in os.listdir("/proc/self/task")]
+
+
+#: the key under which :func:`promote_threads` and :func:`pin_threads` keep the state to give a
+#: thread started while they were in force (it inherited theirs, and may outlive the graph: a DDS
+#: thread of a context the process keeps, in a pytest session say)
+NEW_THREADS = "new"
+
+
 def promote_threads(priority: int) -> dict:
     """Give every thread of this process SCHED_FIFO ``priority``; returns what to pass to
     :func:`restore_threads`. For the launcher's own listener: with the nodes real-time and the
@@ -75,8 +86,8 @@ def promote_threads(priority: int) -> dict:
     saved = {}
     if priority <= 0:
         return saved
-    for t in os.listdir("/proc/self/task"):
-        tid = int(t)
+    me = threading.get_native_id()
+    for tid in _threads():
         try:
             policy, param = os.sched_getscheduler(tid), os.sched_getparam(tid)
             if policy != os.SCHED_FIFO:
@@ -84,13 +95,21 @@ def promote_threads(priority: int) -> dict:
                 saved[tid] = (policy, param)
         except OSError:  # not permitted, or the thread has ended
             pass
+    if me in saved:
+        saved[NEW_THREADS] = saved[me]
     return saved
 
 
 def restore_threads(saved: dict):
-    for tid, (policy, param) in saved.items():
+    """Undo :func:`promote_threads`, for the threads started since too."""
+    new = saved.get(NEW_THREADS)
+    for tid in _threads():
+        was = saved.get(tid)
         try:
-            os.sched_setscheduler(tid, policy, param)
+            if was is None and new is not None and os.sched_getscheduler(tid) == os.SCHED_FIFO:
+                was = new  # started while promoted: it inherited SCHED_FIFO
+            if was is not None:
+                os.sched_setscheduler(tid, *was)
         except OSError:
             pass
 
@@ -211,8 +230,8 @@ def pin_threads(cpus, policy: int | None = None) -> dict:
     process (threads started later inherit both from theirs); returns what to pass to
     :func:`restore_pinned`."""
     saved = {}
-    for t in os.listdir("/proc/self/task"):
-        tid = int(t)
+    me = threading.get_native_id()
+    for tid in _threads():
         try:
             saved[tid] = (os.sched_getaffinity(tid), os.sched_getscheduler(tid),
                           os.sched_getparam(tid))
@@ -222,13 +241,23 @@ def pin_threads(cpus, policy: int | None = None) -> dict:
             continue
         if policy is not None:
             set_pinned_policy(policy, tid)
+    if me in saved:
+        saved[NEW_THREADS] = saved[me] + (set(cpus),)
     return saved
 
 
 def restore_pinned(saved: dict):
-    """Undo :func:`pin_threads`: each thread's affinity and scheduling as they were."""
-    for tid, (cpus, policy, param) in saved.items():
+    """Undo :func:`pin_threads`: each thread's affinity and scheduling as they were; a thread
+    started since, still on the pinned CPUs, gets what the caller had."""
+    new = saved.get(NEW_THREADS)
+    for tid in _threads():
+        was = saved.get(tid)
         try:
+            if was is None and new is not None and os.sched_getaffinity(tid) == new[3]:
+                was = new[:3]
+            if was is None:
+                continue
+            cpus, policy, param = was
             os.sched_setaffinity(tid, cpus)
             if os.sched_getscheduler(tid) != policy:
                 os.sched_setscheduler(tid, policy, param)
