@@ -60,6 +60,19 @@ def cmd_sweep(args):
     return 0
 
 
+def _seconds(text: str) -> float:
+    """argparse type of --duration: a finite number of seconds > 0 (0 used to mean "the
+    scenario's", silently)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not (v > 0 and v < float("inf")):
+        raise argparse.ArgumentTypeError(f"{text} s: a duration must be a finite number > 0 "
+                                         "(leave it out for the scenario's)")
+    return v
+
+
 def _add_controller(s):
     s.add_argument("--controller", default=None, metavar="POSITION[/ATTITUDE]",
                    help="the controllers to fly, e.g. se3/se3, pid/pid, asmc/indi (registered: "
@@ -73,7 +86,7 @@ def build_parser():
     s = sub.add_parser("sim", help="fly a scenario in-process (no ROS) and print its results")
     s.add_argument("scenario", nargs="?", default=None,
                    help="scenario file or name in config/scenarios (default: paper)")
-    s.add_argument("--duration", type=float, default=None, help="stop after SECONDS")
+    s.add_argument("--duration", type=_seconds, default=None, help="stop after SECONDS")
     s.add_argument("--json", help="write the results as JSON")
     s.add_argument("--trace", help="write the outer-loop trace as CSV")
     s.add_argument("--plot", help="write the overview figure as PNG")
@@ -85,7 +98,7 @@ def build_parser():
     s.add_argument("scenario", nargs="?", default=None)
     s.add_argument("--grid", action="append",
                    help="KEY=V1,V2,... e.g. 'asmc.k[0,1]=2,4,6' (repeat; default: a 256 grid)")
-    s.add_argument("--duration", type=float, default=None)
+    s.add_argument("--duration", type=_seconds, default=None)
     s.add_argument("--top", type=int, default=15)
     s.add_argument("--quiet", action="store_true")
     _add_controller(s)
@@ -97,7 +110,7 @@ def build_parser():
     s.add_argument("--domain-id", type=int, default=None,
                    help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a random private one)")
     s.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    s.add_argument("--duration", type=float, default=None, help="stop after SECONDS")
+    s.add_argument("--duration", type=_seconds, default=None, help="stop after SECONDS")
     s.add_argument("--workdir", default=None, help="where params.yaml and node logs go")
     s.add_argument("--nodes", default="all", metavar="WHICH",
                    help="start only part of the graph: vehicle, controllers, or node names "
@@ -138,7 +151,7 @@ def build_parser():
     s.add_argument("--domain-id", type=int, default=None,
                    help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a random private one)")
     s.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    s.add_argument("--duration", type=float, default=None, help="stop after SECONDS")
+    s.add_argument("--duration", type=_seconds, default=None, help="stop after SECONDS")
     s.add_argument("--workdir", default=None)
     _vehicle_param_arg(s)
     s.set_defaults(func=cmd_vehicle)
@@ -173,7 +186,7 @@ def build_parser():
     s.add_argument("--qos-profile-overrides-path", default=None, metavar="FILE",
                    help="YAML map of topic -> QoS profile to offer instead of the recorded one "
                         "(the format of ros2 bag play)")
-    s.add_argument("--playback-duration", type=float, default=None, metavar="SECONDS",
+    s.add_argument("--playback-duration", type=_seconds, default=None, metavar="SECONDS",
                    help="stop after SECONDS of bag time (from the start offset)")
     s.add_argument("--start-paused", action="store_true",
                    help="start paused; on a terminal the space bar toggles pause")

@@ -11,6 +11,7 @@ that reason.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 
@@ -86,3 +87,28 @@ def validating_callback(node, cls, prefix, get_current, apply):
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(cb)
+
+
+#: set by rclpy itself or by ROS tooling, never declared by our nodes
+_ROS_OWN = ("use_sim_time", "start_type_description_service")
+
+
+def unknown_parameters(node) -> str:
+    """'' if every parameter given to ``node`` (``--ros-args -p``, ``--params-file``) is one it
+    declared; else one line naming the unknown ones, the nearest declared names and where the
+    declared ones are listed. rclpy drops an override it was not asked for without a word, so a
+    typo (``gamma_2`` for ``gamma2``) would fly the defaults. Checked after the node's
+    constructor has declared everything; the overrides have no public accessor in rclpy."""
+    given = getattr(node, "_parameter_overrides", {}) or {}
+    declared = set(node._parameters) if hasattr(node, "_parameters") else set()
+    unknown = sorted(n for n in given if n not in declared and n not in _ROS_OWN
+                     and not n.startswith("qos_overrides."))
+    if not unknown:
+        return ""
+    parts = []
+    for name in unknown:
+        near = difflib.get_close_matches(name, sorted(declared), n=1)
+        parts.append(f"{name!r}" + (f" (did you mean {near[0]!r}?)" if near else ""))
+    return (f"unknown parameter{'s' if len(unknown) > 1 else ''} {', '.join(parts)}: "
+            f"this node declares {len(declared)} (`ros2 param list`, or config/nodes/"
+            f"{node.get_name()}.yaml)")

@@ -22,6 +22,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from quad_common.params import ParamError
+from quad_common.ros.params import unknown_parameters
 
 
 class NodeExit(Exception):
@@ -94,6 +95,12 @@ def run(node_cls, args=None, name=None) -> int:
         node = node_cls()
     except ParamError as exc:
         print(f"{label}: error: parameter {exc}", file=sys.stderr, flush=True)
+        rclpy.try_shutdown()
+        return 2
+    unknown = unknown_parameters(node)
+    if unknown:
+        print(f"{label}: error: {unknown}", file=sys.stderr, flush=True)
+        node.destroy_node()
         rclpy.try_shutdown()
         return 2
     code = 0
