@@ -97,7 +97,13 @@ def recent(g, name, n=3000):
 
     full = g.topic(name)
     cls = get_message_class(g.monitor.types[full])
-    return [(t, deserialize_message(b, cls)) for t, b in list(g.monitor.msgs.get(full, []))[-n:]]
+    out = []
+    for t, b in list(g.monitor.msgs.get(full, []))[-n:]:
+        try:
+            out.append((t, deserialize_message(b, cls)))
+        except Exception:  # noqa: BLE001 - a broken buffer a test published (the listener
+            continue       # keeps what it heard)
+    return out
 
 
 PARAMS = {"adrc_attitude_node": FAST_FAILSAFE, "asmc_position_node": FAST_FAILSAFE}
@@ -305,8 +311,15 @@ def test_silent_setpoints_engage_the_failsafe_and_fresh_ones_recover(graph):
     t_cont = time.monotonic()
     # recovery needs the resumed ASMC's setpoints to be current again, i.e. DDS to deliver the
     # backlog of odometry it missed: seconds here, once about a minute on the loaded machine
-    _, msg, v = wait_diag(g, "adrc_attitude_node", lambda v: v["failsafe"] == "nominal",
-                          timeout_s=180.0)
+    try:
+        _, msg, v = wait_diag(g, "adrc_attitude_node", lambda v: v["failsafe"] == "nominal",
+                              timeout_s=180.0)
+    except AssertionError as exc:  # say what the resumed ASMC was doing (CI saw it once)
+        log = (Path(g.graph.workdir) / "asmc_position_node.log").read_text()
+        raise AssertionError(f"{exc}\nasmc_position_node: alive "
+                             f"{asmc.popen.poll() is None}, last report "
+                             f"{diag(g, 'asmc_position_node')}, log tail:\n"
+                             f"{log[-2000:]}") from None
     print(f"ADRC back to nominal {time.monotonic() - t_cont:.1f} s (wall) after SIGCONT")
     assert msg == "tracking" and int(v["failsafe_engaged_count"]) == n_before + 1
     assert not g.graph.dead()
@@ -506,3 +519,73 @@ def _state(pid):
         return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
     except OSError:
         return ""
+
+
+def _garbage(cls) -> list:
+    """Buffers no reader may crash on: the CDR header alone, the header and three bytes, the
+    first half of a valid message, and the header then 0xff up to a valid message's length
+    (every length field huge; Fast DDS refuses to send a buffer longer than a bounded type's
+    maximum, or one without a valid encapsulation header, so no reader can get those)."""
+    from rclpy.serialization import serialize_message
+
+    valid = serialize_message(cls())
+    return [b"\x00\x01\x00\x00", b"\x00\x01\x00\x00\x01\x02\x03", valid[:len(valid) // 2],
+            b"\x00\x01\x00\x00" + b"\xff" * max(4, len(valid) - 4)]
+
+
+def test_short_and_garbage_cdr_on_every_subscribed_topic(graph):
+    """Every topic a node of the graph reads, ours or rclpy's own (/clock of the time source,
+    parameter_events), gets four broken buffers: no process dies, time goes on, and each node
+    counts a rejection for every broken buffer on a topic it reads itself."""
+    from quad_sitl.bag.reader import get_message_class
+
+    g, inj = graph, graph.injector
+    nodes = {p.spec.name for p in g.graph.procs}
+    topics = {}
+    for name, types in g.monitor.get_topic_names_and_types():
+        readers = [i.node_name for i in g.monitor.get_subscriptions_info_by_topic(name)]
+        if set(readers) & nodes:
+            topics[name] = (get_message_class(types[0]), len(readers))
+    assert {"/quad/odom", "/quad/odom_outer", "/quad/reference", "/quad/wrench_cmd",
+            "/quad/attitude_setpoint", "/quad/thrust_setpoint", "/clock"} <= set(topics)
+    before = {n: diag(g, n)[2] for n in nodes}
+    t0, t_clock = time.time_ns(), g.monitor.clock_ns
+    sent = 0
+    for name, (cls, n_readers) in sorted(topics.items()):
+        writers = g.monitor.get_publishers_info_by_topic(name)  # their QoS matches the readers
+        from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+        w = writers[0].qos_profile if writers else interface.CONTROL_QOS
+        qos = interface.qos(10, reliable=w.reliability == ReliabilityPolicy.RELIABLE,
+                            transient_local=w.durability == DurabilityPolicy.TRANSIENT_LOCAL)
+        pub = inj.node.create_publisher(cls, name, qos)
+        deadline = time.monotonic() + 30
+        while pub.get_subscription_count() < n_readers:
+            assert time.monotonic() < deadline, (
+                f"{name}: {pub.get_subscription_count()} of {n_readers} readers matched: " + str(
+                    [(i.node_name, i.qos_profile) for i in
+                     g.monitor.get_subscriptions_info_by_topic(name)]) + "".join(
+                    (Path(g.graph.workdir) / f"{p.spec.name}.log").read_text()[-1500:]
+                    for p in g.graph.procs))
+            time.sleep(0.05)
+        time.sleep(0.3)
+        for buf in _garbage(cls):
+            pub.publish(buf)
+            sent += 1
+        dead = g.graph.dead()
+        assert not dead, f"after the broken buffers on {name}: {dead}, " + "; ".join(
+            f"{p.spec.name}: {(Path(g.graph.workdir) / f'{p.spec.name}.log').read_text()[-1500:]}"
+            for p in g.graph.procs if p.popen.poll() is not None)
+    print(f"{sent} broken buffers on {len(topics)} topics: {', '.join(sorted(topics))}")
+    assert g.wait_until(lambda: g.monitor.clock_ns >= t_clock + 10**9, timeout_s=60)
+    assert not g.graph.dead(), g.graph.exit_codes
+    # rejections counted by each node's own readers (rclpy's /clock reader drops what it cannot
+    # decode itself; a payload command that decodes to NaN is refused, not rejected)
+    own = {"quad_sim_node": 4, "trajectory_node": 4, "asmc_position_node": 8,
+           "adrc_attitude_node": 16}
+    for n, k in own.items():
+        n0 = int(before[n].get("rejected_messages", 0))
+        _, _, v = wait_diag(g, n, lambda v, n0=n0, k=k: int(v.get("rejected_messages", 0))
+                            >= n0 + k)
+        print(n, int(v["rejected_messages"]) - n0, "rejected;", v.get("last_rejection"))
+    _finite_commands(g, t0)

@@ -27,6 +27,15 @@ def peek_stamp_ns(cdr: bytes) -> int:
     return sec * 1_000_000_000 + nsec
 
 
+def stamp_or_none(cdr: bytes) -> int | None:
+    """:func:`peek_stamp_ns`, or None for a buffer too short to hold a stamp (a listener or a
+    recorder keeps such a message, and must not stop on it)."""
+    try:
+        return peek_stamp_ns(cdr)
+    except (struct.error, IndexError):
+        return None
+
+
 def stamp_to_ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 

@@ -76,6 +76,38 @@ def spin(executor, context, stop=None):
             break
 
 
+def guard_time_source(node):
+    """Put a check in front of rclpy's own ``/clock`` reader (the TimeSource behind
+    ``use_sim_time``): a Clock message that rclpy's ``Time`` refuses (negative seconds, as a
+    garbage buffer decodes) raised inside the executor and killed every sim-time node of the
+    graph. Refused messages are counted and logged like any other rejected input (the node's
+    ``guard``, :class:`quad_common.ros.guard.InputGuard`, if it has one). rclpy has no public
+    hook for this; the TimeSource looks ``clock_callback`` up when it subscribes, so setting it
+    on the instance and re-subscribing covers ``use_sim_time`` given now or set later."""
+    ts = getattr(node, "_time_source", None)
+    if ts is None or not hasattr(ts, "clock_callback"):
+        return
+    accept = ts.clock_callback
+    guard = getattr(node, "guard", None)
+
+    def checked(msg):
+        sec, nsec = msg.clock.sec, msg.clock.nanosec
+        if sec < 0 or not 0 <= nsec < 10**9:
+            reason = f"Clock {sec} s {nsec} ns is not a time (seconds >= 0, 0 <= ns < 1e9)"
+            if guard is not None:
+                guard.reject("/clock (time source)", reason)
+            else:
+                node.get_logger().warn(f"/clock rejected: {reason}", throttle_duration_sec=1.0)
+            return
+        accept(msg)
+
+    ts.clock_callback = checked
+    if getattr(ts, "_clock_sub", None) is not None:  # use_sim_time was given: subscribed already
+        node.destroy_subscription(ts._clock_sub)
+        ts._clock_sub = None
+        ts._subscribe_to_clock_topic()
+
+
 def stop_on_signals(signals=(signal.SIGINT, signal.SIGTERM)) -> list:
     """Handle ``signals`` by noting them in the returned list (nothing raised, nothing logged);
     :func:`spin` with ``stop=lambda: bool(that list)`` then leaves between two callbacks."""
@@ -97,6 +129,7 @@ def run(node_cls, args=None, name=None) -> int:
         print(f"{label}: error: parameter {exc}", file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         return 2
+    guard_time_source(node)
     unknown = unknown_parameters(node)
     if unknown:
         print(f"{label}: error: {unknown}", file=sys.stderr, flush=True)

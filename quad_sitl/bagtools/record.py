@@ -35,7 +35,7 @@ from datetime import datetime
 from pathlib import Path
 
 from quad_common.ros import interface
-from quad_common.ros.convert import peek_stamp_ns
+from quad_common.ros.convert import stamp_or_none
 from quad_sitl.bag import BagError, BagWriter, get_message_class, qos_from_rclpy
 
 #: A header stamp further than this from the current sim time is not sim time.
@@ -182,8 +182,8 @@ class Recorder:
         """The log time of one message (see the module docstring)."""
         if self.mode != "lockstep":
             return recv_ns
-        if self._stamped[topic]:
-            t = peek_stamp_ns(data)
+        t = stamp_or_none(data) if self._stamped[topic] else None
+        if t is not None:
             if t > self._latest.get(topic, -1):
                 self._latest[topic] = t
             if topic in self._sim and t > self._sim_ns:

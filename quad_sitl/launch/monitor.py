@@ -21,7 +21,7 @@ from rclpy.serialization import deserialize_message
 
 from quad_common.frames import euler_from_quaternion
 from quad_common.ros import interface
-from quad_common.ros.convert import peek_stamp_ns, stamp_to_ns
+from quad_common.ros.convert import stamp_or_none, stamp_to_ns
 from quad_sitl.bag.reader import get_message_class as get_message
 from quad_sitl.sim import EXTRA_COLUMNS, TRACE_COLUMNS
 
@@ -130,8 +130,10 @@ class Monitor(Node):
             if beat is not None:
                 beat(data)
             now = time.time_ns()
-            if is_clock:
-                self._on_clock_ns(peek_stamp_ns(data))  # Clock starts with its Time, as a Header
+            if is_clock:  # Clock starts with its Time, as a Header; a broken one is kept, not read
+                t = stamp_or_none(data)
+                if t is not None:
+                    self._on_clock_ns(t)
             self.counts[topic] += 1
             if self.store:
                 self.msgs[topic].append((now, data))
@@ -147,9 +149,16 @@ class Monitor(Node):
                 self.first_clock_wall = self.clock_wall
 
     def decoded(self, topic):
-        """[(recv_ns, msg)] for a topic (absolute name)."""
+        """[(recv_ns, msg)] for a topic (absolute name); a message that does not decode (a
+        broken buffer someone published: the listener keeps what it heard) is left out."""
         cls = get_message(self.types[topic])
-        return [(t, deserialize_message(b, cls)) for t, b in self.msgs.get(topic, [])]
+        out = []
+        for t, b in self.msgs.get(topic, []):
+            try:
+                out.append((t, deserialize_message(b, cls)))
+            except Exception:  # noqa: BLE001 - rclpy raises RuntimeError or RCLError here
+                continue
+        return out
 
 
 def _by_stamp(items, fn):

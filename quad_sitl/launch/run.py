@@ -34,7 +34,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from quad_common.params import ParamError
 from quad_common.ros import contract, interface
-from quad_common.ros.convert import peek_stamp_ns
+from quad_common.ros.convert import stamp_or_none
 from quad_common.ros.runtime import make_executor, spin
 from quad_control.core import controllers
 from quad_sitl import scenario as scenario_mod
@@ -368,7 +368,8 @@ class Runner:
         def have_all():
             for n in names:
                 msgs = self.monitor.msgs.get(n)
-                if not msgs or peek_stamp_ns(msgs[-1][1]) < last:
+                t = stamp_or_none(msgs[-1][1]) if msgs else None
+                if t is None or t < last:
                     return False
             return True
 
@@ -508,7 +509,8 @@ def _make_live_view(runner: Runner, port: int):
         if downstream is not None:
             downstream(topic, type_str, data, recv_ns)
         if topic == interface.CLOCK:
-            now[0] = peek_stamp_ns(data)
+            t = stamp_or_none(data)
+            now[0] = now[0] if t is None else t
             view.set_time(now[0])
         elif not lockstep:
             now[0] = recv_ns
