@@ -40,7 +40,7 @@ from quad_common.frames import (  # noqa: F401 - the conversions are part of the
     quaternion_from_euler,
     rotate_inverse,
 )
-from quad_common.ros import interface
+from quad_common.ros import contract, interface
 from quad_common.ros.params import declare_simple
 from quad_common.ros.runtime import main_for
 from quad_sim_node.core import plant, world
@@ -103,6 +103,9 @@ class ToyNedAutopilot:
 # ---------------------------------------------------------------- the bridge node
 class BridgeTemplate(Node):
     NODE_NAME = "quad_sim_node"  # the launcher remaps it anyway (vehicles.VEHICLE_NODE)
+    #: the launcher gives every vehicle these; a realtime bridge uses only ``scenario`` (any
+    #: other unknown name stops it with one line: quad_common.ros.params.unknown_parameters)
+    TOLERATED_PARAMETERS = contract.LAUNCHER_VEHICLE_PARAMETERS
 
     def __init__(self, **kw):
         super().__init__(self.NODE_NAME, **kw)

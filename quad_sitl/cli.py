@@ -13,6 +13,7 @@ import sys
 import time
 
 from quad_common.params import ParamError
+from quad_common.ros import contract
 from quad_sitl import overrides, scenario, sim, sweep, vehicle_check
 from quad_sitl.bag import BagError
 from quad_sitl.campaign.cli import add_parser as add_campaign_parser
@@ -245,8 +246,7 @@ def _vehicle_param_arg(s):
 
 
 #: parameters of the vehicle node the launcher sets itself (specs.node_specs)
-_LAUNCHER_VEHICLE_KEYS = ("scenario", "mode", "duration_s", "expected_odom_subscribers",
-                          "expected_clock_subscribers", "step_timeout_s")
+_LAUNCHER_VEHICLE_KEYS = contract.LAUNCHER_VEHICLE_PARAMETERS
 
 
 def vehicle_params(items) -> dict:

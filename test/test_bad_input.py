@@ -77,3 +77,16 @@ def test_bad_scenario_files_and_durations_are_one_line(tmp_path, capsys, argv, e
     errors = [x for x in err.splitlines() if "error" in x]
     assert len(errors) == 1 and expected in errors[0], err
     assert "Traceback" not in err
+
+
+def test_the_launcher_gives_a_vehicle_only_the_parameters_the_contract_names():
+    """A vehicle may tolerate what the launcher passes (contract.LAUNCHER_VEHICLE_PARAMETERS,
+    the bridge template's TOLERATED_PARAMETERS); the launcher must not pass anything else."""
+    from quad_common.ros import contract
+    from quad_sitl import scenario
+    from quad_sitl.launch import specs
+
+    sc = scenario.load("paper")
+    for mode in contract.MODES:
+        vehicle = specs.node_specs(sc, scenario.resolve("paper"), mode)[0]
+        assert set(vehicle.params) <= set(contract.LAUNCHER_VEHICLE_PARAMETERS), mode

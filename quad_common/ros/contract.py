@@ -19,6 +19,14 @@ REQUIRED, OPTIONAL, FORBIDDEN = "required", "optional", "forbidden"
 PUBLISHES, ACCEPTS = "publishes", "accepts"
 MODES = ("lockstep", "realtime")
 
+#: The parameters the launcher gives every vehicle node (quad_sitl.launch.specs.node_specs). A
+#: vehicle may not use them all (a bridge to a real vehicle has no ``duration_s``); one that
+#: runs on quad_common.ros.runtime lists those it ignores in ``TOLERATED_PARAMETERS``, so that
+#: the refusal of unknown parameter names (a typo) does not refuse them.
+LAUNCHER_VEHICLE_PARAMETERS = ("scenario", "mode", "duration_s", "expected_odom_subscribers",
+                               "expected_clock_subscribers", "step_timeout_s",
+                               "applied_every_tick")
+
 
 @dataclass(frozen=True)
 class Item:

@@ -98,11 +98,13 @@ def unknown_parameters(node) -> str:
     declared; else one line naming the unknown ones, the nearest declared names and where the
     declared ones are listed. rclpy drops an override it was not asked for without a word, so a
     typo (``gamma_2`` for ``gamma2``) would fly the defaults. Checked after the node's
-    constructor has declared everything; the overrides have no public accessor in rclpy."""
+    constructor has declared everything; the overrides have no public accessor in rclpy. A node
+    class may name parameters it is given but does not use in ``TOLERATED_PARAMETERS``."""
     given = getattr(node, "_parameter_overrides", {}) or {}
     declared = set(node._parameters) if hasattr(node, "_parameters") else set()
+    tolerated = set(getattr(node, "TOLERATED_PARAMETERS", ()))  # given to every node of a kind
     unknown = sorted(n for n in given if n not in declared and n not in _ROS_OWN
-                     and not n.startswith("qos_overrides."))
+                     and n not in tolerated and not n.startswith("qos_overrides."))
     if not unknown:
         return ""
     parts = []
