@@ -237,6 +237,10 @@ def test_bad_messages_on_every_topic_are_rejected_counted_and_reported(graph):
     # stamps: an outer tick 100 s ahead (the ASMC only reads odometry of outer ticks; the
     # flight ends before it), or 0 for "going backwards"
     t0 = time.time_ns()
+    # another test of the module may have had rejections of its own (a SIGSTOPped trajectory
+    # node re-sends the references its readers missed): count from here
+    nodes = ("quad_sim_node", "trajectory_node", "asmc_position_node", "adrc_attitude_node")
+    before = {n: (diag(g, n) or (0, "", {}))[2] for n in nodes}
     t_bad = (g.monitor.clock_ns // 10**7) * 10**7 + 100 * 10**9
     g.injected_stamps |= {0, t_bad}
     for topic, msg in _bad_messages(t_bad):
@@ -255,10 +259,11 @@ def test_bad_messages_on_every_topic_are_rejected_counted_and_reported(graph):
     expected["adrc_attitude_node"]["rejected/mass_estimate"] = 2
     expected["trajectory_node"] = {"rejected//clock": 1}
     for node, keys in expected.items():
-        _, _, v = wait_diag(g, node, lambda v, keys=keys: all(
-            int(v.get(k, 0)) >= n for k, n in keys.items()))
+        b = before[node]
+        _, _, v = wait_diag(g, node, lambda v, keys=keys, b=b: all(
+            int(v.get(k, 0)) - int(b.get(k, 0)) >= n for k, n in keys.items()))
         for k, n in keys.items():
-            assert int(v[k]) == n, (node, k, v)
+            assert int(v[k]) - int(b.get(k, 0)) == n, (node, k, v, b.get(k))
         assert v["failsafe"] == "nominal" if "failsafe" in v else True
         print(node, {k: v[k] for k in v if k.startswith("rejected") or k == "last_rejection"})
     assert not g.graph.dead()

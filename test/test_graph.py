@@ -6,6 +6,7 @@ import os
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -40,7 +41,14 @@ def paper_inprocess():
 
 
 def test_every_node_exits_cleanly(paper_graph):
+    """Exit 0 and a quiet stop: the launcher's SIGINT ends each node between two callbacks
+    (quad_common.ros.runtime.stop_on_signals), not with a KeyboardInterrupt raised inside one,
+    which logged a FATAL "Exception in 'timers' callback" on every normal stop."""
     assert paper_graph.exit_codes == dict.fromkeys(NODES, 0)
+    for node in NODES:
+        log = (Path(paper_graph.workdir) / f"{node}.log").read_text()
+        for bad in ("FATAL", "Traceback", "Error occurred"):
+            assert bad not in log, f"{node}.log: {log[-1500:]}"
 
 
 def test_every_contract_topic_appears_with_its_type(paper_graph):
