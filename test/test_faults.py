@@ -458,7 +458,7 @@ def test_sigkilled_node_stops_the_graph_and_the_bag_keeps_everything_before(tmp_
         stats = run_mod._close_recorder(rec, runner, res)
     latency = res.fault_wall - t_kill
     print(f"SIGKILL noticed after {latency * 1e3:.0f} ms (wall)")
-    assert latency < 5.0  # the issue's figure is 1 s; generous here (a loaded CI machine)
+    assert latency < 1.0  # docs/interfaces.md: the launcher watches every node every 20 ms
     assert res.exit_code == 1 and f"node trajectory_node (pid {victim.pid}) exited with code -9" \
         in res.reason
     assert res.exit_codes["trajectory_node"] == -9
@@ -490,26 +490,40 @@ def test_sigterm_to_the_launcher_stops_everything_with_exit_0(tmp_path):
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
-        while not (bag / "metadata.yaml").exists() or b"/quad/odom" not in \
-                (bag / "metadata.yaml").read_bytes():
+        # flying: the recorder has written messages (its metadata.yaml comes at the start,
+        # before the graph is up; a stop then: test_launcher_stops_at_start_up)
+        while sum(f.stat().st_size for f in bag.glob("*.mcap")) < 200_000:
             assert p.poll() is None and time.monotonic() < deadline, p.communicate()
-            time.sleep(0.2)
+            time.sleep(0.05)
         kids = []
         while len(kids) < 4 and time.monotonic() < deadline:
             time.sleep(0.5)
             kids = _children(p.pid)
         t0 = time.monotonic()
         p.send_signal(signal.SIGTERM)
+        ended = {}  # node pid -> seconds after the SIGTERM at which it had ended
+        while p.poll() is None and time.monotonic() - t0 < 60:
+            for k in kids:
+                if k not in ended and (not Path(f"/proc/{k}").exists() or _state(k) == "Z"):
+                    ended[k] = time.monotonic() - t0
+            time.sleep(0.01)
         out, err = p.communicate(timeout=60)
         took = time.monotonic() - t0
+        gone = max(ended.get(k, took) for k in kids)
     finally:
         if p.poll() is None:
             p.kill()
             p.wait(30)
-    print(f"SIGTERM: launcher exited {took:.2f} s later; nodes {kids}")
+    each = ", ".join(f"{k}: {t:.2f} s" for k, t in ended.items())
+    print(f"SIGTERM: nodes gone {gone:.2f} s later ({each}), the launcher exited {took:.2f} s "
+          "later")
     assert p.returncode == 0, out + err
     assert "bag finalised" in out
-    assert took < 15.0  # the issue's figure is 2 s; generous here (a loaded CI machine)
+    # docs/interfaces.md: SIGINT to each node, 2 s before SIGTERM; a node that is not gone
+    # within that 2 s is what this guards. The launcher then finalises the bag (the writer's
+    # backlog: seconds on a loaded machine) and exits.
+    assert gone < 2.0, f"the nodes took {gone:.2f} s to end after the launcher's SIGTERM"
+    assert took < 10.0
     assert len(kids) == 4 and not [k for k in kids if Path(f"/proc/{k}").exists()
                                    and _state(k) != "Z"]
     from quad_sitl.bag.reader import BagReader
@@ -594,3 +608,34 @@ def test_short_and_garbage_cdr_on_every_subscribed_topic(graph):
                             >= n0 + k)
         print(n, int(v["rejected_messages"]) - n0, "rejected;", v.get("last_rejection"))
     _finite_commands(g, t0)
+
+
+def test_launcher_stops_at_start_up():
+    """SIGTERM while the nodes are still starting (importing, discovering): the launcher stops
+    them at once (it does not wait for the graph to come up first) and exits 0."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(private_domain_id()),
+               PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    p = subprocess.Popen([sys.executable, "-m", "quad_sitl", "run", "paper", "--duration", "60",
+                          "--no-report", "--quiet", "--domain-id", env["ROS_DOMAIN_ID"]],
+                         cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    try:
+        deadline = time.monotonic() + 60
+        kids = []
+        while len(kids) < 4:  # every node process started, none of them up yet
+            assert p.poll() is None and time.monotonic() < deadline, p.communicate()
+            time.sleep(0.02)
+            kids = _children(p.pid)
+        t0 = time.monotonic()
+        p.send_signal(signal.SIGTERM)
+        out, err = p.communicate(timeout=60)
+        took = time.monotonic() - t0
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait(30)
+    print(f"SIGTERM at start-up: the launcher exited {took:.2f} s later")
+    assert p.returncode == 0, out + err
+    assert "stopped by SIGTERM" in out, out
+    assert took < 10.0  # not the 60 s start timeout, nor the flight
+    assert not [k for k in kids if Path(f"/proc/{k}").exists() and _state(k) != "Z"]

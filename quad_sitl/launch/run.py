@@ -200,7 +200,9 @@ class Runner:
         optional = (interface.DIAGNOSTICS,) + ((interface.CLOCK,) if self.mode != "lockstep"
                                                 else ()) + self.vehicle_optional
         try:
-            ok = self.wait_until(lambda: self._started_up(optional), self.start_timeout_s)
+            # a stop asked for meanwhile (SIGINT/SIGTERM) ends the wait: _watch stops at once
+            ok = self.wait_until(lambda: self._stop.is_set() or self._started_up(optional),
+                                 self.start_timeout_s)
         except GraphDied:
             self.__exit__(None, None, None)
             raise
@@ -340,7 +342,12 @@ class Runner:
             time.sleep(0.2)  # let the last telemetry in
         codes = g.stop()
         if code == 0:
-            bad = {n: c for n, c in codes.items() if c not in (0, None)}
+            # asked to stop (SIGINT/SIGTERM): a node still starting up (importing, before its
+            # own handler is in place) ends by the launcher's SIGINT itself, as it should
+            clean = (0, None, -signal.SIGINT) if self._stop.is_set() else (0, None)
+            bad = {n: c for n, c in codes.items() if c not in clean}
+            if self._stop.is_set() and mon.first_clock_wall is None:
+                bad = {}  # stopped before the graph was up: interrupted imports say nothing
             if bad:
                 code, reason = 1, f"nodes exited with non-zero codes: {bad}"
         res = RunResult(code, reason, wall_s=wall, sim_s=sim_s, exit_codes=codes,
