@@ -237,3 +237,32 @@ def test_report_figures_and_summary(reference, tmp_path):
         assert (tmp_path / f).stat().st_size > 0
     lo, hi = report.wilson(8, 10)
     assert 0.49 < lo < 0.5 and 0.94 < hi < 0.95  # the textbook 8/10: [0.490, 0.943]
+
+
+# ------------------------------------------------------------------ traces
+def _one_cell(tmp_path, success):
+    """The test's campaign cut to one cell (asmc/adrc, no escalations): two trials."""
+    return spec_mod.load(_spec_file(tmp_path, success=success, escalations=[],
+                                    matrix={"controllers": ["asmc/adrc"]}))
+
+
+def test_trace_kept_for_failed_trials_only(client1, tmp_path):
+    impossible = _one_cell(tmp_path, {"max_error_m": 1e-9})  # no trial can pass
+    df = runner.run(impossible, tmp_path / "fail", client=client1, quiet=True)
+    assert len(df) == 2 and not df["success"].any()
+    cell = trials.cells(impossible)[0]
+    kept = sorted(p.name for p in (tmp_path / "fail" / "traces").iterdir())
+    assert kept == [trials.trace_name(cell.key, s) for s in (0, 1)]
+    with np.load(tmp_path / "fail" / "traces" / kept[1]) as z:
+        assert str(z["cell"]) == cell.key and int(z["seed"]) == 1
+        assert set(trials.TRACE_CHANNELS) <= set(z.files)
+        assert len(z["t_s"]) == len(z["x_m"]) == len(z["mass_est_kg"]) == 25  # 0.25 s, 100 Hz
+        assert np.all(np.isfinite(z["x_m"])) and z["x_m"].dtype == np.float32
+
+    easy = _one_cell(tmp_path, {"max_error_m": 100.0})  # every trial passes
+    df = runner.run(easy, tmp_path / "pass", client=client1, quiet=True)
+    assert df["success"].all()
+    assert list((tmp_path / "pass" / "traces").iterdir()) == []
+    runner.run(easy, tmp_path / "pass", client=client1, quiet=True, keep_traces=True)
+    assert len(list((tmp_path / "pass" / "traces").iterdir())) == 2  # on request: all
+

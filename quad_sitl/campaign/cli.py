@@ -1,4 +1,5 @@
-"""``quad-sitl campaign SPEC.yaml [--workers N | --scheduler ADDRESS] [--out DIR] [--resume]``."""
+"""``quad-sitl campaign SPEC.yaml [--workers N | --scheduler ADDRESS] [--out DIR] [--resume]
+[--keep-traces]``."""
 
 from __future__ import annotations
 
@@ -22,6 +23,8 @@ def add_parser(sub):
     s.add_argument("--chunk-size", type=int, default=None,
                    help="trials per Dask task (default: the spec's chunk_size)")
     s.add_argument("--quiet", action="store_true", help="no progress line")
+    s.add_argument("--keep-traces", action="store_true",
+                   help="keep every trial's trace in OUT/traces/ (default: the failed ones)")
     s.set_defaults(func=main)
     return s
 
@@ -40,7 +43,8 @@ def main(args) -> int:
         out = Path(args.out or f"out/campaign-{spec.name}")
         t0 = time.perf_counter()
         df = runner.run(spec, out, workers=args.workers, scheduler=args.scheduler,
-                        resume=args.resume, chunk_size=args.chunk_size, quiet=args.quiet)
+                        resume=args.resume, chunk_size=args.chunk_size, quiet=args.quiet,
+                        keep_traces=args.keep_traces)
     except spec_mod.SpecError as exc:
         for line in exc.lines:
             print(f"quad-sitl campaign: error: {line}", file=sys.stderr)
@@ -48,5 +52,7 @@ def main(args) -> int:
     wall = time.perf_counter() - t0
     md = report.build(df, spec, out, wall_s=wall)
     print(md)
-    print(f"results: {out / 'results.parquet'} ({len(df)} trials), report: {out / 'report.md'}")
+    n_tr = len(list((out / "traces").glob("*.npz")))
+    print(f"results: {out / 'results.parquet'} ({len(df)} trials), report: {out / 'report.md'}, "
+          f"traces: {out / 'traces'} ({n_tr})")
     return 0

@@ -5,7 +5,9 @@ A chunk is a run of consecutive seeds of one cell (``chunk_size`` trials, flown 
 ``OUT/chunks/<chunk>.parquet`` (written to a temporary name, then renamed) the moment it
 finishes, so a crash costs at most the chunks in flight and ``--resume`` skips every chunk whose
 file exists. Chunk names are the cell's hash and the seed range, so they are the same on every
-run of the spec with the same chunk size (kept in ``OUT/manifest.json``).
+run of the spec with the same chunk size (kept in ``OUT/manifest.json``). The trace of every
+failed trial (of every trial with ``keep_traces``) comes back with its chunk and is written by
+the client to ``OUT/traces/<cell>_s<seed>.npz`` (:func:`quad_sitl.campaign.trials.trace_name`).
 
 Why Parquet (pyarrow): columnar, typed, compressed, read as is by pandas, polars, DuckDB and
 Spark; one small file per chunk makes each write atomic and append-only without a database, and
@@ -48,13 +50,29 @@ def plan(spec, chunk_size=None) -> list[Chunk]:
     return out
 
 
-def run_chunk(spec, trials, data, duration_s=None):
-    """On a worker: fly the chunk; (rows, worker stats)."""
+def run_chunk(spec, trials, data, duration_s=None, keep_traces=False):
+    """On a worker: fly the chunk; (rows, worker stats, traces of the failed trials, of all
+    with ``keep_traces``)."""
     t0 = time.perf_counter()
-    rows = trials_mod.fly(spec, list(trials), duration_s=duration_s, data=data)
+    traces = {}
+    rows = trials_mod.fly(spec, list(trials), duration_s=duration_s, data=data, traces=traces,
+                          keep_traces=keep_traces)
     wall = time.perf_counter() - t0
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    return rows, {"wall_s": wall, "max_rss_mb": rss_mb, "pid": os.getpid()}
+    return rows, {"wall_s": wall, "max_rss_mb": rss_mb, "pid": os.getpid()}, traces
+
+
+def write_traces(traces_dir: Path, traces: dict):
+    """Each trace as ``traces_dir/<trace_name>.npz`` (compressed; written to a temporary name,
+    then renamed)."""
+    import numpy as np
+
+    for name, arrays in traces.items():
+        path = traces_dir / name
+        tmp = path.with_name(path.name + ".tmp")
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **arrays)
+        os.replace(tmp, path)
 
 
 def _write(path: Path, rows):
@@ -120,17 +138,22 @@ def connect(workers=None, scheduler=None):
 
 
 def run(spec, out, *, workers=None, scheduler=None, resume=False, chunk_size=None,
-        duration_s=None, quiet=False, client=None, stats=None):
-    """Fly every chunk of ``spec`` not yet in ``out``; returns the results DataFrame."""
+        duration_s=None, quiet=False, client=None, stats=None, keep_traces=False):
+    """Fly every chunk of ``spec`` not yet in ``out``; returns the results DataFrame. The
+    traces of the failed trials (of every trial with ``keep_traces``) go to ``out/traces/``."""
     out = Path(out)
     chunks_dir = out / "chunks"
+    traces_dir = out / "traces"
     manifest = out / "manifest.json"
     if resume and manifest.exists():
         chunk_size = json.loads(manifest.read_text())["chunk_size"]
-    elif chunks_dir.exists():
-        for f in chunks_dir.iterdir():
-            f.unlink()
+    else:
+        for d in (chunks_dir, traces_dir):
+            if d.exists():
+                for f in d.iterdir():
+                    f.unlink()
     chunks_dir.mkdir(parents=True, exist_ok=True)
+    traces_dir.mkdir(parents=True, exist_ok=True)
     size = chunk_size or spec.chunk_size
     manifest.write_text(json.dumps({"spec": spec.source, "name": spec.name, "chunk_size": size,
                                     "seed": spec.seed}, indent=1))
@@ -153,10 +176,12 @@ def run(spec, out, *, workers=None, scheduler=None, resume=False, chunk_size=Non
                 datas[c.family] = scenario_data(spec, cell.scenario, cell.scenario_overrides,
                                                 cell.controller)
             futs.append(client.submit(run_chunk, spec, c.trials, datas[c.family], duration_s,
-                                      key=f"chunk-{spec.name}-{c.name}", pure=False))
+                                      keep_traces, key=f"chunk-{spec.name}-{c.name}",
+                                      pure=False))
         names = {f.key: c.name for f, c in zip(futs, todo)}
         for fut in as_completed(futs):
-            rows, st = fut.result()
+            rows, st, traces = fut.result()
+            write_traces(traces_dir, traces)  # before the chunk: --resume then has them
             _write(chunks_dir / f"{names[fut.key]}.parquet", rows)
             if stats is not None:
                 stats.append({**st, "trials": len(rows)})

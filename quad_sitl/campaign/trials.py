@@ -302,9 +302,36 @@ def family(cell: Cell) -> str:
                      ",".join(n for n, _ in cell.factors)))
 
 
-def fly(spec: Spec, trials: list, duration_s=None, data=None) -> list[dict]:
+#: the channels of a kept trace (float32, the outer rate): time, position and its reference,
+#: attitude and its reference, the true and the estimated total mass
+TRACE_CHANNELS = ("t_s", "x_m", "y_m", "z_m", "x_ref_m", "y_ref_m", "z_ref_m", "roll_rad",
+                  "pitch_rad", "yaw_rad", "roll_ref_rad", "pitch_ref_rad", "yaw_ref_rad",
+                  "mass_kg", "mass_est_kg")
+
+
+def trace_name(cell_key: str, seed: int) -> str:
+    """The file name of a trial's trace: its cell's key made a file name, and its seed,
+    e.g. ``matrix_asmc-adrc_paper_windy_s000003.npz``."""
+    slug = "".join(c if c.isalnum() or c in "._" else "-" if c == "/" else "_"
+                   for c in cell_key)
+    return f"{slug}_s{seed:06d}.npz"
+
+
+def member_trace(data, b: int) -> dict:
+    """Member ``b``'s channels (:data:`TRACE_CHANNELS`) of a batch trace, as float32 arrays."""
+    out = {}
+    for k in TRACE_CHANNELS:
+        v = np.asarray(data[k])
+        out[k] = (v[:, b] if v.ndim == 2 else v).astype(np.float32)
+    return out
+
+
+def fly(spec: Spec, trials: list, duration_s=None, data=None, traces=None,
+        keep_traces=False) -> list[dict]:
     """Fly ``trials`` [(cell, seed), ...] of one :func:`family`; one row (a dict) per trial, in
-    their order. ``data``: the family's merged scenario mapping (default: from its files)."""
+    their order. ``data``: the family's merged scenario mapping (default: from its files).
+    ``traces``: a dict to receive ``{trace_name: member_trace}`` of every failed trial (of
+    every trial with ``keep_traces``)."""
     cell0 = trials[0][0]
     if data is None:
         data = scenario_data(spec, cell0.scenario, cell0.scenario_overrides, cell0.controller)
@@ -346,4 +373,8 @@ def fly(spec: Spec, trials: list, duration_s=None, data=None) -> list[dict]:
                 if k in keep or k.endswith("_t_s"):
                     row[k] = bool(v[b]) if k == "diverged" else float(v[b])
             rows[j] = row
+            if traces is not None and (keep_traces or not ok):
+                traces[trace_name(cell.key, seed)] = {
+                    "cell": np.array(cell.key), "seed": np.array(seed),
+                    **member_trace(tr.data, b)}
     return rows
