@@ -266,3 +266,27 @@ def test_trace_kept_for_failed_trials_only(client1, tmp_path):
     runner.run(easy, tmp_path / "pass", client=client1, quiet=True, keep_traces=True)
     assert len(list((tmp_path / "pass" / "traces").iterdir())) == 2  # on request: all
 
+
+# ------------------------------------------------------------------ --through-graph input
+def test_through_graph_refuses_factors_a_scenario_cannot_say(tmp_path, capsys):
+    rc, err = _cli([_spec_file(tmp_path), "--through-graph", "1", "--out", tmp_path / "o"],
+                   capsys)
+    assert rc == 2 and len(err) == 1, err
+    assert "initial_position_m, thrust_scale cannot be written in a scenario file" in err[0]
+    assert not (tmp_path / "o").exists()  # refused before anything flew
+    rc, err = _cli([_spec_file(tmp_path), "--through-graph", "0"], capsys)
+    assert rc == 2 and err == ["quad-sitl campaign: error: --through-graph: 0 is not a positive "
+                               "integer"]
+
+
+def test_through_graph_comparison_names_a_mismatch():
+    from quad_sitl.campaign import graph
+
+    row = {"success": True, "diverged": False, "max_error_m": 0.0123, "rms_error_m": 0.01,
+           "ev0_t_s": 1.0, "ev0_settle_s": float("nan"), "f_payload_ratio": 1.1}
+    same = {"diverged": False, "max_error_m": 0.0123 * (1 + 1e-12), "rms_error_m": 0.01,
+            "ev0_t_s": 9.0, "ev0_settle_s": float("nan")}
+    assert graph.compare_row(row, same, True) == []
+    assert graph.compare_row(row, {**same, "max_error_m": 0.0124}, True) == [
+        "max_error_m 0.0123 != 0.0124"]
+    assert graph.compare_row(row, same, False) == ["success True != False"]

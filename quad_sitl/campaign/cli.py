@@ -1,5 +1,5 @@
 """``quad-sitl campaign SPEC.yaml [--workers N | --scheduler ADDRESS] [--out DIR] [--resume]
-[--keep-traces]``."""
+[--keep-traces] [--through-graph K]``."""
 
 from __future__ import annotations
 
@@ -25,6 +25,9 @@ def add_parser(sub):
     s.add_argument("--quiet", action="store_true", help="no progress line")
     s.add_argument("--keep-traces", action="store_true",
                    help="keep every trial's trace in OUT/traces/ (default: the failed ones)")
+    s.add_argument("--through-graph", type=int, default=None, metavar="K",
+                   help="then fly K sampled trials again through the node graph, each in its "
+                   "own ROS domain, and check each equals its in-process result")
     s.set_defaults(func=main)
     return s
 
@@ -40,6 +43,10 @@ def main(args) -> int:
         if args.chunk_size is not None and args.chunk_size < 1:
             raise spec_mod.SpecError([f"--chunk-size: {args.chunk_size} is not a positive "
                                       "integer"])
+        if args.through_graph is not None:
+            from quad_sitl.campaign import graph
+
+            graph.check_expressible(spec, args.through_graph)
         out = Path(args.out or f"out/campaign-{spec.name}")
         t0 = time.perf_counter()
         df = runner.run(spec, out, workers=args.workers, scheduler=args.scheduler,
@@ -55,4 +62,10 @@ def main(args) -> int:
     n_tr = len(list((out / "traces").glob("*.npz")))
     print(f"results: {out / 'results.parquet'} ({len(df)} trials), report: {out / 'report.md'}, "
           f"traces: {out / 'traces'} ({n_tr})")
+    if args.through_graph is not None:
+        ok = graph.through_graph(spec, df, args.through_graph, out, sys.stdout)
+        if not ok:
+            print("quad-sitl campaign: through-graph: a trial differs from its in-process "
+                  "result", file=sys.stderr)
+            return 1
     return 0

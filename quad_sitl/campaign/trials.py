@@ -29,7 +29,7 @@ from quad_sim_node.core.world import PayloadEvent
 from quad_sitl import metrics as metrics_mod
 from quad_sitl import scenario as scenario_mod
 from quad_sitl import sim
-from quad_sitl.campaign.spec import FACTORS, Dist, Spec, scenario_data
+from quad_sitl.campaign.spec import FACTORS, Dist, Spec, SpecError, _merge, scenario_data
 
 SENSOR_FACTORS = ("pos_noise_m", "vel_noise_m_s", "att_noise_rad", "rate_noise_rad_s",
                   "pos_bias_m", "att_bias_rad", "rate_bias_rad_s", "sensor_delay_s")
@@ -214,6 +214,65 @@ def batch_scenario(sc, samples: list[dict]):
     physics = ScaledPlant(_col(samples, "thrust_scale", 1.0)) if "thrust_scale" in have \
         else None
     return dataclasses.replace(sc, world=world), x0, physics
+
+
+#: factors a scenario file cannot say (the graph's vehicle takes no initial state and applies
+#: the commanded wrench as it is): their trials cannot be flown through the graph
+NOT_IN_SCENARIO = ("thrust_scale", "initial_position_m", "initial_yaw_rad")
+
+
+def _f(v):
+    """A (1,) array (or a number) as a plain float."""
+    return float(np.asarray(v, dtype=float).reshape(-1)[0])
+
+
+def trial_overrides(spec: Spec, cell: Cell, i: int) -> dict:
+    """Trial ``i`` of ``cell`` as scenario overrides over the cell's scenario file: the spec's
+    and the level's overrides, the controller, and every factor where a scenario keeps it
+    (vehicle inertia and rotor lag, payload and events, wind and its seed, odometry and its
+    seed), each value computed by :func:`batch_scenario` itself (a batch of one), so that the
+    file flies the trial's vehicle to the bit. SpecError (one line) for a factor of
+    :data:`NOT_IN_SCENARIO`."""
+    bad = [n for n, _ in cell.factors if n in NOT_IN_SCENARIO]
+    if bad:
+        raise SpecError([f"{cell.key} seed {i}: the factors {', '.join(bad)} cannot be written "
+                         "in a scenario file"])
+    data = scenario_data(spec, cell.scenario, cell.scenario_overrides, cell.controller)
+    sc = scenario_mod.from_dict(data, source=cell.scenario)
+    s = sample(spec.seed, cell, i)
+    bsc, _, _ = batch_scenario(sc, [s])
+    w = bsc.world
+    have = set(s)
+    over = _merge(spec.scenario_overrides, cell.scenario_overrides)
+    over["controller"] = cell.controller
+    veh = {}
+    if "inertia_scale" in have:
+        veh.update({k: _f(getattr(w.vehicle, k)) for k in ("ixx_kg_m2", "iyy_kg_m2",
+                                                             "izz_kg_m2")})
+    if "rotor_time_constant_s" in have:
+        veh["motor_time_constant_s"] = _f(w.vehicle.motor_time_constant_s)
+    if veh:
+        over["vehicle"] = {**over.get("vehicle", {}), **veh}
+    over["payload"] = {"initial_kg": _f(w.payload.initial_kg),
+                       "offset_b_m": [_f(c) for c in w.payload.offset_b_m],
+                       "events": [{"t_s": _f(e.t_s), "delta_kg": _f(e.delta_kg),
+                                   "offset_b_m": [_f(c) for c in e.offset_b_m]}
+                                  for e in w.events]}
+    if w.wind is not sc.world.wind:
+        wind = {"mean_m_s": [_f(c) for c in w.wind.mean_m_s],
+                "sigma_m_s": [_f(c) for c in w.wind.sigma_m_s], "seed": int(s["wind_seed"])}
+        dist = dict(over.get("disturbances", {}))
+        dist["wind"] = {**dist.get("wind", {}), **wind}
+        over["disturbances"] = dist
+    if w.sensors is not sc.world.sensors:
+        sens = {"seed": int(s["sensor_seed"])}
+        for name in SENSOR_FACTORS:
+            if name in have:
+                f = SENSOR_FIELD[name]
+                v = getattr(w.sensors, f)
+                sens[f] = [_f(c) for c in v] if isinstance(v, tuple) else _f(v)
+        over["sensors"] = {**over.get("sensors", {}), **sens}
+    return over
 
 
 def _mean(x):
