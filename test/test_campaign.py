@@ -232,9 +232,11 @@ def test_report_figures_and_summary(reference, tmp_path):
     _, sp, df = reference
     md = report.build(df, sp, tmp_path)
     assert "| asmc/adrc | paper | calm | 2 |" in md and "delay margin" in md
-    for f in ("report.md", "summary.json", "box_max_error_m.png", "escalation_delay.png",
-              "escalation_wind.png"):
+    for f in ("report.md", "table.md", "summary.json", "box_max_error_m.png",
+              "escalation_delay.png", "escalation_wind.png"):
         assert (tmp_path / f).stat().st_size > 0
+    short = (tmp_path / "table.md").read_text().splitlines()  # the README's few lines
+    assert len(short) == 2 + 4 and short[2].startswith("| asmc/adrc | paper calm | 2 | ")
     lo, hi = report.wilson(8, 10)
     assert 0.49 < lo < 0.5 and 0.94 < hi < 0.95  # the textbook 8/10: [0.490, 0.943]
 

@@ -191,6 +191,21 @@ def markdown(spec, cells, escs, n_trials, wall_s=None) -> str:
     return "\n".join(lines)
 
 
+def short_markdown(cells) -> str:
+    """The matrix cells in a few lines (the README's table): per controller and condition the
+    trials, the success rate [Wilson] and the mean RMS and max errors [bootstrap]."""
+    multi = len({(r["scenario"], r["level"]) for r in cells}) > 1
+    lines = ["| controller |" + (" condition |" if multi else "") + " n | success rate | "
+             "RMS error (m) | max error (m) |",
+             "|---|" + ("---|" if multi else "") + "---:|---|---|---|"]
+    for r in cells:
+        lo, hi = r["wilson"]
+        cond = f" {r['scenario']} {r['level']} |" if multi else ""
+        lines.append(f"| {r['controller']} |{cond} {r['n']} | {r['rate']:.3f} [{lo:.3f}, "
+                     f"{hi:.3f}] | {_ci(r.get('rms_error_m'))} | {_ci(r.get('max_error_m'))} |")
+    return "\n".join(lines) + "\n"
+
+
 def figures(df, cells, escs, out: Path) -> list[Path]:
     import matplotlib
 
@@ -248,7 +263,8 @@ def figures(df, cells, escs, out: Path) -> list[Path]:
 
 
 def build(df, spec, out, wall_s=None) -> str:
-    """Write OUT/report.md, OUT/summary.json and the figures; return the markdown."""
+    """Write OUT/report.md, OUT/table.md (:func:`short_markdown`), OUT/summary.json and the
+    figures; return the markdown."""
     import json
 
     out = Path(out)
@@ -256,6 +272,7 @@ def build(df, spec, out, wall_s=None) -> str:
     escs = escalation_table(df, spec)
     md = markdown(spec, cells, escs, len(df), wall_s)
     (out / "report.md").write_text(md)
+    (out / "table.md").write_text(short_markdown(cells))
 
     def clean(o):
         if isinstance(o, dict):
