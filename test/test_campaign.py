@@ -232,8 +232,63 @@ def test_report_figures_and_summary(reference, tmp_path):
     _, sp, df = reference
     md = report.build(df, sp, tmp_path)
     assert "| asmc/adrc | paper | calm | 2 |" in md and "delay margin" in md
-    for f in ("report.md", "summary.json", "box_max_error_m.png", "escalation_delay.png",
-              "escalation_wind.png"):
+    for f in ("report.md", "table.md", "summary.json", "box_max_error_m.png",
+              "escalation_delay.png", "escalation_wind.png"):
         assert (tmp_path / f).stat().st_size > 0
+    short = (tmp_path / "table.md").read_text().splitlines()  # the README's few lines
+    assert len(short) == 2 + 4 and short[2].startswith("| asmc/adrc | paper calm | 2 | ")
     lo, hi = report.wilson(8, 10)
     assert 0.49 < lo < 0.5 and 0.94 < hi < 0.95  # the textbook 8/10: [0.490, 0.943]
+
+
+# ------------------------------------------------------------------ traces
+def _one_cell(tmp_path, success):
+    """The test's campaign cut to one cell (asmc/adrc, no escalations): two trials."""
+    return spec_mod.load(_spec_file(tmp_path, success=success, escalations=[],
+                                    matrix={"controllers": ["asmc/adrc"]}))
+
+
+def test_trace_kept_for_failed_trials_only(client1, tmp_path):
+    impossible = _one_cell(tmp_path, {"max_error_m": 1e-9})  # no trial can pass
+    df = runner.run(impossible, tmp_path / "fail", client=client1, quiet=True)
+    assert len(df) == 2 and not df["success"].any()
+    cell = trials.cells(impossible)[0]
+    kept = sorted(p.name for p in (tmp_path / "fail" / "traces").iterdir())
+    assert kept == [trials.trace_name(cell.key, s) for s in (0, 1)]
+    with np.load(tmp_path / "fail" / "traces" / kept[1]) as z:
+        assert str(z["cell"]) == cell.key and int(z["seed"]) == 1
+        assert set(trials.TRACE_CHANNELS) <= set(z.files)
+        assert len(z["t_s"]) == len(z["x_m"]) == len(z["mass_est_kg"]) == 25  # 0.25 s, 100 Hz
+        assert np.all(np.isfinite(z["x_m"])) and z["x_m"].dtype == np.float32
+
+    easy = _one_cell(tmp_path, {"max_error_m": 100.0})  # every trial passes
+    df = runner.run(easy, tmp_path / "pass", client=client1, quiet=True)
+    assert df["success"].all()
+    assert list((tmp_path / "pass" / "traces").iterdir()) == []
+    runner.run(easy, tmp_path / "pass", client=client1, quiet=True, keep_traces=True)
+    assert len(list((tmp_path / "pass" / "traces").iterdir())) == 2  # on request: all
+
+
+# ------------------------------------------------------------------ --through-graph input
+def test_through_graph_refuses_factors_a_scenario_cannot_say(tmp_path, capsys):
+    rc, err = _cli([_spec_file(tmp_path), "--through-graph", "1", "--out", tmp_path / "o"],
+                   capsys)
+    assert rc == 2 and len(err) == 1, err
+    assert "initial_position_m, thrust_scale cannot be written in a scenario file" in err[0]
+    assert not (tmp_path / "o").exists()  # refused before anything flew
+    rc, err = _cli([_spec_file(tmp_path), "--through-graph", "0"], capsys)
+    assert rc == 2 and err == ["quad-sitl campaign: error: --through-graph: 0 is not a positive "
+                               "integer"]
+
+
+def test_through_graph_comparison_names_a_mismatch():
+    from quad_sitl.campaign import graph
+
+    row = {"success": True, "diverged": False, "max_error_m": 0.0123, "rms_error_m": 0.01,
+           "ev0_t_s": 1.0, "ev0_settle_s": float("nan"), "f_payload_ratio": 1.1}
+    same = {"diverged": False, "max_error_m": 0.0123 * (1 + 1e-12), "rms_error_m": 0.01,
+            "ev0_t_s": 9.0, "ev0_settle_s": float("nan")}
+    assert graph.compare_row(row, same, True) == []
+    assert graph.compare_row(row, {**same, "max_error_m": 0.0124}, True) == [
+        "max_error_m 0.0123 != 0.0124"]
+    assert graph.compare_row(row, same, False) == ["success True != False"]

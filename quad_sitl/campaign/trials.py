@@ -29,7 +29,7 @@ from quad_sim_node.core.world import PayloadEvent
 from quad_sitl import metrics as metrics_mod
 from quad_sitl import scenario as scenario_mod
 from quad_sitl import sim
-from quad_sitl.campaign.spec import FACTORS, Dist, Spec, scenario_data
+from quad_sitl.campaign.spec import FACTORS, Dist, Spec, SpecError, _merge, scenario_data
 
 SENSOR_FACTORS = ("pos_noise_m", "vel_noise_m_s", "att_noise_rad", "rate_noise_rad_s",
                   "pos_bias_m", "att_bias_rad", "rate_bias_rad_s", "sensor_delay_s")
@@ -216,6 +216,65 @@ def batch_scenario(sc, samples: list[dict]):
     return dataclasses.replace(sc, world=world), x0, physics
 
 
+#: factors a scenario file cannot say (the graph's vehicle takes no initial state and applies
+#: the commanded wrench as it is): their trials cannot be flown through the graph
+NOT_IN_SCENARIO = ("thrust_scale", "initial_position_m", "initial_yaw_rad")
+
+
+def _f(v):
+    """A (1,) array (or a number) as a plain float."""
+    return float(np.asarray(v, dtype=float).reshape(-1)[0])
+
+
+def trial_overrides(spec: Spec, cell: Cell, i: int) -> dict:
+    """Trial ``i`` of ``cell`` as scenario overrides over the cell's scenario file: the spec's
+    and the level's overrides, the controller, and every factor where a scenario keeps it
+    (vehicle inertia and rotor lag, payload and events, wind and its seed, odometry and its
+    seed), each value computed by :func:`batch_scenario` itself (a batch of one), so that the
+    file flies the trial's vehicle to the bit. SpecError (one line) for a factor of
+    :data:`NOT_IN_SCENARIO`."""
+    bad = [n for n, _ in cell.factors if n in NOT_IN_SCENARIO]
+    if bad:
+        raise SpecError([f"{cell.key} seed {i}: the factors {', '.join(bad)} cannot be written "
+                         "in a scenario file"])
+    data = scenario_data(spec, cell.scenario, cell.scenario_overrides, cell.controller)
+    sc = scenario_mod.from_dict(data, source=cell.scenario)
+    s = sample(spec.seed, cell, i)
+    bsc, _, _ = batch_scenario(sc, [s])
+    w = bsc.world
+    have = set(s)
+    over = _merge(spec.scenario_overrides, cell.scenario_overrides)
+    over["controller"] = cell.controller
+    veh = {}
+    if "inertia_scale" in have:
+        veh.update({k: _f(getattr(w.vehicle, k)) for k in ("ixx_kg_m2", "iyy_kg_m2",
+                                                             "izz_kg_m2")})
+    if "rotor_time_constant_s" in have:
+        veh["motor_time_constant_s"] = _f(w.vehicle.motor_time_constant_s)
+    if veh:
+        over["vehicle"] = {**over.get("vehicle", {}), **veh}
+    over["payload"] = {"initial_kg": _f(w.payload.initial_kg),
+                       "offset_b_m": [_f(c) for c in w.payload.offset_b_m],
+                       "events": [{"t_s": _f(e.t_s), "delta_kg": _f(e.delta_kg),
+                                   "offset_b_m": [_f(c) for c in e.offset_b_m]}
+                                  for e in w.events]}
+    if w.wind is not sc.world.wind:
+        wind = {"mean_m_s": [_f(c) for c in w.wind.mean_m_s],
+                "sigma_m_s": [_f(c) for c in w.wind.sigma_m_s], "seed": int(s["wind_seed"])}
+        dist = dict(over.get("disturbances", {}))
+        dist["wind"] = {**dist.get("wind", {}), **wind}
+        over["disturbances"] = dist
+    if w.sensors is not sc.world.sensors:
+        sens = {"seed": int(s["sensor_seed"])}
+        for name in SENSOR_FACTORS:
+            if name in have:
+                f = SENSOR_FIELD[name]
+                v = getattr(w.sensors, f)
+                sens[f] = [_f(c) for c in v] if isinstance(v, tuple) else _f(v)
+        over["sensors"] = {**over.get("sensors", {}), **sens}
+    return over
+
+
 def _mean(x):
     """Mean over time of a (T, N) array, member by member in the same order whatever N (a
     contiguous row per member: numpy's pairwise sum; axis 0 of (T, N) would sum row-wise)."""
@@ -302,9 +361,36 @@ def family(cell: Cell) -> str:
                      ",".join(n for n, _ in cell.factors)))
 
 
-def fly(spec: Spec, trials: list, duration_s=None, data=None) -> list[dict]:
+#: the channels of a kept trace (float32, the outer rate): time, position and its reference,
+#: attitude and its reference, the true and the estimated total mass
+TRACE_CHANNELS = ("t_s", "x_m", "y_m", "z_m", "x_ref_m", "y_ref_m", "z_ref_m", "roll_rad",
+                  "pitch_rad", "yaw_rad", "roll_ref_rad", "pitch_ref_rad", "yaw_ref_rad",
+                  "mass_kg", "mass_est_kg")
+
+
+def trace_name(cell_key: str, seed: int) -> str:
+    """The file name of a trial's trace: its cell's key made a file name, and its seed,
+    e.g. ``matrix_asmc-adrc_paper_windy_s000003.npz``."""
+    slug = "".join(c if c.isalnum() or c in "._" else "-" if c == "/" else "_"
+                   for c in cell_key)
+    return f"{slug}_s{seed:06d}.npz"
+
+
+def member_trace(data, b: int) -> dict:
+    """Member ``b``'s channels (:data:`TRACE_CHANNELS`) of a batch trace, as float32 arrays."""
+    out = {}
+    for k in TRACE_CHANNELS:
+        v = np.asarray(data[k])
+        out[k] = (v[:, b] if v.ndim == 2 else v).astype(np.float32)
+    return out
+
+
+def fly(spec: Spec, trials: list, duration_s=None, data=None, traces=None,
+        keep_traces=False) -> list[dict]:
     """Fly ``trials`` [(cell, seed), ...] of one :func:`family`; one row (a dict) per trial, in
-    their order. ``data``: the family's merged scenario mapping (default: from its files)."""
+    their order. ``data``: the family's merged scenario mapping (default: from its files).
+    ``traces``: a dict to receive ``{trace_name: member_trace}`` of every failed trial (of
+    every trial with ``keep_traces``)."""
     cell0 = trials[0][0]
     if data is None:
         data = scenario_data(spec, cell0.scenario, cell0.scenario_overrides, cell0.controller)
@@ -346,4 +432,8 @@ def fly(spec: Spec, trials: list, duration_s=None, data=None) -> list[dict]:
                 if k in keep or k.endswith("_t_s"):
                     row[k] = bool(v[b]) if k == "diverged" else float(v[b])
             rows[j] = row
+            if traces is not None and (keep_traces or not ok):
+                traces[trace_name(cell.key, seed)] = {
+                    "cell": np.array(cell.key), "seed": np.array(seed),
+                    **member_trace(tr.data, b)}
     return rows
