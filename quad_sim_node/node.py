@@ -32,6 +32,7 @@ import time
 
 from geometry_msgs.msg import InertiaStamped, WrenchStamped
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
@@ -98,6 +99,14 @@ class QuadSimNode(Node):
             self, "publish_tf", True,
             doc="publish world -> <ns>/base_link on /tf (outer ticks, while someone listens), "
                 "the rotor frames on /tf_static, the flown path and a vehicle marker")
+        # lockstep: hold at an exact sim time (a test inspects the graph there; set it again,
+        # later or to -1, to go on). Dynamic: ``ros2 param set /quad/quad_sim_node pause_at_s 2``
+        pause = declare_simple(self, "pause_at_s", -1.0, -1.0, 1e5, "s",
+                               "lockstep: hold once the step at this sim time is answered, "
+                               "until set again (-1: no pause)")
+        self.pause_at_ns = self._pause_ns(pause)
+        self.held_ns = None  # lockstep: the answered step the vehicle holds at (pause_at_s)
+        self.add_on_set_parameters_callback(self._on_set_pause)
         # --- the vehicle (ROS-free) and its time grid
         self.sc = world.load(path)
         self.veh = self.sc.vehicle
@@ -237,6 +246,10 @@ class QuadSimNode(Node):
              "last_payload_refusal": sim.last_refusal or "-",
              **self.rate.values(steps, t_ns), **self.guard.rejections.values()}
         v["rejected_wrench"] = self.guard.rejections.by_topic.get(interface.WRENCH_CMD, 0)
+        v["paused_at_s"] = -1.0 if self.held_ns is None else self.held_ns * 1e-9
+        v["wrench_wait_s"] = 0.0 if self.held_ns is not None else age
+        if self.held_ns is not None:
+            return diagnostics.OK, f"paused at t={self.held_ns * 1e-9:.3f} s (pause_at_s)", v
         if self.done:
             return diagnostics.OK, "finished", v
         if not self.started:
@@ -330,6 +343,14 @@ class QuadSimNode(Node):
                                f"{self.expected_clock_subs}, {wrench} "
                                f"{self.count_publishers(wrench)} publishers")
             return
+        if self.held_ns is not None:
+            if self._holds(self.held_ns):
+                return  # paused: no step timeout, no re-sent tick
+            t_ns, self.held_ns = self.held_ns, None
+            self.get_logger().info(f"resumed at t={t_ns * 1e-9:.3f} s")
+            self.tick_wall = now
+            self._step_answered(t_ns)
+            return
         if now - self.tick_wall > self.step_timeout_s:
             raise NodeExit(3, f"lockstep step timeout: no wrench_cmd stamped "
                            f"t={self.waiting_ns * 1e-9:.3f} s within {self.step_timeout_s:g} s "
@@ -337,6 +358,30 @@ class QuadSimNode(Node):
         if now - self.sent_wall > self.resend_after_s:
             self.sent_wall = now
             self._publish_tick(self.waiting_ns)
+
+    # ---------------------------------------------------------------- pause (lockstep)
+    @staticmethod
+    def _pause_ns(pause_s):
+        return None if pause_s < 0 else int(round(pause_s * 1e9))
+
+    def _on_set_pause(self, params):
+        for p in params:
+            if p.name != "pause_at_s":
+                continue
+            v = p.value
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not -1.0 <= v <= 1e5 \
+                    or v != v:
+                return SetParametersResult(successful=False,
+                                           reason=f"pause_at_s: {v!r} is not a time in [-1, 1e5] s")
+            if self.mode != "lockstep":
+                return SetParametersResult(successful=False,
+                                           reason="pause_at_s: lockstep only (realtime vehicles "
+                                                  "do not wait)")
+            self.pause_at_ns = self._pause_ns(float(v))  # on_watchdog resumes a held step
+        return SetParametersResult(successful=True)
+
+    def _holds(self, t_ns) -> bool:
+        return self.pause_at_ns is not None and t_ns >= self.pause_at_ns
 
     def on_wrench(self, data: bytes):
         q = interface
@@ -357,9 +402,17 @@ class QuadSimNode(Node):
             self.cmd = (f[2], (tq[0], tq[1], tq[2]))
             self.started = True
             return
-        if self.done or t_ns != self.waiting_ns:
+        if self.done or t_ns != self.waiting_ns or self.held_ns is not None:
             return  # a duplicate answer to a re-sent tick, or one for another step
         self.cmd = (f[2], (tq[0], tq[1], tq[2]))
+        if self._holds(t_ns):  # pause_at_s: everything up to t is out and answered
+            self.held_ns = t_ns
+            self.get_logger().info(f"paused at t={t_ns * 1e-9:.3f} s (pause_at_s)")
+            return
+        self._step_answered(t_ns)
+
+    def _step_answered(self, t_ns):
+        """The wrench for the step at ``t_ns`` is in (self.cmd): fly to the next tick."""
         self._advance()
         self.tick_wall = time.monotonic()
         if self.applied_every_tick or self.rates.is_outer(t_ns):

@@ -382,6 +382,111 @@ class GraphUnderTest:
                                  f"after {timeout:g} s\n{self._tails()}")
         return self.sim_time
 
+    def pause_at(self, sim_time: float, timeout=120.0) -> float:
+        """Lockstep: fly to exactly ``sim_time`` (s, on the inner grid) and hold there. When it
+        returns, the vehicle has published its state at ``sim_time`` and every node has
+        answered it, nothing later exists, and the listener has what it heard up to it
+        (``history``, ``wait_for_topics`` look at a frozen flight). :meth:`resume` goes on.
+        Ask before the flight gets there (the graph flies at a few times real time), or give
+        the time at launch: ``node_params={"quad_sim_node": {"pause_at_s": 2.0}}``.
+        The vehicle's ``pause_at_s`` parameter (our sim and MuJoCo vehicles; a vehicle of
+        yours that lacks it is named in the AssertionError)."""
+        if self.mode != "lockstep":
+            raise AssertionError("pause_at: lockstep only (a realtime vehicle does not wait)")
+        target = int(round(sim_time * 1e9))
+        if target <= self.monitor.clock_ns:
+            raise AssertionError(f"pause_at({sim_time:g}): sim time is {self.sim_time:.3f} s "
+                                 "already")
+        self._set_vehicle_param("pause_at_s", float(sim_time), timeout)
+        from quad_common.ros import interface
+        from quad_sitl.launch import vehicles
+
+        name = f"{self.namespace.rstrip('/')}/{vehicles.VEHICLE_NODE}"
+        deadline = time.monotonic() + timeout
+
+        def paused():
+            for _, arr in reversed(self.monitor.decoded(interface.DIAGNOSTICS)[-20:]):
+                for st in arr.status:
+                    if st.name == name:
+                        v = {kv.key: kv.value for kv in st.values}
+                        return float(v.get("paused_at_s", -1.0))
+            return -1.0
+
+        while (held := paused()) < 0:
+            dead = self.graph.dead()
+            if dead or time.monotonic() > deadline:
+                why = (f"process {dead[0][0].spec.name} exited with code {dead[0][1]}" if dead
+                       else f"not paused after {timeout:g} s (sim time {self.sim_time:.3f} s)")
+                raise AssertionError(f"pause_at({sim_time:g}): {why}\n{self._tails()}")
+            time.sleep(0.05)
+        if abs(held * 1e9 - target) > 1e3:
+            raise AssertionError(
+                f"pause_at({sim_time:g}): the vehicle was past it when asked and holds at "
+                f"t={held:.3f} s (ask earlier, or give pause_at_s at launch: node_params="
+                f"{{'quad_sim_node': {{'pause_at_s': {sim_time:g}}}}})")
+        # the listener: every stamped stream it takes has reached the held step
+        for topic in (interface.ODOM, interface.WRENCH_CMD, interface.GROUND_TRUTH):
+            full = self.topic(topic)
+            if full not in self.monitor.subscribed():
+                continue
+            while True:
+                msgs = self.monitor.msgs.get(full)
+                from quad_common.ros.convert import stamp_or_none
+
+                if msgs and (stamp_or_none(msgs[-1][1]) or -1) >= target:
+                    break
+                if time.monotonic() > deadline:
+                    raise AssertionError(f"pause_at({sim_time:g}): the listener has no {full} "
+                                         f"stamped {sim_time:g} s")
+                time.sleep(0.01)
+        return target * 1e-9
+
+    def resume(self, timeout=30.0):
+        """Go on after :meth:`pause_at` (the vehicle's ``pause_at_s`` back to -1)."""
+        self._set_vehicle_param("pause_at_s", -1.0, timeout)
+        self.monitor.clock_wall = time.monotonic()  # the pause is not a stall (watchdog.hung)
+
+    def _set_vehicle_param(self, name, value: float, timeout: float):
+        """``ros2 param set <ns>/quad_sim_node NAME VALUE``, from the listener's thread."""
+        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+        from rcl_interfaces.srv import SetParameters
+
+        from quad_sitl.launch import vehicles
+
+        srv = f"{self.namespace.rstrip('/')}/{vehicles.VEHICLE_NODE}/set_parameters"
+        box = {}
+        made = threading.Event()
+
+        def make():
+            try:
+                box["cli"] = self.monitor.create_client(SetParameters, srv)
+            finally:
+                made.set()
+
+        self._runner._calls.put(make)
+        made.wait(10.0)
+        cli = box.get("cli")
+        deadline = time.monotonic() + timeout
+        try:
+            while cli is None or not cli.service_is_ready():
+                if time.monotonic() > deadline:
+                    raise AssertionError(f"{srv}: no such service within {timeout:g} s (a "
+                                         "vehicle without ROS parameters cannot pause)")
+                time.sleep(0.05)
+            req = SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(
+                type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)))])
+            self._runner._calls.put(lambda: box.setdefault("future", cli.call_async(req)))
+            while not (box.get("future") is not None and box["future"].done()):
+                if time.monotonic() > deadline:
+                    raise AssertionError(f"{srv}: no answer within {timeout:g} s")
+                time.sleep(0.01)
+            result = box["future"].result().results[0]
+            if not result.successful:
+                raise AssertionError(f"{srv}: {name} = {value:g} refused: {result.reason}")
+        finally:
+            if cli is not None:
+                self._runner._calls.put(lambda: self.monitor.destroy_client(cli))
+
     def run_to_end(self):
         """Fly to the end of the scenario (or a node's death or hang), stop every process, and
         return the :class:`quad_sitl.launch.result.RunResult` (results table, trace, counts);

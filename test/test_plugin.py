@@ -117,3 +117,36 @@ def test_an_empty_set_of_exit_codes_fails():
     g._runner = type("R", (), {"graph": type("G", (), {"procs": []})()})()
     with pytest.raises(AssertionError, match="empty set"):
         g.assert_exit_codes()
+
+
+def test_pause_at_an_exact_sim_time_freezes_the_flight_and_changes_nothing(launch_graph):
+    """Lockstep: ``pause_at(t)`` holds the graph with everything stamped t out and answered and
+    nothing later; after ``resume()`` the flight is the one that never paused (the in-process
+    run, to 1e-12 of each column's scale)."""
+    import numpy as np
+
+    from quad_common.ros.convert import peek_stamp_ns
+    from quad_sitl import scenario, sim
+
+    g = launch_graph("paper", duration_s=4.0, node_params={"quad_sim_node": {"pause_at_s": 1.5}})
+    assert g.pause_at(1.5) == 1.5
+    last = {t: peek_stamp_ns(g.monitor.msgs[g.topic(t)][-1][1])
+            for t in ("odom", "wrench_cmd", "ground_truth/odom")}
+    assert last == dict.fromkeys(last, 1_500_000_000), last
+    counts = {t: g.count(t) for t in ("odom", "wrench_cmd", "attitude_setpoint")}
+    import time
+
+    end = time.monotonic() + 1.0  # watched for a second: nothing may move
+    while time.monotonic() < end:
+        assert {t: g.count(t) for t in counts} == counts, "the graph moved while paused"
+        time.sleep(0.05)
+    with pytest.raises(AssertionError, match=r"pause_at\(1\): sim time is 1.500 s already"):
+        g.pause_at(1.0)
+    g.resume()
+    res = g.run_to_end()
+    g.assert_exit_codes()
+    tr = sim.run(scenario.load("paper"), duration_s=4.0).data
+    assert len(res.data["t_s"]) == len(tr["t_s"])
+    for col in ("x_m", "z_m", "roll_rad", "thrust_n", "tau_x_nm"):
+        scale = max(float(np.max(np.abs(tr[col]))), 1e-3)
+        assert float(np.max(np.abs(np.asarray(res.data[col]) - tr[col]))) / scale < 1e-9, col

@@ -32,6 +32,8 @@
     applied_every_tick: false
     # publish world -> <ns>/base_link on /tf (outer ticks, while someone listens), the rotor frames on /tf_static, the flown path and a vehicle marker
     publish_tf: true
+    # lockstep: hold once the step at this sim time is answered, until set again (-1: no pause) ([-1.0, 100000.0] s)
+    pause_at_s: -1.0
 
     # largest |x|, |y|, |z| accepted ([1.0, 10000000.0] m)
     validation.max_abs_position_m: 1000.0
