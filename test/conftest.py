@@ -47,3 +47,23 @@ def pytest_make_collect_report(collector):
     rep = outcome.get_result()
     if rep.skipped and _ci():  # a module-level importorskip
         _fail_the_skip(rep, collector.nodeid)
+
+
+# -- where the time goes: the slowest files ------------------------------------------------------
+_FILE_S: dict = {}
+
+
+def pytest_runtest_logreport(report):
+    f = report.nodeid.split("::", 1)[0]
+    _FILE_S[f] = _FILE_S.get(f, 0.0) + float(getattr(report, "duration", 0.0) or 0.0)
+
+
+def pytest_terminal_summary(terminalreporter):
+    if not _FILE_S:
+        return
+    total = sum(_FILE_S.values())
+    top = sorted(_FILE_S.items(), key=lambda kv: -kv[1])[:10]
+    terminalreporter.write_sep("=", f"slowest files (setup + call + teardown; {total:.0f} s "
+                                    f"in {len(_FILE_S)} files)")
+    for f, s in top:
+        terminalreporter.write_line(f"{s:8.1f} s  {100 * s / max(total, 1e-9):5.1f} %  {f}")
