@@ -276,25 +276,35 @@ def test_bad_messages_on_every_topic_are_rejected_counted_and_reported(graph):
 
 
 def test_runtime_payload_commands_refused_or_applied(graph):
+    """Three commands: above the MTOW, more than carried, fine. Counted from before (another
+    test of the module may have sent the vehicle broken ones)."""
     from std_msgs.msg import Float64
 
     g = graph
+    b = (diag(g, "quad_sim_node") or (0, "", {}))[2]
+    refused0, accepted0 = (int(b.get("payload_commands_refused", 0)),
+                           int(b.get("payload_commands_accepted", 0)))
+    mass0 = float(b.get("mass_kg", 3.875))
+    n_events = len(g.monitor.decoded(g.topic("payload/event")))
     pub = g.injector.pub("payload/command", Float64, interface.CONTROL_QOS)
     for delta in (10.0, -5.0, 0.5):  # above MTOW, more than carried, fine
         pub.publish(Float64(data=delta))
-    _, msg, v = wait_diag(g, "quad_sim_node", lambda v: int(v["payload_commands_accepted"]) >= 1
-                          and int(v["payload_commands_refused"]) >= 2)
-    assert (v["payload_commands_refused"], v["payload_commands_accepted"]) == ("2", "1")
-    assert float(v["mass_kg"]) == pytest.approx(3.875 + 0.5)
+    _, msg, v = wait_diag(g, "quad_sim_node", lambda v: int(v["payload_commands_accepted"])
+                          >= accepted0 + 1 and int(v["payload_commands_refused"]) >= refused0 + 2)
+    assert (int(v["payload_commands_refused"]) - refused0,
+            int(v["payload_commands_accepted"]) - accepted0) == (2, 1)
+    assert float(v["mass_kg"]) == pytest.approx(mass0 + 0.5)
     assert "releases 5 kg but only 3 kg is carried" in v["last_payload_refusal"]
     log = (Path(g.graph.workdir) / "quad_sim_node.log").read_text()
     assert "+10 kg refused: total mass would be 13.875 kg, above the maximum take-off mass 5 kg" \
         in log
-    evs = [m.data for _, m in g.monitor.decoded(g.topic("payload/event"))]
-    assert len(evs) == 1 and "pick-up 0.5 kg: total 4.375 kg (payload/command)" in evs[0]
+    evs = [m.data for _, m in g.monitor.decoded(g.topic("payload/event"))][n_events:]
+    assert len(evs) == 1 and f"pick-up 0.5 kg: total {mass0 + 0.5:g} kg (payload/command)" \
+        in evs[0], evs
     # the commands are part of the contract (interface.TOPICS): the listener (a recorder)
     # has them too, refused ones included
-    assert [m.data for _, m in g.monitor.decoded(g.topic("payload/command"))] == [10.0, -5.0, 0.5]
+    assert [m.data for _, m in g.monitor.decoded(g.topic("payload/command"))][-3:] \
+        == [10.0, -5.0, 0.5]
     assert not g.graph.dead()
 
 
