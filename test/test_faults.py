@@ -529,9 +529,9 @@ def test_sigterm_to_the_launcher_stops_everything_with_exit_0(tmp_path):
           "later")
     assert p.returncode == 0, out + err
     assert "bag finalised" in out
-    # docs/interfaces.md: SIGINT to each node, 2 s before SIGTERM; a node that is not gone
-    # within that 2 s is what this guards. The launcher then finalises the bag (the writer's
-    # backlog: seconds on a loaded machine) and exits.
+    # docs/interfaces.md ("SIGINT or SIGTERM to the launcher"): every node is gone within 2 s
+    # (each leaves its spin loop between two callbacks, quad_common.ros.runtime). The launcher
+    # then finalises the bag (the writer's backlog: seconds on a loaded machine) and exits.
     assert gone < 2.0, f"the nodes took {gone:.2f} s to end after the launcher's SIGTERM"
     assert took < 10.0
     assert len(kids) == 4 and not [k for k in kids if Path(f"/proc/{k}").exists()

@@ -178,8 +178,11 @@ class Graph:
                 return p
         raise KeyError(name)
 
-    def stop(self, timeout_s: float = 2.0) -> dict:
-        """Stop every process by PID (SIGINT, then SIGTERM, then SIGKILL); return exit codes."""
+    def stop(self, timeout_s: float = 5.0) -> dict:
+        """Stop every process by PID (SIGINT, then SIGTERM, then SIGKILL, ``timeout_s`` each);
+        return exit codes. A node ends in well under a second on SIGINT (docs/interfaces.md);
+        the grace is for a machine so loaded that its DDS teardown takes seconds (2 s was seen
+        to SIGKILL a healthy node at load average 6)."""
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             alive = [p for p in reversed(self.procs) if p.popen.poll() is None]
             if not alive:
