@@ -10,6 +10,13 @@ reproduces exactly the same order (docs/interfaces.md):
    at t and the latest setpoint;
 4. the plant integrates one RK4 step from t to t + 1/physics_hz with (T_d, tau) held.
 
+With ``attitude_loop="vehicle"`` step 3 is the vehicle's own onboard attitude + rate loop
+instead (:mod:`quad_sim_node.core.onboard_attitude`, PX4-style; what the ``attitude`` vehicle
+node flies): at every inner tick it turns the latest outer setpoint (attitude as a quaternion,
+collective thrust) and the measured attitude and body rates into the torque, and the position
+controller's setpoint reaches it at the outer rate, as ``attitude_setpoint`` /
+``thrust_setpoint`` do in the graph. The scenario's attitude controller is then not flown.
+
 Steps 2 and 3 are the loops' protocol of quad_control.core.loops, the same functions the nodes
 call; the controllers are the scenario's (``controller:``, quad_control.core.controllers).
 
@@ -34,7 +41,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from quad_common.frames import quaternion_from_euler
 from quad_control.core import controllers, loops
+from quad_sim_node.core import onboard_attitude
 from quad_sim_node.core.vehicle_sim import VehicleSim
 from quad_sitl.scenario import Scenario
 
@@ -88,10 +97,14 @@ def _batched_state(state, n):
 
 
 def run(scenario: Scenario, *, position_params=None, attitude_params=None, batch: int = 0,
-        duration_s: float | None = None, progress=None, x0=None, physics=None) -> Trace:
+        duration_s: float | None = None, progress=None, x0=None, physics=None,
+        attitude_loop: str = "controller", onboard_params=None) -> Trace:
     """Fly ``scenario``; optional Params override those of the scenario's controllers (arrays
     for a batch). ``x0``: the initial 12-component state (default at rest at the origin; (N,)
-    arrays for a batch); ``physics``: the vehicle's physics backend (default the RK4 plant)."""
+    arrays for a batch); ``physics``: the vehicle's physics backend (default the RK4 plant).
+    ``attitude_loop``: ``controller`` (the scenario's attitude controller) or ``vehicle`` (the
+    vehicle's onboard loop, ``onboard_params`` or
+    :func:`quad_sim_node.core.onboard_attitude.for_vehicle`; one vehicle, no batch)."""
     sc = scenario
     veh = sc.vehicle
     pos_law, ap, att_law, dp = sc.laws(position_params, attitude_params)
@@ -100,6 +113,14 @@ def run(scenario: Scenario, *, position_params=None, attitude_params=None, batch
     h_ns = rates.physics_ns  # times as integer ns, like the stamps of the graph
     div_in, div_out = rates.inner_div, rates.outer_div
     n_steps = rates.steps(duration_s or sc.duration_s)
+    if attitude_loop not in ("controller", "vehicle"):
+        raise ValueError(f"attitude_loop {attitude_loop!r}: use 'controller' or 'vehicle'")
+    onboard = None
+    if attitude_loop == "vehicle":
+        if batch:
+            raise ValueError("attitude_loop='vehicle' flies one vehicle (batch=0)")
+        onboard = onboard_attitude.OnboardLoop(
+            onboard_params or onboard_attitude.for_vehicle(veh), 1.0 / rates.inner_hz)
 
     pay0 = sc.payload.initial_kg
     if batch:
@@ -118,6 +139,7 @@ def run(scenario: Scenario, *, position_params=None, attitude_params=None, batch
     events = []
     sp = None
     tau = (0.0, 0.0, 0.0)
+    thrust = 0.0
     eso_d = (0.0, 0.0, 0.0)
     applied_tau = None  # mean applied torque over the last inner period (None before the first)
     t_wall = time.perf_counter()
@@ -137,7 +159,12 @@ def run(scenario: Scenario, *, position_params=None, attitude_params=None, batch
             sp, used, outer = loops.outer_step(pos_law, ap, outer, ref, xm[0:3], xm[3:6],
                                                outer_dt_s)
             s_tel, delta_tel = controllers.position_telemetry(pos_law, sp, used)
-        if k % div_in == 0:
+        if k % div_in == 0 and onboard is not None:  # the vehicle's own loop
+            o = onboard.step(quaternion_from_euler(sp.roll_rad, sp.pitch_rad, sp.yaw_rad),
+                             sp.thrust_n, quaternion_from_euler(*xm[6:9]), xm[9:12])
+            tau, thrust = o.tau_nm, o.thrust_n
+        elif k % div_in == 0:
+            thrust = sp.thrust_n
             out, d_state = inner.step(d_state, (sp.roll_rad, sp.pitch_rad, sp.yaw_rad), xm[6:9],
                                       xm[9:12], applied_tau)
             tau = out.tau_nm
@@ -150,7 +177,7 @@ def run(scenario: Scenario, *, position_params=None, attitude_params=None, batch
             ))
             if progress is not None and k % report_every == 0:
                 progress(t, time.perf_counter() - t_wall)
-        vehicle.step(sp.thrust_n, tau)
+        vehicle.step(thrust, tau)
         applied_tau = vehicle.applied_torque_mean()
     wall = time.perf_counter() - t_wall
     if progress is not None:

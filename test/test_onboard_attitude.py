@@ -121,3 +121,34 @@ def test_bad_inputs_are_refused_with_a_reason():
     with pytest.raises(ValueError, match="not a rotation"):
         oa.step(oa.initial_state(), oa.OnboardAttitudeInputs((0, 0, 0, 0), 1.0, q, (0, 0, 0)),
                 H_S, p)
+
+
+def test_paper_scenario_through_the_vehicle_loop_in_process():
+    """ASMC outer loop + the vehicle's onboard loop (no ADRC) on the paper scenario, its
+    disturbances and its three payload events brought forward into 40 s (the full 120 s takes
+    ~90 s; measured there: see docs/interfaces.md, "Attitude-level vehicles"). The acceptance
+    figure of issue 13: X, Y, Z <= 2 cm after 15 s."""
+    from quad_sitl import metrics, scenario, sim
+
+    sc = scenario.load("paper", overrides={"payload": {"events": [
+        {"t_s": 18.0, "delta_kg": -1.5}, {"t_s": 25.0, "delta_kg": 1.0},
+        {"t_s": 32.0, "delta_kg": -2.5}]}})
+    tr = sim.run(sc, duration_s=40.0, attitude_loop="vehicle")
+    r = metrics.compute(tr.data, [e.t_s for e in sc.events])
+    ss = r["steady_state"]["max_abs_error_m"]
+    print("in-process, vehicle loop: max steady-state error (mm)",
+          {a: round(v * 1e3, 2) for a, v in ss.items()})
+    for a in "xyz":
+        assert ss[a] <= 0.02, (a, ss)
+    assert tr["mass_kg"][-1] == pytest.approx(0.875)  # every event flown
+    assert r["steady_state"]["window"]["samples"] >= 900  # 15-18, 23-25, 30-32, 37-40 s
+
+
+def test_vehicle_loop_refuses_a_batch_and_an_unknown_loop():
+    from quad_sitl import scenario, sim
+
+    sc = scenario.load("paper")
+    with pytest.raises(ValueError, match="attitude_loop"):
+        sim.run(sc, duration_s=0.1, attitude_loop="nope")
+    with pytest.raises(ValueError, match="batch"):
+        sim.run(sc, duration_s=0.1, attitude_loop="vehicle", batch=2)
