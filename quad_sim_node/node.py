@@ -63,6 +63,13 @@ class QuadSimNode(Node):
     """Parameters, topics and the time protocol around a :class:`VehicleSim`."""
 
     NODE_NAME = "quad_sim_node"
+    #: the command interface this vehicle accepts (quad_common.ros.contract, ``accepts``):
+    #: ``wrench`` (wrench_cmd) here; quad_sim_node.attitude_node takes ``attitude``
+    ACCEPTS = "wrench"
+    #: the command topic lockstep waits for at a step (its publisher is part of the graph)
+    COMMAND_TOPIC = interface.WRENCH_CMD
+    #: who answers a step (for the step-timeout message)
+    COMMAND_PEER = "adrc_attitude_node"
     #: realtime: the most inner periods one timer tick catches up (quad_sim_node.core.vehicle_sim)
     MAX_CATCH_UP_TICKS = vehicle_sim.MAX_CATCH_UP_TICKS
 
@@ -146,9 +153,7 @@ class QuadSimNode(Node):
         self.diag = diagnostics.Diagnostics(self, collect=self._diagnostics)
         self.tf = TfPublisher(self, self.get_namespace()) if publish_tf else None
         # --- subscriptions
-        # raw: messages in and out are CDR bytes (quad_common.ros.convert, "CDR fast path")
-        self.create_subscription(WrenchStamped, q.WRENCH_CMD, self.on_wrench, cq,
-                                 raw=True)
+        self._subscribe_commands(cq)
         # reliable, volatile: any reliable publisher (``ros2 topic pub`` too) matches
         self.create_subscription(Float64, q.PAYLOAD_COMMAND, self.on_payload_command,
                                  q.CONTROL_QOS, raw=True)
@@ -194,6 +199,12 @@ class QuadSimNode(Node):
     @property
     def slipped_ticks(self) -> int:
         return self.grid.slipped_ticks
+
+    def _subscribe_commands(self, cq):
+        """The command subscriptions (``wrench_cmd``) with the control QoS ``cq``."""
+        # raw: messages in and out are CDR bytes (quad_common.ros.convert, "CDR fast path")
+        self.create_subscription(WrenchStamped, interface.WRENCH_CMD, self.on_wrench, cq,
+                                 raw=True)
 
     # ---------------------------------------------------------------- physics
     def make_physics(self):
@@ -319,7 +330,7 @@ class QuadSimNode(Node):
         return (self._odom_subscribers() >= self.expected_odom_subs
                 and self.count_subscribers(interface.CLOCK) >= self.expected_clock_subs
                 and self.count_publishers(interface.resolve(self.get_namespace(),
-                                                            interface.WRENCH_CMD)) >= 1)
+                                                            self.COMMAND_TOPIC)) >= 1)
 
     def on_watchdog(self):
         now = time.monotonic()
@@ -335,7 +346,7 @@ class QuadSimNode(Node):
                 self.diag.set(diagnostics.OK, "running")
                 self._send_tick()
             elif now - self.t0_wall > self.start_timeout_s:
-                wrench = interface.resolve(self.get_namespace(), interface.WRENCH_CMD)
+                wrench = interface.resolve(self.get_namespace(), self.COMMAND_TOPIC)
                 raise NodeExit(3, f"graph not up after {self.start_timeout_s:g} s: odom and "
                                f"odom_outer have {self._odom_subscribers()} of "
                                f"{self.expected_odom_subs} subscribers, /clock "
@@ -352,9 +363,9 @@ class QuadSimNode(Node):
             self._step_answered(t_ns)
             return
         if now - self.tick_wall > self.step_timeout_s:
-            raise NodeExit(3, f"lockstep step timeout: no wrench_cmd stamped "
+            raise NodeExit(3, f"lockstep step timeout: no {self.COMMAND_TOPIC} stamped "
                            f"t={self.waiting_ns * 1e-9:.3f} s within {self.step_timeout_s:g} s "
-                           "(adrc_attitude_node, or what it waits for, is not answering)")
+                           f"({self.COMMAND_PEER}, or what it waits for, is not answering)")
         if now - self.sent_wall > self.resend_after_s:
             self.sent_wall = now
             self._publish_tick(self.waiting_ns)

@@ -133,6 +133,11 @@ def build_parser():
     s.add_argument("--vehicle", default=None, metavar="NAME",
                    help="the vehicle process: sim (default), mujoco, an entry point of "
                         "'quad_control.vehicles', or an executable (docs/interfaces.md)")
+    s.add_argument("--vehicle-accepts", choices=("wrench", "attitude"), default=None,
+                   help="what the vehicle takes: wrench (wrench_cmd, default) or attitude "
+                        "(attitude_setpoint + thrust_setpoint: a vehicle with its own attitude "
+                        "controller; no attitude controller is started). Built-in vehicles "
+                        "declare it (attitude: attitude)")
     _add_controller(s)
     s.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None, metavar="PORT",
                    help="serve the flight live to Foxglove (ws://127.0.0.1:PORT, default 8765; "
@@ -303,11 +308,14 @@ def cmd_run(args):
         return main_composed(args.scenario, duration_s=args.duration, namespace=args.namespace,
                              domain_id=args.domain_id, quiet=args.quiet, json_path=args.json,
                              plot_path=args.plot, scenario_overrides=_controller(args))
+    from quad_sitl.launch import vehicles
     from quad_sitl.launch.run import RunOptions, main_run
 
     check_vehicle(args.vehicle)
+    vehicles.resolve(args.vehicle, args.vehicle_accepts)  # a bad pair: one line, exit 2
     opts = RunOptions(namespace=args.namespace, domain_id=args.domain_id, mode=args.mode,
                       duration_s=args.duration, workdir=args.workdir, vehicle=args.vehicle,
+                      vehicle_accepts=args.vehicle_accepts,
                       nodes=args.nodes, plots=bool(args.plot),
                       scenario_overrides=_controller(args),
                       start_timeout_s=args.start_timeout,

@@ -18,6 +18,11 @@ from quad_common.ros import interface as q
 REQUIRED, OPTIONAL, FORBIDDEN = "required", "optional", "forbidden"
 PUBLISHES, ACCEPTS = "publishes", "accepts"
 MODES = ("lockstep", "realtime")
+#: The command interfaces a vehicle may accept (the capability it declares): ``wrench`` (body
+#: torques + collective thrust: ``wrench_cmd``, from the attitude controller) or ``attitude``
+#: (an attitude + collective thrust, from the position controller: a vehicle with its own
+#: attitude controller; the launcher then leaves the attitude controller out).
+INTERFACES = ("wrench", "attitude")
 
 #: The parameters the launcher gives every vehicle node (quad_sitl.launch.specs.node_specs). A
 #: vehicle may not use them all (a bridge to a real vehicle has no ``duration_s``); one that
@@ -42,15 +47,28 @@ class Item:
     #: a scenario flag that makes an optional row required in lockstep (a controller's step
     #: then waits for it): ``use_applied_torque`` or ``feedforward_payload``
     when: str = ""
+    #: the command interface (:data:`INTERFACES`) the row belongs to: for a vehicle that
+    #: accepts another one it is optional (nothing of the graph uses it); "": every vehicle
+    interface: str = ""
 
     def need(self, mode: str, flags=()) -> str:
+        if self.interface and self.interface != accepts_of(flags):
+            return OPTIONAL
         if mode == "lockstep" and self.when and self.when in flags:
             return REQUIRED
         return self.lockstep if mode == "lockstep" else self.realtime
 
     def lockstep_text(self) -> str:
         """The lockstep cell of the document's table."""
-        return self.lockstep + (f" (required with `{self.when}`)" if self.when else "")
+        return self.lockstep + (f" (required with `{self.when}`)" if self.when else "") \
+            + self._interface_text()
+
+    def realtime_text(self) -> str:
+        """The realtime cell of the document's table."""
+        return self.realtime + self._interface_text()
+
+    def _interface_text(self) -> str:
+        return f" ({self.interface}-level vehicles)" if self.interface else ""
 
     def peer_qos(self, mode: str) -> QoSProfile:
         """The QoS of the other end (the controllers' reader or writer) in ``mode``."""
@@ -73,7 +91,11 @@ VEHICLE = (
     Item(q.CLOCK, "rosgraph_msgs/msg/Clock", PUBLISHES, REQUIRED, FORBIDDEN, "clock",
          "every node (use_sim_time)"),
     Item(q.WRENCH_CMD, "geometry_msgs/msg/WrenchStamped", ACCEPTS, REQUIRED, REQUIRED,
-         "control", "adrc_attitude_node"),
+         "control", "adrc_attitude_node", interface="wrench"),
+    Item(q.ATTITUDE_SETPOINT, "geometry_msgs/msg/QuaternionStamped", ACCEPTS, REQUIRED,
+         REQUIRED, "control", "asmc_position_node", interface="attitude"),
+    Item(q.THRUST_SETPOINT, "geometry_msgs/msg/Vector3Stamped", ACCEPTS, REQUIRED, REQUIRED,
+         "control", "asmc_position_node", interface="attitude"),
     Item(q.ODOM_OUTER, "nav_msgs/msg/Odometry", PUBLISHES, OPTIONAL, OPTIONAL, "control",
          "asmc_position_node (ours only)"),
     Item(q.GROUND_TRUTH, "nav_msgs/msg/Odometry", PUBLISHES, OPTIONAL, OPTIONAL, "telemetry",
@@ -113,10 +135,26 @@ def not_required(mode: str, flags=()) -> tuple:
                  and i.need(mode, flags) != REQUIRED)
 
 
-def scenario_flags(*, use_applied_torque=False, feedforward_payload=False) -> tuple:
-    """The flags of :attr:`Item.when` a scenario sets."""
+def scenario_flags(*, use_applied_torque=False, feedforward_payload=False,
+                   accepts="wrench") -> tuple:
+    """The flags of :attr:`Item.when` a scenario sets, and the vehicle's command interface
+    (``accepts``, :data:`INTERFACES`; :func:`accepts_of` reads it back). With an
+    attitude-level vehicle no attitude controller runs: ``use_applied_torque`` is then off."""
+    if accepts not in INTERFACES:
+        raise ValueError(f"vehicle interface {accepts!r} is not one of {', '.join(INTERFACES)}")
+    if accepts != "wrench":
+        use_applied_torque = False
     return tuple(n for n, on in (("use_applied_torque", use_applied_torque),
-                                 ("feedforward_payload", feedforward_payload)) if on)
+                                 ("feedforward_payload", feedforward_payload)) if on) + (
+        (f"accepts:{accepts}",) if accepts != "wrench" else ())
+
+
+def accepts_of(flags) -> str:
+    """The vehicle's command interface in ``flags`` (:func:`scenario_flags`; default wrench)."""
+    for f in flags:
+        if f.startswith("accepts:"):
+            return f.split(":", 1)[1]
+    return "wrench"
 
 
 def describe_qos(p) -> str:
@@ -201,6 +239,6 @@ COLUMNS = ("topic", "type", "vehicle", "lockstep", "realtime", "QoS lockstep", "
 
 def table_rows() -> list:
     """The contract table as rows of cells (:data:`COLUMNS`), as the document must show it."""
-    return [(f"`{i.name}`", i.type, i.direction, i.lockstep_text(), i.realtime,
+    return [(f"`{i.name}`", i.type, i.direction, i.lockstep_text(), i.realtime_text(),
              qos_text(i.peer_qos("lockstep")), qos_text(i.peer_qos("realtime")), i.peer)
             for i in VEHICLE]

@@ -60,6 +60,10 @@ _RESULT_TOPICS = (interface.GROUND_TRUTH, interface.REFERENCE, interface.ATTITUD
                   interface.SLIDING_SURFACE, interface.FORCE_DISTURBANCE_ESTIMATE)
 
 
+#: what only the attitude controller publishes (none of it with an attitude-level vehicle)
+_ADRC_TOPICS = (interface.WRENCH_CMD, interface.ESO_DISTURBANCE, interface.RATE_SETPOINT)
+
+
 class GraphDied(RuntimeError):
     """A node of the graph exited while a caller was waiting on it, or the graph did not start
     (the first line of the message says what; the rest is the node's last output)."""
@@ -87,6 +91,9 @@ class RunOptions:
     duration_s: float | None = None  #: None: the scenario's
     workdir: str | None = None  #: where params.yaml and the node logs go (None: a new tmp dir)
     vehicle: str | NodeSpec | None = None  #: a ``--vehicle`` name or a spec (None: our sim)
+    #: ``--vehicle-accepts``: the vehicle's command interface, ``wrench`` or ``attitude``
+    #: (None: what a built-in declares, else wrench; quad_sitl.launch.vehicles)
+    vehicle_accepts: str | None = None
     nodes: str = "all"  #: the part of the graph this host runs (specs.select_nodes)
     listen_all: bool | None = None
     plots: bool = False
@@ -127,13 +134,18 @@ class Runner:
         self.start_timeout_s = opts.start_timeout_s
         vehicle = opts.vehicle
         if vehicle is None or isinstance(vehicle, str):  # a --vehicle name (None: our sim)
-            vehicle = vehicles.resolve(vehicle)
+            vehicle = vehicles.resolve(vehicle, opts.vehicle_accepts)
+        elif opts.vehicle_accepts is not None:
+            vehicle.accepts = opts.vehicle_accepts
+        #: an attitude-level vehicle: no attitude controller runs, the ASMC commands it
+        self.attitude_level = vehicles.is_attitude_level(vehicle)
         #: vehicle-side topics not waited for at start (a bridge may not publish them)
         # the scenario's flags that make a row of the contract required (a controller waits)
         self.contract_flags = contract.scenario_flags(
             use_applied_torque=bool(controllers.attitude_law(self.sc.controller.attitude)
                                     .uses_applied_torque(self.sc.attitude_params)),
-            feedforward_payload=bool(self.sc.feedforward_payload))
+            feedforward_payload=bool(self.sc.feedforward_payload),
+            accepts=vehicle.accepts)
         self.vehicle_optional = tuple(interface.resolve(self.namespace, n) for n in
                                       vehicles.optional_topics(vehicle, mode,
                                                                self.contract_flags))
@@ -143,9 +155,11 @@ class Runner:
         # listeners on odom: ASMC, ADRC (and the monitor when it records, not waited for); on
         # /clock: trajectory_node's own subscription, the monitor's (its gate, subscribed last:
         # Monitor.open_gate) and the sim-time TimeSource of each of the three controller nodes
+        # (an attitude-level vehicle: no ADRC, one listener less on each)
+        n_adrc = 0 if self.attitude_level else 1
         specs = node_specs(self.sc, self.scenario_path, mode, self.duration_s,
-                           expected_odom_subscribers=2,
-                           expected_clock_subscribers=5 if mode == "lockstep" else 0,
+                           expected_odom_subscribers=1 + n_adrc,
+                           expected_clock_subscribers=4 + n_adrc if mode == "lockstep" else 0,
                            step_timeout_s=opts.step_timeout_s, vehicle=vehicle)
         # --nodes: this host's part of the graph; the listener still hears every topic
         self.nodes = opts.nodes
@@ -199,6 +213,8 @@ class Runner:
         # what is published before a match is lost to that reader).
         optional = (interface.DIAGNOSTICS,) + ((interface.CLOCK,) if self.mode != "lockstep"
                                                 else ()) + self.vehicle_optional
+        if self.attitude_level:  # no attitude controller: nobody publishes its topics
+            optional += tuple(interface.resolve(self.namespace, t) for t in _ADRC_TOPICS)
         try:
             # a stop asked for meanwhile (SIGINT/SIGTERM) ends the wait: _watch stops at once
             ok = self.wait_until(lambda: self._stop.is_set() or self._started_up(optional),
@@ -368,7 +384,10 @@ class Runner:
         last = end_ns - outer_ns if end_ns % outer_ns == 0 else end_ns - end_ns % outer_ns
         swap = {interface.GROUND_TRUTH: interface.ODOM, interface.WRENCH_APPLIED:
                 interface.WRENCH_CMD} if self.monitor.high_rate else {}  # a bridge has these
-        topics = [swap.get(n, n) for n in _RESULT_TOPICS]
+        if self.attitude_level:  # no wrench_cmd: the applied wrench stays
+            swap.pop(interface.WRENCH_APPLIED, None)
+        topics = [swap.get(n, n) for n in _RESULT_TOPICS
+                  if not (self.attitude_level and n in _ADRC_TOPICS)]
         heard = self.monitor.subscribed()  # a results-only listener leaves out the plot topics
         names = [n for n in (interface.resolve(self.namespace, t) for t in topics) if n in heard]
 

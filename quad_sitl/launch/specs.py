@@ -24,6 +24,10 @@ class NodeSpec:
     params: dict = field(default_factory=dict)
     argv: list | None = None  #: full command instead of ``python -m module``
     remaps: dict = field(default_factory=dict)  #: topic remappings (``-r from:=to``)
+    #: a vehicle's command interface (quad_common.ros.contract.INTERFACES): ``wrench``
+    #: (wrench_cmd, from the attitude controller) or ``attitude`` (attitude + thrust setpoints
+    #: from the position controller; no attitude controller is started)
+    accepts: str = "wrench"
 
     def remap_args(self) -> list:
         """``remaps`` as ROS arguments: ``["-r", "from:=to", ...]``."""
@@ -32,13 +36,15 @@ class NodeSpec:
 
 #: The vehicles of this package (our plant, MuJoCo): they publish every vehicle-side topic of the
 #: contract, ``odom_outer`` included.
-SIM_MODULES = ("quad_sim_node.node", "quad_sim_node.mujoco_node")
+SIM_MODULES = ("quad_sim_node.node", "quad_sim_node.mujoco_node", "quad_sim_node.attitude_node")
 
 
 def node_specs(sc: scenario_mod.Scenario, scenario_path: str, mode: str, duration_s=None,
                expected_odom_subscribers=2, expected_clock_subscribers=4,
                step_timeout_s=10.0, vehicle: NodeSpec | None = None):
-    """The four nodes with their parameters, derived from the scenario.
+    """The four nodes with their parameters, derived from the scenario (three for an
+    attitude-level vehicle, ``vehicle.accepts == "attitude"``: it has its own attitude
+    controller, the ADRC is left out and the ASMC's setpoints go to the vehicle).
 
     In lockstep with one of our vehicles (:data:`SIM_MODULES`) the ASMC's ``odom`` is remapped
     to ``odom_outer`` (the outer-tick odometry only): it is then not woken by the 4 in 5
@@ -70,6 +76,9 @@ def node_specs(sc: scenario_mod.Scenario, scenario_path: str, mode: str, duratio
                      "rate_hz": float(r.inner_hz), "setpoint_rate_hz": float(r.outer_hz),
                      "gravity_m_s2": float(pos_law.gravity_m_s2(sc.position_params)),
                      "use_sim_time": sim_time})
+    if sim.accepts == "attitude":
+        sim.params["applied_every_tick"] = False  # no ESO listens
+        return [sim, traj, asmc]
     return [sim, traj, asmc, adrc]
 
 
