@@ -149,7 +149,11 @@ def window(samples, t0_ns, name):
 
 def accel_w(samples, t0_ns, name):
     """World-frame linear acceleration (m/s^2) over window ``name``."""
-    ws = window(samples, t0_ns, name)
+    return accel_of(window(samples, t0_ns, name), t0_ns)
+
+
+def accel_of(ws, t0_ns):
+    """World-frame linear acceleration (m/s^2): the velocity's slope over the samples ``ws``."""
     ts = [(s.t_ns - t0_ns) * 1e-9 for s in ws]
     vw = [rotate(s.quat, s.v_body) for s in ws]
     return tuple(_slope(ts, [v[i] for v in vw]) for i in range(3))
@@ -163,8 +167,10 @@ def alpha_b(samples, t0_ns, name):
 
 
 def analyse(rep: Report, samples, *, rate_hz, mass_kg, inertia, g, realtime, mass_source,
-            world_frame="world", body_frame="base_link"):
-    """The odometry and response items from the received samples (appended to ``rep``)."""
+            world_frame="world", body_frame="base_link", accepts="wrench"):
+    """The odometry and response items from the received samples (appended to ``rep``);
+    ``accepts``: the vehicle's command interface (``attitude``: the response items of
+    quad_sitl.attitude_check)."""
     if not samples:
         rep.add("odom received", False, "no odometry received")
         return
@@ -207,6 +213,12 @@ def analyse(rep: Report, samples, *, rate_hz, mass_kg, inertia, g, realtime, mas
                 f"median receipt - stamp {med * 1e3:.1f} ms (budget "
                 f"{LATENCY_BUDGET_S * 1e3:g} ms)")
     t0 = uniq[0].t_ns
+    if accepts == "attitude":
+        from quad_sitl import attitude_check
+
+        return attitude_check.analyse(rep, uniq, t0, mass_kg=mass_kg, g=g, accel_w=accel_of,
+                                      G_TOL=G_TOL, RATIO_RANGE=RATIO_RANGE,
+                                      mass_source=mass_source)
     end = t0 + int(PROGRAMME[-1][2] * 1e9)
     if uniq[-1].t_ns < end:
         rep.add("wrench response", False, f"odometry stopped at "
@@ -353,6 +365,62 @@ class _Checker:
         self.pub.publish(w)
 
 
+class _AttitudeChecker(_Checker):
+    """The checker of an attitude-level vehicle: answers each odometry message with the
+    setpoints of quad_sitl.attitude_check.PROGRAMME, as the ASMC publishes them."""
+
+    def __init__(self, node, namespace, g, mode="lockstep"):
+        from geometry_msgs.msg import QuaternionStamped, Vector3Stamped
+
+        from quad_common.ros import interface as q
+
+        super().__init__(node, namespace, g, mode)
+        self._Q, self._V = QuaternionStamped, Vector3Stamped
+        self.pub_att = node.create_publisher(
+            QuaternionStamped, q.resolve(namespace, q.ATTITUDE_SETPOINT), q.control_qos(mode))
+        self.pub_thr = node.create_publisher(
+            Vector3Stamped, q.resolve(namespace, q.THRUST_SETPOINT), q.control_qos(mode))
+
+    def on_odom(self, msg):
+        from quad_sitl import attitude_check
+
+        t = _stamp_ns(msg.header.stamp)
+        p, o = msg.pose.pose.position, msg.pose.pose.orientation
+        tw = msg.twist.twist
+        self.samples.append(Sample(t, time.time_ns(), msg.header.frame_id, msg.child_frame_id,
+                                   (p.x, p.y, p.z), (o.w, o.x, o.y, o.z),
+                                   (tw.linear.x, tw.linear.y, tw.linear.z),
+                                   (tw.angular.x, tw.angular.y, tw.angular.z)))
+        if self.t0 is None:
+            self.t0 = t
+        m, _src = self.hover_mass()
+        quat, thrust, done = attitude_check.setpoint((t - self.t0) * 1e-9, m or 0.0, self.g)
+        if done:
+            self.done.set()
+        a = self._Q()
+        a.header.stamp = msg.header.stamp
+        a.header.frame_id = "world"
+        a.quaternion.w, a.quaternion.x, a.quaternion.y, a.quaternion.z = quat
+        v = self._V()
+        v.header.stamp = msg.header.stamp
+        v.header.frame_id = "base_link"
+        v.vector.z = float(thrust)
+        self.pub_att.publish(a)
+        self.pub_thr.publish(v)
+
+
+def detect_interface(node, ns) -> str:
+    """``attitude`` if the vehicle subscribes ``attitude_setpoint`` and not ``wrench_cmd``,
+    else ``wrench`` (the capability it declares by its subscriptions)."""
+    from quad_common.ros import contract as c
+    from quad_common.ros import interface as q
+
+    def has(name):
+        return bool(c.vehicle_endpoints(node, c.item(name), ns))
+
+    return "attitude" if has(q.ATTITUDE_SETPOINT) and not has(q.WRENCH_CMD) else "wrench"
+
+
 def _graph_items(rep: Report, node, ns, mode="lockstep", flags=()):
     """One ``<topic> type`` item per item of the contract (quad_common.ros.contract.VEHICLE),
     and a ``<topic> QoS`` item for each that is present: compatible with the controllers' end
@@ -409,9 +477,10 @@ def detect_mode(node, ex, ns, timeout_s) -> str | None:
 
 
 def check(namespace="/quad", *, domain_id=None, scenario=None, rate_hz=None,
-          timeout_s=60.0, label=None, mode=None) -> Report:
+          timeout_s=60.0, label=None, mode=None, accepts=None) -> Report:
     """Run the conformance check against the vehicle in ``namespace``; returns the Report.
-    ``mode`` None: detected (lockstep if the vehicle publishes /clock)."""
+    ``mode`` None: detected (lockstep if the vehicle publishes /clock); ``accepts`` None:
+    detected (:func:`detect_interface`)."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
@@ -435,15 +504,19 @@ def check(namespace="/quad", *, domain_id=None, scenario=None, rate_hz=None,
         from quad_common.ros import contract as c
         from quad_control.core import controllers
 
+        found = detect_mode(node, ex, ns, timeout_s)
+        mode = mode or found or "lockstep"
+        lockstep = mode == "lockstep"
+        accepts = accepts or detect_interface(node, ns)
         # the scenario's flags that make a contract row required (a controller waits for it)
         flags = c.scenario_flags(
             use_applied_torque=bool(controllers.attitude_law(sc.controller.attitude)
                                     .uses_applied_torque(sc.attitude_params)),
-            feedforward_payload=bool(sc.feedforward_payload))
-        found = detect_mode(node, ex, ns, timeout_s)
-        mode = mode or found or "lockstep"
-        lockstep = mode == "lockstep"
-        chk = _Checker(node, ns, g, mode)
+            feedforward_payload=bool(sc.feedforward_payload), accepts=accepts)
+        topics = ("attitude_setpoint + thrust_setpoint" if accepts == "attitude"
+                  else "wrench_cmd")
+        rep.add("command interface", True, f"{accepts}: {topics}")
+        chk = (_AttitudeChecker if accepts == "attitude" else _Checker)(node, ns, g, mode)
         st0 = plant.initial_state(veh, sc.payload.initial_kg, sc.payload.offset_b_m)
         chk.fallback_mass = float(st0.mass_kg(veh))
         deadline = t_begin + timeout_s
@@ -458,7 +531,7 @@ def check(namespace="/quad", *, domain_id=None, scenario=None, rate_hz=None,
         inertia = chk.inertia or tuple(float(v) for v in st0.inertia[0:3])
         m, src = chk.mass_at_start or (chk.fallback_mass, "the scenario")
         analyse(rep, list(chk.samples), rate_hz=rate, mass_kg=m or 0.0, inertia=inertia,
-                g=g, realtime=not lockstep, mass_source=src)
+                g=g, realtime=not lockstep, mass_source=src, accepts=accepts)
         if lockstep and chk.samples and chk.clock:
             clk = chk.clock
             mono = all(b >= a for a, b in zip(clk, clk[1:]))

@@ -89,3 +89,54 @@ def test_it_flies_through_the_graph_without_the_adrc(tmp_path):
     assert "adrc_attitude_node" not in line and "asmc_position_node" in line
     assert not list(wd.glob("adrc_attitude_node*"))
     assert list(wd.glob("asmc_position_node*"))
+
+
+@pytest.mark.graph
+def test_check_vehicle_probes_the_attitude_interface():
+    """check-vehicle detects the interface from the vehicle's subscriptions and probes it:
+    hover, thrust step, an attitude step per axis (turns the right way, settles)."""
+    from quad_sitl.testing import check_vehicle
+
+    rep = check_vehicle("attitude")
+    print(rep.format())
+    assert rep.passed, rep.format()
+    assert rep.item("command interface").detail.startswith("attitude")
+    assert rep.item("wrench_cmd type").optional
+    for name in ("roll", "pitch", "yaw"):
+        assert rep.item(f"attitude step {name} settles").ok
+    assert rep.item("thrust step (thrust_setpoint +20 %: accelerates up)").ok
+
+
+def _synthetic(sign):
+    """Odometry of a vehicle that follows the attitude programme with a 0.1 s lag, turning
+    ``sign`` (-1: the wrong way), and the thrust step's 0.2 g."""
+    import math
+
+    from quad_common.frames import quaternion_from_euler
+    from quad_sitl import attitude_check as ac
+    from quad_sitl.vehicle_check import Sample
+
+    out, eta, h = [], [0.0, 0.0, 0.0], 0.002
+    for k in range(int(4.6 / h)):
+        t = k * h
+        tgt = next((p[4] for p in ac.PROGRAMME if p[1] <= t < p[2]), (0.0, 0.0, 0.0))
+        eta = [e + h / 0.1 * (sign * math.radians(d) - e) for e, d in zip(eta, tgt)]
+        vz = 0.2 * 9.81 * (min(max(t, 0.3), 0.5) - 0.3)
+        out.append(Sample(int(round(t * 1e9)), 0, "world", "base_link", (0.0, 0.0, 0.0),
+                          quaternion_from_euler(*eta), (0.0, 0.0, vz), (0.0, 0.0, 0.0)))
+    return out
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_attitude_items_judge_the_direction(sign):
+    from quad_sitl import vehicle_check as vc
+
+    rep = vc.Report("synthetic")
+    vc.analyse(rep, _synthetic(sign), rate_hz=500.0, mass_kg=1.0, inertia=(1, 1, 1), g=9.81,
+               realtime=False, mass_source="test", accepts="attitude")
+    print(rep.format())
+    assert rep.item("thrust step (thrust_setpoint +20 %: accelerates up)").ok
+    for name, step in (("roll", 10), ("pitch", 10), ("yaw", 20)):
+        assert rep.item(f"attitude step {name} (+{step} deg: turns the right way)").ok \
+            == (sign > 0)
+        assert rep.item(f"attitude step {name} settles").ok == (sign > 0)
