@@ -6,8 +6,12 @@ that takes an attitude and a collective thrust, e.g. PX4 offboard ``VehicleAttit
 so it lives beside the plant in quad_sim_node, not in quad_control: the controllers never import
 it, and it never imports them.
 
-It follows PX4-Autopilot (``src/modules/mc_att_control/AttitudeControl/AttitudeControl.cpp`` and
-``src/lib/rate_control/rate_control.cpp``, main branch), per loop period h:
+It follows PX4-Autopilot (``src/modules/mc_att_control/AttitudeControl/AttitudeControl.cpp``,
+``AttitudeControl::update``, and ``src/lib/rate_control/rate_control.cpp``, ``RateControl::update``
+and ``updateIntegral``), per loop period h. Not modelled: the yaw-rate feed-forward, and the
+second-order reference model that recent PX4 versions run on the attitude setpoint
+(``setRefModelFrequency``; the P law then tracks the model's attitude, here the setpoint
+itself). Steps:
 
 1. **Tilt limit** (PX4 applies ``MPC_TILTMAX_AIR`` where the setpoint is made, in the position
    controller; an attitude-level vehicle must apply it itself): if the setpoint's body z axis is
