@@ -140,3 +140,18 @@ def test_attitude_items_judge_the_direction(sign):
         assert rep.item(f"attitude step {name} (+{step} deg: turns the right way)").ok \
             == (sign > 0)
         assert rep.item(f"attitude step {name} settles").ok == (sign > 0)
+
+
+@pytest.mark.graph
+def test_a_wrench_vehicle_declared_attitude_level_is_refused_in_one_line():
+    """The foreign vehicle takes wrench_cmd: declared attitude-level, it lacks the contract's
+    attitude rows; the launcher names them in one line, exit 1, no traceback."""
+    p = subprocess.run([sys.executable, "-m", "quad_sitl.cli", "run", "paper", "--vehicle",
+                        str(ROOT / "test" / "foreign_vehicle.py"), "--vehicle-accepts",
+                        "attitude", "--duration", "2", "--start-timeout", "4", "--quiet"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 1, (p.stdout, p.stderr)
+    assert "Traceback" not in p.stderr
+    (line,) = p.stderr.strip().splitlines()
+    assert "attitude_setpoint (accept, required in lockstep): not subscribed" in line
+    assert "attitude-level vehicle" in line

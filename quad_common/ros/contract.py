@@ -184,7 +184,9 @@ def problems(it: Item, mode: str, endpoints, flags=()) -> list:
     eps = list(endpoints)
     if not eps:
         what = "not published" if it.direction == PUBLISHES else "not subscribed"
-        return [f"{head}: {what} by the vehicle"] if need == REQUIRED else []
+        kind = (f" (it is taken for a {it.interface}-level vehicle: --vehicle-accepts)"
+                if it.interface else "")
+        return [f"{head}: {what} by the vehicle{kind}"] if need == REQUIRED else []
     if need == FORBIDDEN:
         return [f"{head}: published by the vehicle; a realtime vehicle must not publish it "
                 "(the controllers would take its time instead of the wall clock)"]
