@@ -155,3 +155,21 @@ def test_a_wrench_vehicle_declared_attitude_level_is_refused_in_one_line():
     (line,) = p.stderr.strip().splitlines()
     assert "attitude_setpoint (accept, required in lockstep): not subscribed" in line
     assert "attitude-level vehicle" in line
+
+
+@pytest.mark.graph
+def test_it_flies_briefly_in_realtime(tmp_path):
+    """6 s on the wall clock, no ADRC: it flies and stays near the reference (the bar is loose:
+    a loaded shared machine, as for the foreign vehicle)."""
+    out = tmp_path / "rt.json"
+    p = subprocess.run([sys.executable, "-m", "quad_sitl.cli", "run", "paper", "--vehicle",
+                        "attitude", "--mode", "realtime", "--duration", "6", "--quiet",
+                        "--json", str(out)], cwd=ROOT, capture_output=True, text=True,
+                       timeout=120)
+    print(p.stdout[-2000:], p.stderr[-2000:])
+    assert p.returncode == 0, p.stderr
+    assert "adrc_attitude_node" not in p.stdout
+    rt = json.loads(out.read_text())
+    assert q.WRENCH_CMD not in rt["streams"]
+    line = next(ln for ln in p.stdout.splitlines() if "tracking over" in ln)
+    assert float(line.split("max |e|")[1].split("m,")[0]) < 0.1

@@ -89,11 +89,12 @@ def last_diagnostics(items) -> dict:
     return out
 
 
-def compute(mon, namespace: str, warmup_s=1.0, settle_s=2.0) -> dict:
-    """The realtime results of a listener ``mon`` (quad_sitl.launch.monitor.Monitor)."""
+def compute(mon, namespace: str, warmup_s=1.0, settle_s=2.0, streams=STREAMS) -> dict:
+    """The realtime results of a listener ``mon`` (quad_sitl.launch.monitor.Monitor) over the
+    control ``streams`` (an attitude-level vehicle's graph has no ``wrench_cmd``)."""
     ns = lambda n: interface.resolve(namespace, n)  # noqa: E731
     streams = {n: stream_gaps([t for t, _ in mon.msgs.get(ns(n), [])], warmup_s)
-               for n in STREAMS}
+               for n in streams}
 
     def positions(topic, fn):
         return [(stamp_to_ns(m.header.stamp), fn(m)) for _, m in mon.decoded(ns(topic))]

@@ -374,7 +374,10 @@ class Runner:
         if self.mode == "lockstep" and sim_s > 0 and not self._stop.is_set():
             fill_results(res, mon, self.namespace, self.sc, end_ns)
         elif self.mode == "realtime":
-            res.realtime = realtime_stats.compute(mon, self.namespace)
+            res.realtime = realtime_stats.compute(
+                mon, self.namespace, streams=tuple(
+                    n for n in realtime_stats.STREAMS
+                    if not (self.attitude_level and n in _ADRC_TOPICS)))
         return res
 
     def _settle_listener(self, end_ns, timeout_s=30.0):
