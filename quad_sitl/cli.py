@@ -31,7 +31,8 @@ def cmd_sim(args):
     sc = scenario.load(args.scenario, _controller(args))
     dur = args.duration or sc.duration_s
     prog = None if args.quiet else progress_printer(dur)
-    trace = sim.run(sc, duration_s=args.duration, progress=prog)
+    trace = sim.run(sc, duration_s=args.duration, progress=prog,
+                    attitude_loop=args.attitude_loop)
     res = trace_results(trace, sc)
     if args.trace:
         trace.write_csv(args.trace)
@@ -92,6 +93,9 @@ def build_parser():
     s.add_argument("--trace", help="write the outer-loop trace as CSV")
     s.add_argument("--plot", help="write the overview figure as PNG")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--attitude-loop", choices=("controller", "vehicle"), default="controller",
+                   help="controller: the scenario's attitude controller (default); vehicle: the "
+                        "vehicle's own PX4-style onboard loop, as --vehicle attitude flies it")
     _add_controller(s)
     s.set_defaults(func=cmd_sim)
 
