@@ -54,10 +54,11 @@ class AttitudeVehicleNode(QuadSimNode):
             onboard_attitude.for_vehicle(self.sc.vehicle))
         self.onboard = onboard_attitude.OnboardLoop(self.onboard_params,
                                                     1.0 / self.rates.inner_hz)
-        # before the first setpoint: level, the heading of the start, hover thrust... but the
-        # vehicle does not fly before it (lockstep waits at t = 0, realtime starts on it)
+        # (attitude, thrust): level and no thrust until the first setpoint, which the vehicle
+        # does not fly without (lockstep waits for it at t = 0, realtime starts on it)
         self.setpoint = (quaternion_from_euler(0.0, 0.0, 0.0), 0.0)
-        self.pending = {q.ATTITUDE_SETPOINT: {}, q.THRUST_SETPOINT: {}}
+        self.pending = {q.ATTITUDE_SETPOINT: {}, q.THRUST_SETPOINT: {}}  # lockstep, by stamp
+        self.heard = set()  # realtime: the setpoint topics received (it starts on both)
         self.create_subscription(QuaternionStamped, q.ATTITUDE_SETPOINT, self.on_attitude, cq,
                                  raw=True)
         self.create_subscription(Vector3Stamped, q.THRUST_SETPOINT, self.on_thrust, cq,
@@ -101,8 +102,8 @@ class AttitudeVehicleNode(QuadSimNode):
         if self.mode == "realtime":
             att, thr = self.setpoint
             self.setpoint = (value, thr) if topic == q.ATTITUDE_SETPOINT else (att, value)
-            self.got = getattr(self, "got", set()) | {topic}
-            self.started = self.started or len(self.got) == 2
+            self.heard.add(topic)
+            self.started = self.started or len(self.heard) == 2
             return
         if self.done or self.waiting_ns is None or t_ns < self.waiting_ns:
             return  # a duplicate answer to a re-sent tick
