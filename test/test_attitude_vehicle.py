@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_the_vehicle_declares_what_it_accepts():
+    assert vehicles.INTERFACES == c.INTERFACES  # the launcher's copy (it starts without rclpy)
     assert vehicles.resolve("attitude").accepts == "attitude"
     assert vehicles.resolve("sim").accepts == "wrench"
     assert vehicles.resolve(str(ROOT / "test" / "foreign_vehicle.py"), "attitude").accepts \
