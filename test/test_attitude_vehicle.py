@@ -93,13 +93,17 @@ def test_it_flies_through_the_graph_without_the_adrc(tmp_path):
 
 
 @pytest.mark.graph
-def test_check_vehicle_probes_the_attitude_interface():
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_check_vehicle_probes_the_attitude_interface(mode):
     """check-vehicle detects the interface from the vehicle's subscriptions and probes it:
     hover, thrust step, an attitude step per axis (turns the right way, settles)."""
     from quad_sitl.testing import check_vehicle
 
-    rep = check_vehicle("attitude")
+    rep = check_vehicle("attitude", mode=mode)
     print(rep.format())
+    if not rep.passed and mode == "realtime":  # realtime on a loaded machine: one retry
+        rep = check_vehicle("attitude", mode=mode)
+        print(rep.format())
     assert rep.passed, rep.format()
     assert rep.item("command interface").detail.startswith("attitude")
     assert rep.item("wrench_cmd type").optional
