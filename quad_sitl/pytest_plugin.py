@@ -427,8 +427,9 @@ class GraphUnderTest:
         # the listener: every stamped stream it takes has reached the held step
         for topic in (interface.ODOM, interface.WRENCH_CMD, interface.GROUND_TRUTH):
             full = self.topic(topic)
-            if full not in self.monitor.subscribed():
-                continue
+            if full not in self.monitor.subscribed() or (
+                    topic == interface.WRENCH_CMD and self._runner.attitude_level):
+                continue  # (an attitude-level vehicle's graph has no wrench_cmd)
             while True:
                 msgs = self.monitor.msgs.get(full)
                 from quad_common.ros.convert import stamp_or_none

@@ -178,3 +178,28 @@ def test_it_flies_briefly_in_realtime(tmp_path):
     assert q.WRENCH_CMD not in rt["streams"]
     line = next(ln for ln in p.stdout.splitlines() if "tracking over" in ln)
     assert float(line.split("max |e|")[1].split("m,")[0]) < 0.1
+
+
+@pytest.mark.graph
+def test_the_graph_flies_the_in_process_flight_and_pauses(launch_graph):
+    """The node graph with the attitude vehicle (lockstep, paused at 1.5 s and resumed) flies
+    what ``sim.run(attitude_loop="vehicle")`` flies, to 1e-9 of each column's scale: the
+    vehicle's protocol (wait at outer ticks only) is the in-process order."""
+    import numpy as np
+
+    from quad_sitl import sim
+
+    g = launch_graph("paper", vehicle="attitude", duration_s=3.0,
+                     node_params={"quad_sim_node": {"pause_at_s": 1.5}})
+    assert "adrc_attitude_node" not in g.processes
+    assert g.pause_at(1.5) == 1.5
+    g.resume()
+    res = g.run_to_end()
+    g.assert_exit_codes()
+    tr = sim.run(scenario.load("paper"), duration_s=3.0, attitude_loop="vehicle").data
+    assert len(res.data["t_s"]) == len(tr["t_s"])
+    for col in ("x_m", "z_m", "roll_rad", "pitch_rad", "thrust_n", "tau_x_nm", "tau_z_nm"):
+        scale = max(float(np.max(np.abs(tr[col]))), 1e-3)
+        err = float(np.max(np.abs(np.asarray(res.data[col]) - tr[col]))) / scale
+        print(col, err)
+        assert err < 1e-9, col
