@@ -196,7 +196,7 @@ def build_parser():
     s.add_argument("--qos-profile-overrides-path", default=None, metavar="FILE",
                    help="YAML map of topic -> QoS profile to offer instead of the recorded one "
                         "(the format of ros2 bag play)")
-    s.add_argument("--playback-duration", type=_seconds, default=None, metavar="SECONDS",
+    s.add_argument("--playback-duration", type=float, default=None, metavar="SECONDS",
                    help="stop after SECONDS of bag time (from the start offset)")
     s.add_argument("--start-paused", action="store_true",
                    help="start paused; on a terminal the space bar toggles pause")

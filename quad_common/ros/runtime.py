@@ -147,6 +147,11 @@ def run(node_cls, args=None, name=None) -> int:
         print(f"{label}: {exc}", file=sys.stderr, flush=True)
         code = exc.code
     finally:
+        # stopping already: a second SIGINT, or the launcher's SIGTERM while the teardown below
+        # runs slowly on a loaded machine, must not kill it half way (Python's finalization
+        # would also put the default, fatal, handlers back; SIG_IGN it leaves alone)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
         try:
             node.on_shutdown()
         except AttributeError:
