@@ -102,3 +102,16 @@ def to_mapping(obj):
         v = getattr(obj, f.name)
         out[f.name] = list(v) if isinstance(v, tuple) else v
     return out
+
+
+def param_values(params):
+    """Every numeric value of a Params dataclass, flattened: a batched gain (an (N,) array, as
+    the sweep makes them) selects the numpy back-end even when the inputs are floats."""
+    out = []
+    for f in dataclasses.fields(params):
+        v = getattr(params, f.name)
+        if isinstance(v, tuple):
+            out.extend(v)
+        elif not isinstance(v, (bool, str)):
+            out.append(v)
+    return out

@@ -62,9 +62,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from quad_common.ops import ops_for
-from quad_common.params import spec
+from quad_common.params import param_values, spec
 from quad_control.core.pid import quat_error_vector, quat_from_euler
-from quad_control.core.se3 import param_values
 
 Vec3 = tuple[float, float, float]
 

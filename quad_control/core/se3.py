@@ -65,22 +65,9 @@ from dataclasses import dataclass
 
 from quad_common.frames import rotation_matrix
 from quad_common.ops import ops_for
-from quad_common.params import spec
+from quad_common.params import param_values, spec
 
 Vec3 = tuple[float, float, float]
-
-
-def param_values(params):
-    """Every numeric value of a Params dataclass, flattened: a batched gain (an (N,) array, as
-    the sweep makes them) selects the numpy back-end even when the inputs are floats."""
-    out = []
-    for f in dataclasses.fields(params):
-        v = getattr(params, f.name)
-        if isinstance(v, tuple):
-            out.extend(v)
-        elif not isinstance(v, (bool, str)):
-            out.append(v)
-    return out
 
 
 # --------------------------------------------------------------------------- rotation helpers
