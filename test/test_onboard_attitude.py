@@ -88,9 +88,9 @@ def test_zero_error_gives_zero_torque():
     st = oa.initial_state()
     for _ in range(10):
         out, st = oa.step(st, oa.OnboardAttitudeInputs(q, 12.0, q, (0.0, 0.0, 0.0)), H_S, p)
-        assert out.tau_nm == (0.0, 0.0, 0.0)
+        assert out.tau_nm == pytest.approx((0.0, 0.0, 0.0), abs=1e-15)
         assert out.thrust_n == 12.0
-    assert st.rate_int_rad_s2 == (0.0, 0.0, 0.0)
+    assert st.rate_int == pytest.approx((0.0, 0.0, 0.0), abs=1e-15)
 
 
 def test_torque_is_inertia_times_the_rate_law():
@@ -152,3 +152,11 @@ def test_vehicle_loop_refuses_a_batch_and_an_unknown_loop():
         sim.run(sc, duration_s=0.1, attitude_loop="nope")
     with pytest.raises(ValueError, match="batch"):
         sim.run(sc, duration_s=0.1, attitude_loop="vehicle", batch=2)
+
+
+def test_tilt_limit_of_an_upside_down_setpoint():
+    """180 deg of tilt: the shortest rotation e3 -> e_z is not defined; the limit still gives a
+    setpoint at the limit (about x), never a refusal mid-flight."""
+    p = oa.OnboardAttitudeParams()
+    q = oa.limit_tilt(quaternion_from_euler(math.pi, 0.0, 0.3), p.tilt_max_rad)
+    assert oa.tilt(q) == pytest.approx(p.tilt_max_rad)

@@ -40,22 +40,30 @@ itself). Steps:
 
 The collective thrust passes through, clipped to [0, ``thrust_max_n``].
 
+Steps 2-4 are not written again here: they are :class:`quad_common.px4_attitude.PidAttitude`
+(the PX4-style baseline's attitude law, the same code) on quaternions; this module adds the
+tilt limit, the thrust limit and the parameter names of a vehicle.
+
 ``step(state, inputs, dt_s, params) -> (outputs, state)`` is pure; :class:`OnboardLoop` holds
 one state for a caller (the vehicle node, the in-process runner).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
+from quad_common import px4_attitude as px4
 from quad_common.frames import quat_multiply
+from quad_common.ops import ops_for
 from quad_common.params import spec
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
 DEG = math.pi / 180.0
+_SCALAR = ops_for(0.0)  # this loop flies one vehicle: plain floats
 
 
 @dataclass(frozen=True)
@@ -86,14 +94,6 @@ class OnboardAttitudeParams:
 
 
 @dataclass(frozen=True)
-class OnboardAttitudeState:
-    rate_int_rad_s2: Vec3 = (0.0, 0.0, 0.0)  #: rate integrator (per unit inertia)
-    rate_prev_rad_s: Vec3 | None = None  #: last gyro reading (None before the first step)
-    wdot_f_rad_s2: Vec3 = (0.0, 0.0, 0.0)  #: low-passed rate derivative
-    sat_sign: Vec3 = (0.0, 0.0, 0.0)  #: +1 / -1 where the last torque was clipped, else 0
-
-
-@dataclass(frozen=True)
 class OnboardAttitudeInputs:
     q_sp_wxyz: Quat  #: attitude setpoint, body -> world
     thrust_sp_n: float  #: collective thrust setpoint along +z body (N)
@@ -109,11 +109,7 @@ class OnboardAttitudeOutputs:
     saturated: bool = False
 
 
-# --------------------------------------------------------------------------- quaternions
-
-def _conj(q: Quat) -> Quat:
-    return (q[0], -q[1], -q[2], -q[3])
-
+# --------------------------------------------------------------------------- tilt limit
 
 def _normalised(q: Quat) -> Quat:
     n = math.sqrt(sum(c * c for c in q))
@@ -124,18 +120,7 @@ def _normalised(q: Quat) -> Quat:
 
 def z_axis(q: Quat) -> Vec3:
     """The body z axis in world coordinates (third column of R(q))."""
-    w, x, y, z = q
-    return (2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y))
-
-
-def _between(u: Vec3, v: Vec3) -> Quat:
-    """The shortest rotation taking unit u to unit v (PX4's Quatf(u, v))."""
-    c = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
-    w = 1.0 + u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
-    if w < 1e-9:  # opposite: any axis normal to u
-        a = (0.0, -u[2], u[1]) if abs(u[0]) < 0.9 else (-u[2], 0.0, u[0])
-        return _normalised((0.0, *a))
-    return _normalised((w, *c))
+    return px4.quat_z_axis(q)
 
 
 def tilt(q: Quat) -> float:
@@ -151,8 +136,9 @@ def limit_tilt(q_sp: Quat, tilt_max_rad: float) -> Quat:
         return q_sp
     # q_sp = q_tilt * q_yaw with q_yaw about world z; q_tilt about a horizontal axis
     ez = z_axis(q_sp)
-    q_tilt = _between((0.0, 0.0, 1.0), ez)
-    q_yaw = quat_multiply(_conj(q_tilt), q_sp)
+    q_tilt = (0.0, 1.0, 0.0, 0.0) if ez[2] < -1.0 + 1e-9 else \
+        px4.quat_between((0.0, 0.0, 1.0), ez, _SCALAR)  # upside down: about x
+    q_yaw = quat_multiply(px4.quat_conj(q_tilt), q_sp)
     s = math.hypot(q_tilt[1], q_tilt[2])
     axis = (q_tilt[1] / s, q_tilt[2] / s) if s > 1e-12 else (1.0, 0.0)
     h = 0.5 * tilt_max_rad
@@ -160,71 +146,51 @@ def limit_tilt(q_sp: Quat, tilt_max_rad: float) -> Quat:
     return _normalised(quat_multiply(q_lim, q_yaw))
 
 
+# --------------------------------------------------------------------------- the loop
+
+@functools.lru_cache(maxsize=32)
+def _law(params: OnboardAttitudeParams, dt_s: float) -> px4.PidAttitude:
+    """Steps 2-4 are PX4's attitude and rate control, the one implementation of them
+    (quad_common.px4_attitude, also the ``pid`` baseline's attitude law)."""
+    p = params
+    return px4.PidAttitude(px4.PidAttitudeParams(
+        k_att=p.att_p, yaw_weight=p.yaw_weight, rate_max_rad_s=p.rate_max_rad_s,
+        kp_rate=p.rate_p_1_s, ki_rate=p.rate_i_1_s2, kd_rate=p.rate_d, kff_rate=p.rate_ff,
+        rate_int_max_rad_s2=p.rate_int_max_rad_s2, rate_d_cutoff_hz=p.rate_d_cutoff_hz,
+        inertia_kg_m2=p.inertia_kg_m2, torque_max_nm=p.torque_max_nm), dt_s)
+
+
 def attitude_rate_setpoint(q: Quat, q_sp: Quat, params: OnboardAttitudeParams) -> Vec3:
     """Steps 1-3 of the module docstring: the limited body-rate setpoint (rad/s)."""
-    p = params
-    qd = limit_tilt(_normalised(q_sp), p.tilt_max_rad)
-    q = _normalised(q)
-    e_z, e_zd = z_axis(q), z_axis(qd)
-    q_red = _between(e_z, e_zd)
-    if abs(q_red[1]) > 1.0 - 1e-5 or abs(q_red[2]) > 1.0 - 1e-5:
-        qd_red = qd  # 180 deg of tilt: the full setpoint (PX4's special case)
-    else:
-        qd_red = quat_multiply(q_red, q)
-    q_mix = quat_multiply(_conj(qd_red), qd)
-    if q_mix[0] < 0.0:  # canonicalise
-        q_mix = tuple(-c for c in q_mix)
-    w = max(-1.0, min(1.0, q_mix[0]))
-    zc = max(-1.0, min(1.0, q_mix[3]))
-    yw = p.yaw_weight
-    qd = quat_multiply(qd_red, (math.cos(yw * math.acos(w)), 0.0, 0.0,
-                                math.sin(yw * math.asin(zc))))
-    qe = quat_multiply(_conj(q), qd)
-    s = 2.0 if qe[0] >= 0.0 else -2.0
-    eq = (s * qe[1], s * qe[2], s * qe[3])
-    # PX4 setProportionalGain: the yaw gain divided by the yaw weight
-    k = (p.att_p[0], p.att_p[1], p.att_p[2] / yw if yw > 1e-4 else 0.0)
-    return tuple(max(-m, min(m, ki * e)) for ki, e, m in zip(k, eq, p.rate_max_rad_s))
+    qd = limit_tilt(_normalised(q_sp), params.tilt_max_rad)
+    return _law(params, 1.0).rate_setpoint_q(qd, _normalised(q), _SCALAR)
 
 
-def initial_state() -> OnboardAttitudeState:
-    return OnboardAttitudeState()
+#: the state of the loop: PX4's rate integrator, the last gyro reading, the filtered rate
+#: derivative and the saturation flags (quad_common.px4_attitude.PidAttitudeState); None before
+#: the first step
+OnboardAttitudeState = px4.PidAttitudeState
 
 
-def step(state: OnboardAttitudeState, inputs: OnboardAttitudeInputs, dt_s: float,
+def initial_state() -> OnboardAttitudeState | None:
+    return None
+
+
+def step(state: OnboardAttitudeState | None, inputs: OnboardAttitudeInputs, dt_s: float,
          params: OnboardAttitudeParams) -> tuple[OnboardAttitudeOutputs, OnboardAttitudeState]:
-    """One loop period h = ``dt_s``: attitude P -> limited rate setpoint -> rate PID -> J u."""
+    """One loop period h = ``dt_s``: tilt limit -> attitude P -> limited rate setpoint -> rate
+    PID -> J u (steps 1-4)."""
     if not (dt_s > 0.0 and math.isfinite(dt_s)):
         raise ValueError(f"dt_s {dt_s!r}: must be a positive number of seconds")
-    p = params
-    rs = attitude_rate_setpoint(inputs.q_wxyz, inputs.q_sp_wxyz, p)
-    w = inputs.omega_b_rad_s
-    prev = state.rate_prev_rad_s if state.rate_prev_rad_s is not None else w
-    alpha = 1.0 - math.exp(-2.0 * math.pi * p.rate_d_cutoff_hz * dt_s)
-    i400 = 1.0 / (400.0 * DEG)
-    tau, ints, wdf, sat_sign = [], [], [], []
-    for i in range(3):
-        e = rs[i] - w[i]
-        wd = state.wdot_f_rad_s2[i] + alpha * ((w[i] - prev[i]) / dt_s - state.wdot_f_rad_s2[i])
-        u = p.rate_p_1_s[i] * e + state.rate_int_rad_s2[i] - p.rate_d[i] * wd \
-            + p.rate_ff[i] * rs[i]
-        t = p.inertia_kg_m2[i] * u
-        tmax = p.torque_max_nm[i]
-        tc = max(-tmax, min(tmax, t))
-        # integrator: not further into the torque that saturated last step; less for big errors
-        sg = state.sat_sign[i]
-        ei = min(e, 0.0) if sg > 0.0 else (max(e, 0.0) if sg < 0.0 else e)
-        f = max(0.0, 1.0 - (ei * i400) ** 2)
-        lim = p.rate_int_max_rad_s2[i]
-        i_new = state.rate_int_rad_s2[i] + f * p.rate_i_1_s2[i] * ei * dt_s
-        ints.append(max(-lim, min(lim, i_new)))
-        tau.append(tc)
-        wdf.append(wd)
-        sat_sign.append(1.0 if t > tmax else (-1.0 if t < -tmax else 0.0))
-    thrust = max(0.0, min(p.thrust_max_n, inputs.thrust_sp_n))
-    out = OnboardAttitudeOutputs(thrust, tuple(tau), tuple(rs),
-                                 any(s != 0.0 for s in sat_sign) or thrust != inputs.thrust_sp_n)
-    return out, OnboardAttitudeState(tuple(ints), tuple(w), tuple(wdf), tuple(sat_sign))
+    law = _law(params, float(dt_s))
+    w = tuple(float(v) for v in inputs.omega_b_rad_s)
+    if state is None:  # the first step: no derivative yet (the last reading is this one)
+        state = law.initial_state((0.0, 0.0, 0.0), w)
+    qd = limit_tilt(_normalised(inputs.q_sp_wxyz), params.tilt_max_rad)
+    out, state = law.step_q(state, qd, _normalised(inputs.q_wxyz), w, _SCALAR)
+    thrust = max(0.0, min(params.thrust_max_n, inputs.thrust_sp_n))
+    return OnboardAttitudeOutputs(thrust, tuple(out.tau_nm), tuple(out.rate_sp_rad_s),
+                                  bool(out.saturated) or thrust != inputs.thrust_sp_n), state
 
 
 class OnboardLoop:
