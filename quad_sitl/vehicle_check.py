@@ -334,7 +334,8 @@ class _Checker:
                 else (self.fallback_mass, "the scenario")
         return self.mass_at_start
 
-    def on_odom(self, msg):
+    def _record(self, msg) -> int:
+        """Keep one odometry message as a Sample; its stamp (ns)."""
         t = _stamp_ns(msg.header.stamp)
         p, o = msg.pose.pose.position, msg.pose.pose.orientation
         tw = msg.twist.twist
@@ -344,6 +345,10 @@ class _Checker:
                                    (tw.angular.x, tw.angular.y, tw.angular.z)))
         if self.t0 is None:
             self.t0 = t
+        return t
+
+    def on_odom(self, msg):
+        t = self._record(msg)
         rel = (t - self.t0) * 1e-9
         thrust, tau = 0.0, (0.0, 0.0, 0.0)
         for _, a, b, k, tq in PROGRAMME:
@@ -384,15 +389,7 @@ class _AttitudeChecker(_Checker):
     def on_odom(self, msg):
         from quad_sitl import attitude_check
 
-        t = _stamp_ns(msg.header.stamp)
-        p, o = msg.pose.pose.position, msg.pose.pose.orientation
-        tw = msg.twist.twist
-        self.samples.append(Sample(t, time.time_ns(), msg.header.frame_id, msg.child_frame_id,
-                                   (p.x, p.y, p.z), (o.w, o.x, o.y, o.z),
-                                   (tw.linear.x, tw.linear.y, tw.linear.z),
-                                   (tw.angular.x, tw.angular.y, tw.angular.z)))
-        if self.t0 is None:
-            self.t0 = t
+        t = self._record(msg)
         m, _src = self.hover_mass()
         quat, thrust, done = attitude_check.setpoint((t - self.t0) * 1e-9, m or 0.0, self.g)
         if done:
