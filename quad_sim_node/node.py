@@ -38,6 +38,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
 
 from quad_common.frames import quaternion_from_euler, world_to_body
+from quad_common.params import ParamError, check_value
 from quad_common.ros import diagnostics, interface
 from quad_common.ros.convert import (
     OdometryWriter,
@@ -63,6 +64,7 @@ class QuadSimNode(Node):
     """Parameters, topics and the time protocol around a :class:`VehicleSim`."""
 
     NODE_NAME = "quad_sim_node"
+    _PAUSE_RANGE = {"lo": -1.0, "hi": 1e5, "unit": "s"}  # pause_at_s, at start-up and when set
     #: the command interface this vehicle accepts (quad_common.ros.contract, ``accepts``):
     #: ``wrench`` (wrench_cmd) here; quad_sim_node.attitude_node takes ``attitude``
     ACCEPTS = "wrench"
@@ -108,9 +110,9 @@ class QuadSimNode(Node):
                 "the rotor frames on /tf_static, the flown path and a vehicle marker")
         # lockstep: hold at an exact sim time (a test inspects the graph there; set it again,
         # later or to -1, to go on). Dynamic: ``ros2 param set /quad/quad_sim_node pause_at_s 2``
-        pause = declare_simple(self, "pause_at_s", -1.0, -1.0, 1e5, "s",
-                               "lockstep: hold once the step at this sim time is answered, "
-                               "until set again (-1: no pause)")
+        pause = declare_simple(self, "pause_at_s", -1.0, **self._PAUSE_RANGE,
+                               doc="lockstep: hold once the step at this sim time is answered, "
+                                   "until set again (-1: no pause)")
         self.pause_at_ns = self._pause_ns(pause)
         self.held_ns = None  # lockstep: the answered step the vehicle holds at (pause_at_s)
         self.add_on_set_parameters_callback(self._on_set_pause)
@@ -379,11 +381,10 @@ class QuadSimNode(Node):
         for p in params:
             if p.name != "pause_at_s":
                 continue
-            v = p.value
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not -1.0 <= v <= 1e5 \
-                    or v != v:
-                return SetParametersResult(successful=False,
-                                           reason=f"pause_at_s: {v!r} is not a time in [-1, 1e5] s")
+            try:  # the same rule as at start-up (declare_simple)
+                v = check_value("pause_at_s", p.value, -1.0, self._PAUSE_RANGE)
+            except ParamError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
             if self.mode != "lockstep":
                 return SetParametersResult(successful=False,
                                            reason="pause_at_s: lockstep only (realtime vehicles "

@@ -74,6 +74,23 @@ def _euler(s):
     return euler_from_quaternion(*s.quat)
 
 
+def hover_and_thrust_step(rep, a_h, a_s, *, mass_kg, g, mass_source, G_TOL, RATIO_RANGE,
+                          hover_what, step_what):
+    """The two items every vehicle check has, whatever it commands: at the hover thrust the
+    vehicle holds (world acceleration ``a_h``), and a +20 % thrust step accelerates it up by
+    ΔT/m (``a_s``). Shared by check-vehicle's wrench and attitude programmes."""
+    rep.add(f"hover ({hover_what}: holds)", math.sqrt(sum(a * a for a in a_h)) <= G_TOL * g,
+            f"a = ({a_h[0]:+.2f}, {a_h[1]:+.2f}, {a_h[2]:+.2f}) m/s² at T = {mass_kg * g:.2f} N "
+            f"(m = {mass_kg:g} kg from {mass_source})")
+    want = 0.2 * g
+    got = a_s[2] - a_h[2]
+    ratio = got / want
+    rep.add(f"thrust step ({step_what}: accelerates up)",
+            RATIO_RANGE[0] <= ratio <= RATIO_RANGE[1],
+            f"Δa_z = {got:+.3f} m/s², expected {want:+.3f} (ΔT/m), ratio {ratio:.3f} in "
+            f"[{RATIO_RANGE[0]:g}, {RATIO_RANGE[1]:g}]")
+
+
 def analyse(rep, uniq, t0, *, mass_kg, g, accel_w, G_TOL, RATIO_RANGE, mass_source):
     """The response items of an attitude-level vehicle (appended to ``rep``); ``uniq``: the
     odometry samples with unique increasing stamps, ``t0`` the first stamp; ``accel_w``: the
@@ -85,18 +102,11 @@ def analyse(rep, uniq, t0, *, mass_kg, g, accel_w, G_TOL, RATIO_RANGE, mass_sour
                 f"{PROGRAMME[-1][2]:g} s programme (does the vehicle take attitude_setpoint and "
                 "thrust_setpoint?)")
         return
-    a_h = accel_w(_window(uniq, t0, "hover")[0], t0)
-    rep.add("hover (thrust m g, level: holds)", math.sqrt(sum(a * a for a in a_h)) <= G_TOL * g,
-            f"a = ({a_h[0]:+.2f}, {a_h[1]:+.2f}, {a_h[2]:+.2f}) m/s² at T = {mass_kg * g:.2f} N "
-            f"(m = {mass_kg:g} kg from {mass_source})")
-    a_s = accel_w(_window(uniq, t0, "thrust_step")[0], t0)
-    want = 0.2 * g
-    got = a_s[2] - a_h[2]
-    ratio = got / want
-    rep.add("thrust step (thrust_setpoint +20 %: accelerates up)",
-            RATIO_RANGE[0] <= ratio <= RATIO_RANGE[1],
-            f"Δa_z = {got:+.3f} m/s², expected {want:+.3f} (ΔT/m), ratio {ratio:.3f} in "
-            f"[{RATIO_RANGE[0]:g}, {RATIO_RANGE[1]:g}]")
+    hover_and_thrust_step(rep, accel_w(_window(uniq, t0, "hover")[0], t0),
+                          accel_w(_window(uniq, t0, "thrust_step")[0], t0), mass_kg=mass_kg,
+                          g=g, mass_source=mass_source, G_TOL=G_TOL, RATIO_RANGE=RATIO_RANGE,
+                          hover_what="thrust m g, level",
+                          step_what="thrust_setpoint +20 %")
     for axis, name in ((0, "roll"), (1, "pitch"), (2, "yaw")):
         ws, a, b = _window(uniq, t0, name, skip=0.0)
         step = math.radians(PROGRAMME[[p[0] for p in PROGRAMME].index(name)][4][axis])

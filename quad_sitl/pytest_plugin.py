@@ -399,6 +399,7 @@ class GraphUnderTest:
                                  "already")
         self._set_vehicle_param("pause_at_s", float(sim_time), timeout)
         from quad_common.ros import interface
+        from quad_common.ros.convert import stamp_or_none
         from quad_sitl.launch import vehicles
 
         name = f"{self.namespace.rstrip('/')}/{vehicles.VEHICLE_NODE}"
@@ -432,8 +433,6 @@ class GraphUnderTest:
                 continue  # (an attitude-level vehicle's graph has no wrench_cmd)
             while True:
                 msgs = self.monitor.msgs.get(full)
-                from quad_common.ros.convert import stamp_or_none
-
                 if msgs and (stamp_or_none(msgs[-1][1]) or -1) >= target:
                     break
                 if time.monotonic() > deadline:

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 
 from quad_common.frames import rotate
 from quad_sim_node.core import plant
+from quad_sitl import attitude_check
 from quad_sitl import scenario as scenario_mod
 from quad_sitl.launch import graph as graph_mod
 from quad_sitl.launch import vehicles
@@ -214,8 +215,6 @@ def analyse(rep: Report, samples, *, rate_hz, mass_kg, inertia, g, realtime, mas
                 f"{LATENCY_BUDGET_S * 1e3:g} ms)")
     t0 = uniq[0].t_ns
     if accepts == "attitude":
-        from quad_sitl import attitude_check
-
         return attitude_check.analyse(rep, uniq, t0, mass_kg=mass_kg, g=g, accel_w=accel_of,
                                       G_TOL=G_TOL, RATIO_RANGE=RATIO_RANGE,
                                       mass_source=mass_source)
@@ -245,18 +244,10 @@ def analyse(rep: Report, samples, *, rate_hz, mass_kg, inertia, g, realtime, mas
             abs(a_ff[2] + g) <= G_TOL * g and math.hypot(a_ff[0], a_ff[1]) <= G_TOL * g,
             f"a = ({a_ff[0]:+.2f}, {a_ff[1]:+.2f}, {a_ff[2]:+.2f}) m/s², expected (0, 0, "
             f"{-g:.2f})")
-    a_h = accel_w(uniq, t0, "hover")
-    rep.add("hover (thrust m g: holds)", math.sqrt(sum(a * a for a in a_h)) <= G_TOL * g,
-            f"a = ({a_h[0]:+.2f}, {a_h[1]:+.2f}, {a_h[2]:+.2f}) m/s² at T = {mass_kg * g:.2f} N "
-            f"(m = {mass_kg:g} kg from {mass_source})")
-    a_s = accel_w(uniq, t0, "thrust_step")
-    want = 0.2 * g
-    got = a_s[2] - a_h[2]
-    ratio = got / want
-    rep.add("thrust step (+z body force: accelerates up)",
-            RATIO_RANGE[0] <= ratio <= RATIO_RANGE[1],
-            f"Δa_z = {got:+.3f} m/s², expected {want:+.3f} (ΔT/m), ratio {ratio:.3f} "
-            f"in [{RATIO_RANGE[0]:g}, {RATIO_RANGE[1]:g}]")
+    attitude_check.hover_and_thrust_step(
+        rep, accel_w(uniq, t0, "hover"), accel_w(uniq, t0, "thrust_step"), mass_kg=mass_kg,
+        g=g, mass_source=mass_source, G_TOL=G_TOL, RATIO_RANGE=RATIO_RANGE,
+        hover_what="thrust m g", step_what="+z body force")
     for axis, name, letter in ((0, "roll", "p"), (1, "pitch", "q"), (2, "yaw", "r")):
         ap = alpha_b(uniq, t0, f"{name}+")
         am = alpha_b(uniq, t0, f"{name}-")
@@ -387,8 +378,6 @@ class _AttitudeChecker(_Checker):
             Vector3Stamped, q.resolve(namespace, q.THRUST_SETPOINT), q.control_qos(mode))
 
     def on_odom(self, msg):
-        from quad_sitl import attitude_check
-
         t = self._record(msg)
         m, _src = self.hover_mass()
         quat, thrust, done = attitude_check.setpoint((t - self.t0) * 1e-9, m or 0.0, self.g)

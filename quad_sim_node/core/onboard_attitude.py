@@ -182,7 +182,13 @@ def step(state: OnboardAttitudeState | None, inputs: OnboardAttitudeInputs, dt_s
     PID -> J u (steps 1-4)."""
     if not (dt_s > 0.0 and math.isfinite(dt_s)):
         raise ValueError(f"dt_s {dt_s!r}: must be a positive number of seconds")
-    law = _law(params, float(dt_s))
+    return _step(_law(params, float(dt_s)), state, inputs, params)
+
+
+def _step(law: px4.PidAttitude, state, inputs: OnboardAttitudeInputs,
+          params: OnboardAttitudeParams):
+    """:func:`step` with the law for its period already made (:class:`OnboardLoop` keeps it:
+    no lookup per control step)."""
     w = tuple(float(v) for v in inputs.omega_b_rad_s)
     if state is None:  # the first step: no derivative yet (the last reading is this one)
         state = law.initial_state((0.0, 0.0, 0.0), w)
@@ -201,14 +207,14 @@ class OnboardLoop:
             raise ValueError(f"dt_s {dt_s!r}: must be a positive number of seconds")
         self.params = params
         self.dt_s = dt_s
+        self._law = _law(params, float(dt_s))
         self.state = initial_state()
         self.last: OnboardAttitudeOutputs | None = None
 
     def step(self, q_sp_wxyz: Quat, thrust_sp_n: float, q_wxyz: Quat,
              omega_b_rad_s: Vec3) -> OnboardAttitudeOutputs:
-        out, self.state = step(self.state, OnboardAttitudeInputs(
-            tuple(q_sp_wxyz), thrust_sp_n, tuple(q_wxyz), tuple(omega_b_rad_s)), self.dt_s,
-            self.params)
+        out, self.state = _step(self._law, self.state, OnboardAttitudeInputs(
+            tuple(q_sp_wxyz), thrust_sp_n, tuple(q_wxyz), tuple(omega_b_rad_s)), self.params)
         self.last = out
         return out
 
