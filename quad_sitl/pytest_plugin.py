@@ -382,6 +382,16 @@ class GraphUnderTest:
                                  f"after {timeout:g} s\n{self._tails()}")
         return self.sim_time
 
+    def wait_until(self, predicate, timeout=30.0, poll_s=0.02) -> bool:
+        """Poll ``predicate()`` until it is true (True) or ``timeout`` (s, wall) passes (False).
+        AssertionError if a process of the graph dies meanwhile, naming it, with its log."""
+        from quad_sitl.launch.run import GraphDied
+
+        try:
+            return self._runner.wait_until(predicate, timeout, poll_s)
+        except GraphDied as exc:
+            raise AssertionError(f"wait_until: {exc}") from None
+
     def pause_at(self, sim_time: float, timeout=120.0) -> float:
         """Lockstep: fly to exactly ``sim_time`` (s, on the inner grid) and hold there. When it
         returns, the vehicle has published its state at ``sim_time`` and every node has

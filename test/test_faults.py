@@ -2,10 +2,10 @@
 commands, a silent setpoint stream (failsafe and recovery), a hung node, a SIGKILLed node, and
 SIGTERM to the launcher.
 
-One module-scope graph carries the message, payload and failsafe checks (CI time), each of which
-passes alone and in any order; the hung-node test has its own graph (the plugin's), which it
-ends. Wall-clock latencies are printed
-and bounded only generously; the assertions are on what happened.
+One module-scope graph carries the message and payload checks (CI time), each of which passes
+alone and in any order; a test that stalls a node (the failsafe tests, the hung node) has a graph
+of its own (the plugin's fixtures). Wall-clock latencies are printed and bounded only generously;
+the assertions are on what happened.
 """
 
 import math
@@ -21,7 +21,7 @@ import pytest
 
 from quad_common.ros import interface
 from quad_sitl.testing import child_pids as _children
-from quad_sitl.testing import launched_graph, private_domain_id
+from quad_sitl.testing import private_domain_id
 
 pytestmark = pytest.mark.graph
 
@@ -120,26 +120,44 @@ def no_events(tmp_path_factory):
     return str(sc)
 
 
+def _with_injector(g):
+    g.injector = Injector(g.domain_id)
+    g.injected_stamps = set()  # stamps of the bad messages sent (not the graph's own)
+    return g
+
+
 @pytest.fixture(scope="module")
-def graph(no_events):
-    """``no_events``, long enough never to end on its own, shared by the message, payload and
-    failsafe tests: each of them passes alone and in any order (none ends the graph; each
-    compares with what it saw before it acted)."""
-    with launched_graph(no_events, duration_s=1000.0, node_params=PARAMS,
-                        hang_timeout_s=HANG_TIMEOUT_S) as g:
-        assert g.wait_until(lambda: g.monitor.clock_ns >= 10**9, timeout_s=120)
-        inj = Injector(g.graph.domain_id)
-        g.injector = inj
-        g.injected_stamps = set()  # stamps of the bad messages sent (not the graph's own)
-        try:
-            yield g
-        finally:
-            inj.close()
-            for name in ("asmc_position_node", "adrc_attitude_node", "trajectory_node"):
-                try:
-                    os.kill(g.graph.by_name(name).pid, signal.SIGCONT)
-                except ProcessLookupError:
-                    pass
+def graph(launch_graph_module, no_events):
+    """``no_events``, long enough never to end on its own, shared by the tests that send the
+    graph bad messages and payload commands: each of them passes alone and in any order (none
+    ends the graph or stalls a node; each compares with what it saw before it acted)."""
+    g = _with_injector(launch_graph_module(no_events, duration_s=1000.0, node_params=PARAMS,
+                                           hang_timeout_s=HANG_TIMEOUT_S))
+    g.run_until(1.0)
+    try:
+        yield g
+    finally:
+        g.injector.close()
+
+
+@pytest.fixture
+def stalled_graph(launch_graph, no_events):
+    """A graph of its own for a test that stalls a node (SIGSTOP). After the SIGCONT, DDS
+    repairs the stalled reader's streams with the backlog it missed (reliable and deep in
+    lockstep), and for seconds the node rejects what is stale by then: in a shared graph that
+    showed in the next test's counts, and once a resumed ASMC did not recover within 180 s."""
+    g = launch_graph(no_events, duration_s=1000.0, node_params=PARAMS,
+                     hang_timeout_s=HANG_TIMEOUT_S)
+    g.run_until(1.0)
+    g.injected_stamps = set()
+    try:
+        yield g
+    finally:
+        for name in ("asmc_position_node", "adrc_attitude_node", "trajectory_node"):
+            try:
+                os.kill(g.graph.by_name(name).pid, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
 
 
 def _stamp(msg, t_ns):
@@ -237,8 +255,8 @@ def test_bad_messages_on_every_topic_are_rejected_counted_and_reported(graph):
     # stamps: an outer tick 100 s ahead (the ASMC only reads odometry of outer ticks; the
     # flight ends before it), or 0 for "going backwards"
     t0 = time.time_ns()
-    # another test of the module may have had rejections of its own (a SIGSTOPped trajectory
-    # node re-sends the references its readers missed): count from here
+    # another test of the module may have had rejections of its own (the broken buffers of
+    # test_short_and_garbage_cdr_on_every_subscribed_topic): count from here
     nodes = ("quad_sim_node", "trajectory_node", "asmc_position_node", "adrc_attitude_node")
     before = {n: (diag(g, n) or (0, "", {}))[2] for n in nodes}
     t_bad = (g.monitor.clock_ns // 10**7) * 10**7 + 100 * 10**9
@@ -268,7 +286,7 @@ def test_bad_messages_on_every_topic_are_rejected_counted_and_reported(graph):
         print(node, {k: v[k] for k in v if k.startswith("rejected") or k == "last_rejection"})
     assert not g.graph.dead()
     t_clock = g.monitor.clock_ns
-    assert g.wait_until(lambda: g.monitor.clock_ns >= t_clock + 5 * 10**8, timeout_s=60)
+    assert g.wait_until(lambda: g.monitor.clock_ns >= t_clock + 5 * 10**8, 60)
     _finite_commands(g, t0)
     for node in expected:  # one throttled line per second, naming the topic and the rule
         log = (Path(g.graph.workdir) / f"{node}.log").read_text()
@@ -308,15 +326,16 @@ def test_runtime_payload_commands_refused_or_applied(graph):
     assert not g.graph.dead()
 
 
-def test_silent_setpoints_engage_the_failsafe_and_fresh_ones_recover(graph):
+def test_silent_setpoints_engage_the_failsafe_and_fresh_ones_recover(stalled_graph):
     """SIGSTOP the ASMC: after the lockstep wait the ADRC flies the failsafe (level, hover
     thrust from m_hat, then descend), reports it, commands stay finite; SIGCONT: it recovers
     once the setpoints are fresh again."""
-    g = graph
+    g = stalled_graph
     asmc = g.graph.by_name("asmc_position_node")
     _, _, before = wait_diag(g, "adrc_attitude_node", lambda v: float(v["mass_estimate_kg"]) > 0
                              and v["failsafe"] == "nominal")
-    n_before = int(before["failsafe_engaged_count"])  # another test may have had one
+    n_before = int(before["failsafe_engaged_count"])
+    assert n_before == 0, before  # a graph of its own: no failsafe before the stall
     t_stop = time.monotonic()
     os.kill(asmc.pid, signal.SIGSTOP)
     try:
@@ -330,11 +349,13 @@ def test_silent_setpoints_engage_the_failsafe_and_fresh_ones_recover(graph):
         _, msg, v = wait_diag(g, "adrc_attitude_node", lambda v: v["failsafe"] == "nominal",
                               timeout_s=180.0)
     except AssertionError as exc:  # say what the resumed ASMC was doing (CI saw it once)
+        os.kill(asmc.pid, signal.SIGUSR1)  # its Python stacks, into its log (runtime.run)
+        time.sleep(1.0)
         log = (Path(g.graph.workdir) / "asmc_position_node.log").read_text()
         raise AssertionError(f"{exc}\nasmc_position_node: alive "
                              f"{asmc.popen.poll() is None}, last report "
                              f"{diag(g, 'asmc_position_node')}, log tail:\n"
-                             f"{log[-2000:]}") from None
+                             f"{log[-4000:]}") from None
     print(f"ADRC back to nominal {time.monotonic() - t_cont:.1f} s (wall) after SIGCONT")
     assert msg == "tracking" and int(v["failsafe_engaged_count"]) == n_before + 1
     assert not g.graph.dead()
@@ -347,7 +368,7 @@ def _check_adrc_failsafe(g, t_stop, n_before):
     assert int(v["failsafe_engaged_count"]) == n_before + 1
     m_hat = float(v["mass_estimate_kg"])
     t_now = g.monitor.clock_ns
-    assert g.wait_until(lambda: g.monitor.clock_ns >= t_now + 10**9, timeout_s=60)
+    assert g.wait_until(lambda: g.monitor.clock_ns >= t_now + 10**9, 60)
     # what the vehicle got: level attitude setpoint, hover thrust from m_hat, then descending
     skip = g.injected_stamps
     wr = [(t, m.wrench.force.z) for t, m in (
@@ -374,13 +395,14 @@ def _check_adrc_failsafe(g, t_stop, n_before):
     _finite_commands(g)
 
 
-def test_silent_reference_engages_the_asmc_failsafe_and_it_recovers(graph):
+def test_silent_reference_engages_the_asmc_failsafe_and_it_recovers(stalled_graph):
     """SIGSTOP the trajectory node: once the references it sent ahead are used up and the
     lockstep wait is over, the ASMC sends the failsafe setpoints (level, hover thrust from its
     m_hat), reports it; SIGCONT: fresh references bring it back."""
-    g = graph
+    g = stalled_graph
     _, _, v0 = wait_diag(g, "asmc_position_node", lambda v: v["failsafe"] == "nominal")
-    before = int(v0["failsafe_engaged_count"])  # another test of the module may have had one
+    before = int(v0["failsafe_engaged_count"])
+    assert before == 0, v0  # a graph of its own: no failsafe before the stall
     traj = g.graph.by_name("trajectory_node")
     os.kill(traj.pid, signal.SIGSTOP)
     try:
@@ -414,7 +436,7 @@ def _check_asmc_failsafe(g):
                 and m.header.stamp.sec * 10**9 + m.header.stamp.nanosec not in skip]
 
     assert g.wait_until(lambda: len(after("thrust_setpoint")) >= 20
-                        and len(after("attitude_setpoint")) >= 20, timeout_s=60)
+                        and len(after("attitude_setpoint")) >= 20, 60)
     thr = [(0, m.vector.z) for m in after("thrust_setpoint")]
     msgs = after("attitude_setpoint")
     att = [m.quaternion for m in msgs]
@@ -606,7 +628,7 @@ def test_short_and_garbage_cdr_on_every_subscribed_topic(graph):
             f"{p.spec.name}: {(Path(g.graph.workdir) / f'{p.spec.name}.log').read_text()[-1500:]}"
             for p in g.graph.procs if p.popen.poll() is not None)
     print(f"{sent} broken buffers on {len(topics)} topics: {', '.join(sorted(topics))}")
-    assert g.wait_until(lambda: g.monitor.clock_ns >= t_clock + 10**9, timeout_s=60)
+    assert g.wait_until(lambda: g.monitor.clock_ns >= t_clock + 10**9, 60)
     assert not g.graph.dead(), g.graph.exit_codes
     # rejections counted by each node's own readers (rclpy's /clock reader drops what it cannot
     # decode itself; a payload command that decodes to NaN is refused, not rejected)

@@ -12,6 +12,7 @@ timeout, say) raises :class:`NodeExit` with its exit code.
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
 import sys
@@ -120,6 +121,9 @@ def stop_on_signals(signals=(signal.SIGINT, signal.SIGTERM)) -> list:
 def run(node_cls, args=None, name=None) -> int:
     """Build and spin one node; return the process exit code."""
     os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    # `kill -USR1 PID` writes every thread's Python stack to the node's log (stderr): what a
+    # stuck node is doing, without stopping it
+    faulthandler.register(signal.SIGUSR1, all_threads=True, chain=False)
     caught = stop_on_signals()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     label = name or getattr(node_cls, "NODE_NAME", node_cls.__name__)
