@@ -22,7 +22,6 @@ The graph (:class:`GraphUnderTest`) gives ``wait_for_topics``, ``history``, ``ru
 from __future__ import annotations
 
 import dataclasses
-import os
 import re
 import shlex
 import sys
@@ -585,17 +584,9 @@ def _shm_mapped(pids=None) -> set:
     see) map. Fast DDS keeps a participant's segments (``fastrtps_<guid>``) mapped while it
     lives and removes them when it ends; its port segments (``fastrtps_port<N>``) stay by
     design, for the next participant on that port."""
-    out = set()
-    for pid in pids if pids is not None else (p for p in os.listdir("/proc") if p.isdigit()):
-        try:
-            with open(f"/proc/{pid}/maps") as f:
-                for line in f:
-                    i = line.find("/dev/shm/")
-                    if i >= 0:
-                        out.add(line[i + 9:].split()[0])
-        except OSError:
-            pass
-    return out
+    from quad_sitl.launch import shm
+
+    return shm.mapped(pids)
 
 
 def _factory(request):

@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from quad_common.ros import interface
+from quad_sitl.launch import shm
 from quad_sitl.testing import child_pids as _children
 from quad_sitl.testing import private_domain_id
 
@@ -483,11 +484,16 @@ def test_sigkilled_node_stops_the_graph_and_the_bag_keeps_everything_before(tmp_
         with runner:
             assert runner.wait_until(lambda: runner.monitor.clock_ns >= 2 * 10**9, 120)
             victim = runner.graph.by_name("trajectory_node")
+            segments = {s for s in shm.mapped([victim.pid])  # its Fast DDS participant's
+                        if s.startswith("fastrtps_") and not s.startswith("fastrtps_port")}
             t_kill = time.monotonic()
             os.kill(victim.pid, signal.SIGKILL)
             res = runner._watch()
     finally:
         stats = run_mod._close_recorder(rec, runner, res)
+    # the killed node could not remove its own shared memory: another participant (Fast DDS)
+    # or the launcher (quad_sitl/launch/shm.py) did; the others it mapped are live processes'
+    assert segments and not set(segments) & set(shm.unused()), segments
     latency = res.fault_wall - t_kill
     print(f"SIGKILL noticed after {latency * 1e3:.0f} ms (wall)")
     assert latency < 1.0  # docs/interfaces.md: the launcher watches every node every 20 ms

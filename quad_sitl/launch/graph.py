@@ -23,7 +23,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from quad_sitl.launch import sched
+from quad_sitl.launch import sched, shm
 from quad_sitl.launch.specs import NodeSpec, node_specs, params_yaml
 
 #: node_specs and NodeSpec live in quad_sitl.launch.specs; bagtools.replay reaches them here too
@@ -117,6 +117,7 @@ class Graph:
         self._pinned = {}
         self.cpus: sched.CpuPlan | None = None
         self.exit_codes: dict[str, int] = {}
+        self.shm_removed: list[str] = []  # /dev/shm files removed after a killed node
 
     def _pinnable(self) -> bool:
         """Only a whole lockstep graph is pinned: a part of one (the vehicle alone for an outside
@@ -199,6 +200,10 @@ class Graph:
                 except subprocess.TimeoutExpired:
                     pass
         self.exit_codes = {p.spec.name: p.popen.poll() for p in self.procs}
+        if any(c is not None and c < 0 for c in self.exit_codes.values()):
+            # a killed node could not remove its Fast DDS shared memory: what nobody holds or
+            # maps any more goes (quad_sitl.launch.shm, Fast DDS's own rule)
+            self.shm_removed = shm.remove_unused()
         sched.restore_threads(self._promoted)
         self._promoted = {}
         sched.restore_pinned(self._pinned)

@@ -1,0 +1,89 @@
+"""Fast DDS shared-memory files that a killed process left in /dev/shm, and their removal.
+
+Fast DDS's shared-memory transport keeps, per participant, a segment ``fastrtps_<16 hex>`` and
+per listening port ``fastrtps_port<N>``; each comes with a lock file (``..._el`` or ``..._sl``)
+that the owner holds with ``flock`` while it lives, and a port also with a named semaphore
+``sem.fastrtps_port<N>_mutex``. A process that ends normally removes its segment; one that is
+SIGKILLed cannot, and its files stay until someone removes them. The rule for "nobody uses it" is
+Fast DDS's own (``fastdds shm clean``, tools/fastdds/shm/clean.py): the lock file can be locked
+exclusively, so no live process holds it. The launcher applies it after a graph in which a
+process was killed (:meth:`quad_sitl.launch.graph.Graph.stop`), and more cautiously than that
+tool: a file that any process we can see still maps is kept too. Files of live processes, ours or
+anyone's, are left alone.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import re
+from pathlib import Path
+
+SHM_DIR = Path("/dev/shm")
+_SEGMENT_LOCK = re.compile(r"^fastrtps_[0-9a-z]{16}_(el|sl)$")
+_PORT_LOCK = re.compile(r"^fastrtps_port\d{1,5}_(el|sl)$")
+
+
+def _held(path: Path) -> bool:
+    """Whether a live process holds ``path`` locked (we cannot take the lock ourselves)."""
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_APPEND)
+    except OSError:
+        return True  # not ours to judge (another user's, or gone): leave it
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return False
+    except OSError:
+        return True
+    finally:
+        os.close(fd)  # drops the lock, if we got it
+
+
+def mapped(pids=None, shm_dir: Path = SHM_DIR) -> set[str]:
+    """Names of the files in ``shm_dir`` that the processes ``pids`` (default: every process
+    this user can see) map."""
+    prefix = f"{shm_dir}/"
+    out = set()
+    for pid in pids if pids is not None else (p for p in os.listdir("/proc") if p.isdigit()):
+        try:
+            with open(f"/proc/{pid}/maps") as f:
+                for line in f:
+                    i = line.find(prefix)
+                    if i >= 0:
+                        out.add(line[i + len(prefix):].split()[0])
+        except OSError:
+            pass
+    return out
+
+
+def unused(shm_dir: Path = SHM_DIR) -> list[str]:
+    """The Fast DDS segment and port files in ``shm_dir`` whose lock no live process holds and
+    that no process maps (a segment's file and its lock; a port's also its semaphore)."""
+    try:
+        names = os.listdir(shm_dir)
+    except OSError:
+        return []
+    in_use = mapped(shm_dir=shm_dir)
+    out: list[str] = []
+    for name in sorted(names):
+        if _SEGMENT_LOCK.match(name):
+            files = [name[:-3], name]
+        elif _PORT_LOCK.match(name):
+            files = [name[:-3], name, f"sem.{name[:-3]}_mutex"]
+        else:
+            continue
+        if files[0] not in in_use and not _held(shm_dir / name):
+            out += [f for f in files if (shm_dir / f).exists()]
+    return out
+
+
+def remove_unused(shm_dir: Path = SHM_DIR) -> list[str]:
+    """Remove :func:`unused` files; return the names of those removed."""
+    removed: list[str] = []
+    for name in unused(shm_dir):
+        try:
+            (shm_dir / name).unlink()
+            removed.append(name)
+        except OSError:
+            pass  # gone meanwhile, or another user's: not ours to remove
+    return removed
