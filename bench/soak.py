@@ -8,8 +8,9 @@ end prints, per process: resident memory at the first sample, at the end and at 
 growth per minute (a least-squares slope over the samples after the first minute: start-up
 allocations are not a leak), and the CPU share over the whole flight and over its last minute.
 Then the flight's own figures (``quad-sitl run --mode realtime``'s: arrivals and gaps of the
-control streams, tracking error). The launcher's listener keeps every message of the flight (for
-those figures), so its memory grows with the flight by design; the nodes' must not.
+control streams, tracking error). The launcher's listener keeps only what those figures need
+(quad_sitl.launch.realtime_stats.Accumulator: tens of bytes per message), so its memory grows
+slowly with the flight; the nodes' must not grow at all.
 
 Usage (from the repository root)::
 

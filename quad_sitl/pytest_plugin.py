@@ -162,6 +162,7 @@ class GraphUnderTest:
         from quad_sitl.launch.run import Runner, RunOptions
 
         self._own_domain = domain_id is None
+        options.setdefault("keep_messages", True)  # history() and waits read them, realtime too
         self.domain_id = testing.private_domain_id() if domain_id is None else int(domain_id)
         opts = RunOptions(namespace=namespace, mode=mode, duration_s=duration_s,
                           domain_id=self.domain_id, vehicle=vehicle, listen_all=listen_all,

@@ -147,6 +147,7 @@ def _runner(cls, scenario, namespace, mode, duration_s, domain_id, kw: dict):
     """A ``cls`` (:class:`Runner`) of a test graph in a private domain unless one is given;
     ``kw``: :class:`RunOptions` fields, ``progress`` and ``sink``."""
     kw = dict(kw)
+    kw.setdefault("keep_messages", True)  # a test reads what the graph published, realtime too
     hooks = {k: kw.pop(k) for k in ("progress", "sink") if k in kw}
     opts = RunOptions(namespace=namespace, mode=mode, duration_s=duration_s,
                       domain_id=private_domain_id() if domain_id is None else domain_id, **kw)

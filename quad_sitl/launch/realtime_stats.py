@@ -14,14 +14,22 @@ clock), so this is a different, small table:
   reference on (the take-off from rest); max and RMS per axis and of the norm.
 * diagnostics: each node's last ``/diagnostics`` values (the loss counters of
   quad_common.ros.loss among them).
+
+:class:`Accumulator` keeps what these need as the messages arrive (a receive time per message of
+the streams, a stamp and a position per odometry and reference message, the last report of each
+node): ``quad-sitl run --mode realtime`` keeps that, not the messages (which grew the launcher by
+~86 MiB a minute on the paper scenario; docs/performance.md, "Soak"). :func:`compute` feeds the
+same accumulator from a listener that kept every message.
 """
 
 from __future__ import annotations
 
+from array import array
+
 import numpy as np
 
 from quad_common.ros import interface
-from quad_common.ros.convert import stamp_to_ns
+from quad_common.ros.convert import read_odometry, read_reference
 
 STREAMS = (interface.ODOM, interface.WRENCH_CMD, interface.REFERENCE,
            interface.ATTITUDE_SETPOINT, interface.THRUST_SETPOINT)
@@ -51,12 +59,20 @@ def tracking(odom, ref, settle_s=2.0) -> dict:
     same for the reference; stamps outside the odometry's span are left out."""
     if len(odom) < 2 or len(ref) < 2:
         return {}
-    o = sorted(odom)
-    r = sorted(ref)
-    to = np.array([t for t, _ in o], dtype=np.int64)
-    po = np.array([p for _, p in o], dtype=float)
-    tr = np.array([t for t, _ in r], dtype=np.int64)
-    pr = np.array([p for _, p in r], dtype=float)
+    return _tracking(*_arrays(odom), *_arrays(ref), settle_s)
+
+
+def _arrays(items):
+    return (np.array([t for t, _ in items], dtype=np.int64),
+            np.array([p for _, p in items], dtype=float).reshape(-1, 3))
+
+
+def _tracking(to, po, tr, pr, settle_s) -> dict:
+    """:func:`tracking` of stamp arrays ``to``, ``tr`` (ns) and positions ``po``, ``pr`` (N x 3)."""
+    if len(to) < 2 or len(tr) < 2:
+        return {}
+    i, j = np.argsort(to, kind="stable"), np.argsort(tr, kind="stable")
+    to, po, tr, pr = to[i], po[i], tr[j], pr[j]
     keep = (tr >= tr[0] + int(settle_s * 1e9)) & (tr >= to[0]) & (tr <= to[-1])
     if keep.sum() < 2:
         return {}
@@ -89,23 +105,67 @@ def last_diagnostics(items) -> dict:
     return out
 
 
+class Accumulator:
+    """The realtime table's data, taken from each message as it arrives: ``add`` is a listener
+    sink (``sink(topic, type, bytes, recv_ns)``); ``result()`` gives :func:`compute`'s dict."""
+
+    def __init__(self, namespace: str, streams=STREAMS):
+        ns = lambda n: interface.resolve(namespace, n)  # noqa: E731
+        self.streams = {ns(n): n for n in streams}
+        self.arrivals = {ns(n): array("q") for n in streams}  # receive times (ns)
+        self._odom, self._ref = ns(interface.ODOM), ns(interface.REFERENCE)
+        self._diag = interface.resolve(namespace, interface.DIAGNOSTICS)
+        #: (stamps ns, x y z flattened) of the odometry and of the reference
+        self.odom = (array("q"), array("d"))
+        self.ref = (array("q"), array("d"))
+        self.diagnostics = {}
+
+    def add(self, topic, type_str, data, recv_ns):
+        got = self.arrivals.get(topic)
+        if got is not None:
+            got.append(recv_ns)
+        try:
+            if topic == self._odom:
+                t, pos = read_odometry(data)[:2]
+                _put(self.odom, t, pos)
+            elif topic == self._ref:
+                t, ref = read_reference(data)
+                _put(self.ref, t, ref.pos_m)
+            elif topic == self._diag:
+                from diagnostic_msgs.msg import DiagnosticArray
+                from rclpy.serialization import deserialize_message
+
+                msg = deserialize_message(bytes(data), DiagnosticArray)
+                self.diagnostics.update(last_diagnostics([(recv_ns, msg)]))
+        except Exception:  # noqa: BLE001 - a broken buffer (counted by the listener) is no sample
+            pass
+
+    def result(self, warmup_s=1.0, settle_s=2.0) -> dict:
+        def xyz(pair):
+            return (np.frombuffer(pair[0], dtype=np.int64),
+                    np.frombuffer(pair[1], dtype=float).reshape(-1, 3))
+
+        return {"streams": {n: stream_gaps(np.frombuffer(self.arrivals[t], dtype=np.int64),
+                                           warmup_s) for t, n in self.streams.items()},
+                "tracking": _tracking(*xyz(self.odom), *xyz(self.ref), settle_s),
+                "diagnostics": dict(self.diagnostics)}
+
+
+def _put(pair, t_ns, pos):
+    x, y, z = (float(v) for v in pos)
+    pair[0].append(int(t_ns))
+    pair[1].extend((x, y, z))
+
+
 def compute(mon, namespace: str, warmup_s=1.0, settle_s=2.0, streams=STREAMS) -> dict:
-    """The realtime results of a listener ``mon`` (quad_sitl.launch.monitor.Monitor) over the
-    control ``streams`` (an attitude-level vehicle's graph has no ``wrench_cmd``)."""
-    ns = lambda n: interface.resolve(namespace, n)  # noqa: E731
-    streams = {n: stream_gaps([t for t, _ in mon.msgs.get(ns(n), [])], warmup_s)
-               for n in streams}
-
-    def positions(topic, fn):
-        return [(stamp_to_ns(m.header.stamp), fn(m)) for _, m in mon.decoded(ns(topic))]
-
-    odom = positions(interface.ODOM, lambda m: (m.pose.pose.position.x, m.pose.pose.position.y,
-                                                m.pose.pose.position.z))
-    ref = positions(interface.REFERENCE, lambda m: (
-        m.points[0].transforms[0].translation.x, m.points[0].transforms[0].translation.y,
-        m.points[0].transforms[0].translation.z))
-    return {"streams": streams, "tracking": tracking(odom, ref, settle_s),
-            "diagnostics": last_diagnostics(mon.decoded(interface.DIAGNOSTICS))}
+    """The realtime results of a listener ``mon`` (quad_sitl.launch.monitor.Monitor) that kept
+    every message, over the control ``streams`` (an attitude-level vehicle's graph has no
+    ``wrench_cmd``): its messages through an :class:`Accumulator`."""
+    acc = Accumulator(namespace, streams)
+    for topic, items in list(mon.msgs.items()):
+        for t, data in list(items):
+            acc.add(topic, None, data, t)
+    return acc.result(warmup_s, settle_s)
 
 
 def format_table(res: dict, title="realtime") -> str:

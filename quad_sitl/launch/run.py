@@ -104,6 +104,11 @@ class RunOptions:
     step_timeout_s: float = 10.0  #: the vehicle's lockstep step timeout
     start_timeout_s: float = 60.0  #: wall time for every publisher to match and /clock to start
     hang_timeout_s: float = 5.0  #: wall time a node may be silent (quad_sitl.launch.watchdog)
+    #: the listener keeps every message it hears (``monitor.msgs``; tests read them). None:
+    #: in lockstep (the results are built from them), not in realtime, where only what the
+    #: realtime table needs is kept as they arrive (realtime_stats.Accumulator: a flight of
+    #: any length in bounded memory; a recorder still gets every message)
+    keep_messages: bool | None = None
 
 
 class Runner:
@@ -177,6 +182,10 @@ class Runner:
         #: telemetry when set (``--record``: until the recorder has every topic's final tick)
         self.settle = None
         self.monitor = None
+        keep = opts.keep_messages
+        self.keep_messages = mode == "lockstep" if keep is None else bool(keep)
+        #: realtime: the realtime table's data, kept as messages arrive (not kept_messages)
+        self.realtime_acc = None
         self._stop = threading.Event()
         self._stop_reason = None
 
@@ -189,8 +198,14 @@ class Runner:
         self._ctx = rclpy.context.Context()
         rclpy.init(context=self._ctx, domain_id=self.graph.domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
+        sink = self.sink
+        if self.mode == "realtime" and not self.keep_messages:
+            self.realtime_acc = acc = realtime_stats.Accumulator(self.namespace,
+                                                                 self._realtime_streams())
+            sink = acc.add if self.sink is None else _tee(self.sink, acc.add)
         self.monitor = monitor_mod.Monitor(self.namespace, topics=interface.topics(self.mode),
-                                           sink=self.sink, context=self._ctx,
+                                           store=self.keep_messages, sink=sink,
+                                           context=self._ctx,
                                            high_rate=self.listen_all, plots=self.plots,
                                            optional_topics=self.optional_topics)
         self._executor = make_executor(context=self._ctx)
@@ -374,11 +389,15 @@ class Runner:
         if self.mode == "lockstep" and sim_s > 0 and not self._stop.is_set():
             fill_results(res, mon, self.namespace, self.sc, end_ns)
         elif self.mode == "realtime":
-            res.realtime = realtime_stats.compute(
-                mon, self.namespace, streams=tuple(
-                    n for n in realtime_stats.STREAMS
-                    if not (self.attitude_level and n in _ADRC_TOPICS)))
+            res.realtime = (self.realtime_acc.result() if self.realtime_acc is not None else
+                            realtime_stats.compute(mon, self.namespace,
+                                                   streams=self._realtime_streams()))
         return res
+
+    def _realtime_streams(self):
+        """The control streams of the realtime table (no wrench_cmd without an ADRC)."""
+        return tuple(n for n in realtime_stats.STREAMS
+                     if not (self.attitude_level and n in _ADRC_TOPICS))
 
     def _settle_listener(self, end_ns, timeout_s=30.0):
         """Wait until the listener holds the last outer tick of every topic the results use
@@ -547,6 +566,14 @@ def _make_live_view(runner: Runner, port: int):
 
     runner.sink = sink
     return view
+
+
+def _tee(*sinks):
+    """One listener sink that hands each message to every one of ``sinks``."""
+    def sink(topic, type_str, data, recv_ns):
+        for k in sinks:
+            k(topic, type_str, data, recv_ns)
+    return sink
 
 
 # -- --record ----------------------------------------------------------------------------------
