@@ -141,12 +141,17 @@ class Accumulator:
             pass
 
     def result(self, warmup_s=1.0, settle_s=2.0) -> dict:
+        """The table, from a copy of what has arrived so far (``add`` may still be running in
+        the listener's thread: each copy is one call, and a sample half added is left out)."""
         def xyz(pair):
-            return (np.frombuffer(pair[0], dtype=np.int64),
-                    np.frombuffer(pair[1], dtype=float).reshape(-1, 3))
+            t = np.frombuffer(pair[0].tobytes(), dtype=np.int64)
+            p = np.frombuffer(pair[1].tobytes(), dtype=float)
+            n = min(len(t), len(p) // 3)
+            return t[:n], p[:3 * n].reshape(-1, 3)
 
-        return {"streams": {n: stream_gaps(np.frombuffer(self.arrivals[t], dtype=np.int64),
-                                           warmup_s) for t, n in self.streams.items()},
+        return {"streams": {n: stream_gaps(np.frombuffer(self.arrivals[t].tobytes(),
+                                                         dtype=np.int64), warmup_s)
+                            for t, n in self.streams.items()},
                 "tracking": _tracking(*xyz(self.odom), *xyz(self.ref), settle_s),
                 "diagnostics": dict(self.diagnostics)}
 
