@@ -158,7 +158,7 @@ def run(scenario: Scenario, *, position_params=None, attitude_params=None, batch
                 outer = loops.outer_feedforward(pos_law, ap, outer, veh.mass_kg + ps.payload_kg)
             sp, used, outer = loops.outer_step(pos_law, ap, outer, ref, xm[0:3], xm[3:6],
                                                outer_dt_s)
-            s_tel, delta_tel = controllers.position_telemetry(pos_law, sp, used)
+            s_tel, delta_tel = controllers.position_telemetry(pos_law, sp, used, ap)
         if k % div_in == 0 and onboard is not None:  # the vehicle's own loop
             o = onboard.step(quaternion_from_euler(sp.roll_rad, sp.pitch_rad, sp.yaw_rad),
                              sp.thrust_n, quaternion_from_euler(*xm[6:9]), xm[9:12])
@@ -172,7 +172,7 @@ def run(scenario: Scenario, *, position_params=None, attitude_params=None, batch
         if k % div_out == 0:
             rows.append((
                 t, x[0], x[1], x[2], *ref.pos_m, x[6], x[7], x[8], sp.roll_rad, sp.pitch_rad,
-                sp.yaw_rad, veh.mass_kg + ps.payload_kg, pos_law.mass_estimate_kg(used),
+                sp.yaw_rad, veh.mass_kg + ps.payload_kg, pos_law.mass_estimate_kg(used, ap),
                 sp.thrust_n, *tau, x[3], x[4], x[5], *s_tel, *delta_tel, *eso_d,
             ))
             if progress is not None and k % report_every == 0:

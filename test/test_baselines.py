@@ -77,10 +77,10 @@ def test_registered_behind_the_seam():
         p = law.params_cls()
         st = law.initial_state(p)
         out, _ = law.step(st, ref, (0.0, 0.0, 2.0), (0.0, 0.0, 0.0), 0.01, p)
-        s_, delta = law.telemetry(out, st)
+        s_, delta = law.telemetry(out, st, p)
         err = loops.tracking_error(ref, (0.0, 0.0, 2.0))
         assert len(s_) == len(delta) == 3 and err == pytest.approx((-0.1, 0.2, 0.0))
-        assert law.mass_estimate_kg(st) == pytest.approx(AsmcParams().initial_mass_kg)
+        assert law.mass_estimate_kg(st, p) == pytest.approx(AsmcParams().initial_mass_kg)
 
 
 # --------------------------------------------------------------------------- batch == singles
@@ -630,7 +630,7 @@ def _fly(pos, att, traj, t0, t1, x0=None, events=()):
             ref = traj.sample(t)
             out, pst = pl.step(pst, ref, x[0:3], x[3:6], 0.01, pp)
             rows.append((t, *(x[i] - ref.pos_m[i] for i in range(3)), *x[6:9],
-                         pl.mass_estimate_kg(pst)))
+                         pl.mass_estimate_kg(pst, pp)))
         if k % 2 == 0:
             o, ast = ctl.step(ast, (out.roll_rad, out.pitch_rad, out.yaw_rad), x[6:9],
                               x[9:12], applied if use_app else None)
@@ -668,7 +668,7 @@ def test_payload_feedforward_steps_the_mass_the_law_uses(name):
     law = controllers.POSITION[name]
     p = law.params_cls()
     st = law.feedforward_mass_change(law.initial_state(p), -1.5, p)
-    assert law.mass_estimate_kg(st) == pytest.approx(p.mass_kg - 1.5)
+    assert law.mass_estimate_kg(st, p) == pytest.approx(p.mass_kg - 1.5)
     ref = Reference((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     out, _ = law.step(st, ref, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.01, p)
     assert out.thrust_n == pytest.approx((p.mass_kg - 1.5) * G)
@@ -720,3 +720,18 @@ def test_bad_params_are_refused_with_one_clear_line(cls, key, value):
 def test_indi_filter_above_nyquist_is_refused():
     with pytest.raises(ValueError, match="Nyquist"):
         indi.Indi(indi.IndiParams(filter_omega_rad_s=2000.0), 0.002)
+
+
+def test_pid_mass_estimate_and_telemetry_use_the_gravity_of_its_params():
+    """T_h starts at m g: the mass the PID reports is T_h / g with its own g, and the force its
+    velocity integrator supplies is -a_I T_h / g (not a hard-coded 9.81)."""
+    law = controllers.POSITION["pid"]
+    ref = Reference((0.1, -0.2, 2.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    for g in (9.81, 3.71):
+        p = law.params_cls(gravity_m_s2=g)
+        st = law.initial_state(p)
+        assert law.mass_estimate_kg(st, p) == pytest.approx(p.mass_kg, rel=1e-12)
+        out, st2 = law.step(st, ref, (0.0, 0.0, 2.0), (0.0, 0.0, 0.0), 0.01, p)
+        _, delta = law.telemetry(out, st2, p)
+        want = [-st2.hover_n / g * a for a in st2.vel_int]
+        assert delta == pytest.approx(want, rel=1e-12) and any(want)

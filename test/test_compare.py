@@ -79,6 +79,6 @@ def test_payload_feedforward_takes_a_batch_of_masses():
         st = loops.OuterState(_batched_state(st.law, 2))
         st = loops.outer_feedforward(law, p, st, np.array([3.0, 3.0]))
         st2 = loops.outer_feedforward(law, p, st, np.array([3.0, 2.0]))
-        m0, m1 = law.mass_estimate_kg(st.law), law.mass_estimate_kg(st2.law)
+        m0, m1 = law.mass_estimate_kg(st.law, p), law.mass_estimate_kg(st2.law, p)
         assert m1[0] == m0[0], name
         assert m1[1] == pytest.approx(m0[1] - 1.0), name

@@ -18,7 +18,8 @@ Position law (:class:`PositionLaw`)::
     state = law.initial_state(params)
     out, state = law.step(state, ref, pos_w_m, vel_w_m_s, dt_s, params)
     # out.thrust_n (T_d, N), out.roll_rad / pitch_rad / yaw_rad (phi_d, theta_d, psi_d),
-    # out.saturated; law.telemetry(out, state) -> (sliding surface, force-disturbance estimate)
+    # out.saturated; law.telemetry(out, state, params) -> (sliding surface, force-disturbance
+    # estimate)
 
 Attitude law (:class:`AttitudeLaw`)::
 
@@ -81,20 +82,20 @@ class AttitudeLaw:
         return self.section or self.name
 
 
-def _asmc_telemetry(out, used):
+def _asmc_telemetry(out, used, p):
     return out.s, used.delta_hat_n
 
 
-def _se3_telemetry(out, used):
+def _se3_telemetry(out, used, p):
     z = 0.0 * out.thrust_n
     return (z, z, z), out.integral_term_n
 
 
-def _pid_telemetry(out, used):
+def _pid_telemetry(out, used, p):
     # the velocity integrator as the force it supplies, with the sign of the ASMC's Delta_1_hat
     # (the disturbance force it compensates): -a_I T_h / g
     z = 0.0 * out.thrust_n
-    k = -used.hover_n / 9.81
+    k = -used.hover_n / p.gravity_m_s2
     return (z, z, z), tuple(k * a for a in used.vel_int)
 
 
@@ -115,19 +116,19 @@ class _AdrcStepper:
 POSITION: dict[str, PositionLaw] = {
     "asmc": PositionLaw(
         "asmc", asmc.AsmcParams, asmc.initial_state, asmc.step,
-        mass_estimate_kg=lambda st: st.mass_hat_kg,
+        mass_estimate_kg=lambda st, p: st.mass_hat_kg,
         feedforward_mass_change=asmc.feedforward_mass_change, telemetry=_asmc_telemetry,
         doc="adaptive sliding-mode control with online mass estimate (the paper's outer loop)"),
     "se3": PositionLaw(
         "se3", se3.Se3PositionParams, se3.position_initial_state, se3.position_step,
-        mass_estimate_kg=lambda st: st.mass_kg,
+        mass_estimate_kg=lambda st, p: st.mass_kg,
         feedforward_mass_change=se3.feedforward_mass_change, telemetry=_se3_telemetry,
         section="se3_position",
         doc="geometric tracking on SE(3) with integral term (Lee et al. 2010, Goodarzi et al. "
             "2015): desired force -> thrust and R_d"),
     "pid": PositionLaw(
         "pid", pid.PidPositionParams, pid.position_initial_state, pid.position_step,
-        mass_estimate_kg=lambda st: st.hover_n / 9.81,
+        mass_estimate_kg=lambda st, p: st.hover_n / p.gravity_m_s2,
         feedforward_mass_change=pid.feedforward_mass_change, telemetry=_pid_telemetry,
         section="pid_position",
         doc="PX4-style position P -> velocity PID with hover-thrust estimate -> thrust vector"),
@@ -156,10 +157,10 @@ ATTITUDE: dict[str, AttitudeLaw] = {
 ZERO3 = (0.0, 0.0, 0.0)
 
 
-def position_telemetry(law: PositionLaw, out, used):
+def position_telemetry(law: PositionLaw, out, used, params):
     """(sliding surface, force-disturbance estimate) of a step from the state it used; zeros
     for a law without them."""
-    return law.telemetry(out, used) if law.telemetry is not None else (ZERO3, ZERO3)
+    return law.telemetry(out, used, params) if law.telemetry is not None else (ZERO3, ZERO3)
 
 
 def attitude_telemetry(law: AttitudeLaw, out):

@@ -248,7 +248,7 @@ class AsmcPositionNode(ControllerNode):
     def _failsafe_step(self, t_ns, meas):
         """Level attitude, the last commanded yaw, hover thrust from m_hat, then descend."""
         vz = float(meas[1][2]) if meas is not None else None
-        m_hat = float(self.law.mass_estimate_kg(self.outer.law))
+        m_hat = float(self.law.mass_estimate_kg(self.outer.law, self.params))
         roll, pitch, yaw, thrust = failsafe.command(
             self.fs, m_hat, self.last_yaw, vz, self.guard.failsafe,
             self.law.gravity_m_s2(self.params))
@@ -264,9 +264,9 @@ class AsmcPositionNode(ControllerNode):
         law = self.law
         out, used, new = loops.outer_step(law, self.params, self.outer, ref, meas[0], meas[1],
                                           self.dt_s)
-        s_vec, delta = controllers.position_telemetry(law, out, new.law)
+        s_vec, delta = controllers.position_telemetry(law, out, new.law, self.params)
         if not all_finite(out.roll_rad, out.pitch_rad, out.yaw_rad, out.thrust_n,
-                          law.mass_estimate_kg(new.law), *delta):
+                          law.mass_estimate_kg(new.law, self.params), *delta):
             # never publish a non-finite command: keep the last good state, fail safe
             self._transition(t_ns, False, "controller output not finite")
             return self._failsafe_step(t_ns, meas)
@@ -292,7 +292,7 @@ class AsmcPositionNode(ControllerNode):
              "saturated_steps": self.saturated,
              "odom_age_s": age(self.latest_odom[0] if self.latest_odom else None),
              "reference_age_s": age(self.latest_ref_ns),
-             "mass_estimate_kg": float(self.law.mass_estimate_kg(self.outer.law)),
+             "mass_estimate_kg": float(self.law.mass_estimate_kg(self.outer.law, self.params)),
              "disturbance_estimate_n": str(tuple(round(float(d), 4) for d in self.last_delta)),
              "error_norm_m": self.last_error_m,
              **self.rate.values(self.steps + self.fs_steps, now),
@@ -312,11 +312,11 @@ class AsmcPositionNode(ControllerNode):
         """The setpoints first (the attitude loop waits for them), then telemetry: the mass
         estimate and the disturbance estimate of the state the step used."""
         self._publish_setpoints(t_ns, out.roll_rad, out.pitch_rad, out.yaw_rad, out.thrust_n)
-        m_hat = float(self.law.mass_estimate_kg(used))
+        m_hat = float(self.law.mass_estimate_kg(used, self.params))
         publish_if_heard(self.pub_mass, float64_cdr(m_hat))
         publish_if_heard(self.pub_inertia, self.w_inertia.pack(t_ns, m_hat, *(0.0,) * 9))
         vec = self.w_vec
-        s_vec, delta = controllers.position_telemetry(self.law, out, used)
+        s_vec, delta = controllers.position_telemetry(self.law, out, used, self.params)
         for pub, v in ((self.pub_s, s_vec), (self.pub_delta, delta), (self.pub_err, error)):
             publish_if_heard(pub, vec.pack(t_ns, float(v[0]), float(v[1]), float(v[2])))
 

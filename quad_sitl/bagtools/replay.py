@@ -166,10 +166,10 @@ def replay_cores(src: BagSource, sc, position_params=None, attitude_params=None)
                                                     outer_dt_s)
                 rep.asmc_steps += 1
                 w, x, y, z = quaternion_from_euler(o.roll_rad, o.pitch_rad, o.yaw_rad)
-                s_vec, delta = controllers.position_telemetry(pos_law, o, used)
+                s_vec, delta = controllers.position_telemetry(pos_law, o, used, ap)
                 out[q.ATTITUDE_SETPOINT][t] = (float(w), float(x), float(y), float(z))
                 out[q.THRUST_SETPOINT][t] = (float(o.thrust_n),)
-                out[q.INERTIA_ESTIMATE][t] = (float(pos_law.mass_estimate_kg(used)),)
+                out[q.INERTIA_ESTIMATE][t] = (float(pos_law.mass_estimate_kg(used, ap)),)
                 out[q.SLIDING_SURFACE][t] = tuple(float(v) for v in s_vec)
                 out[q.FORCE_DISTURBANCE_ESTIMATE][t] = tuple(float(v) for v in delta)
                 out[q.TRACKING_ERROR][t] = tuple(
