@@ -40,8 +40,10 @@ COMPARE_DIR = ROOT / "config" / "scenarios" / "compare"
 COMPARE_VERSION = 1  #: bump when quad_sitl.compare's metrics change (invalidates --cache)
 
 
-def tuned_sections(pairing, where=COMPARE_DIR):
-    path = where / f"{compare.slug(pairing)}.yaml"
+def tuned_sections(pairing, where=None):
+    """The pairing's swept gains {section: mapping} from ``where`` (default COMPARE_DIR), or
+    None when it has no file there."""
+    path = (COMPARE_DIR if where is None else where) / f"{compare.slug(pairing)}.yaml"
     if not path.exists():
         return None
     data = yaml.safe_load(path.read_text())
@@ -49,7 +51,12 @@ def tuned_sections(pairing, where=COMPARE_DIR):
 
 
 def entries():
-    """(label, pairing, gains {section: mapping} or None for the scenario's own, scenarios)."""
+    """(label, pairing, gains {section: mapping} or None for the scenario's own, scenarios).
+
+    ASMC/ADRC comes both ways (protocol item 6): with the project's gains (the scenario's own)
+    and, once swept, with the sweep's. A pairing without a paper sweep flies the laws' default
+    gains, labelled "not swept"; a pairing re-tuned on the realistic vehicle (protocol item 7,
+    COMPARE_DIR/realistic/) flies there with those gains as well."""
     out = [("asmc/adrc (project gains)", "asmc/adrc", None, None)]
     for p in compare.PAIRINGS:
         secs = tuned_sections(p)

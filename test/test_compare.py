@@ -82,3 +82,25 @@ def test_payload_feedforward_takes_a_batch_of_masses():
         m0, m1 = law.mass_estimate_kg(st.law), law.mass_estimate_kg(st2.law)
         assert m1[0] == m0[0], name
         assert m1[1] == pytest.approx(m0[1] - 1.0), name
+
+
+def test_comparison_flies_asmc_adrc_both_ways_and_the_realistic_retunes(tmp_path, monkeypatch):
+    """bench/compare_controllers.py: the project's ASMC/ADRC gains and, once swept, the sweep's
+    (protocol item 6); a pairing without a sweep flies as "not swept"; a realistic re-tune
+    (compare/realistic/) flies on the realistic vehicle only (item 7)."""
+    from bench import compare_controllers as cc
+
+    monkeypatch.setattr(cc, "COMPARE_DIR", tmp_path)
+    (tmp_path / "realistic").mkdir()
+    (tmp_path / "asmc_adrc.yaml").write_text(
+        "controller: asmc/adrc\nasmc: {gamma2: 1.0}\nadrc: {omega_c_rad_s: [9.0, 9.0, 5.0]}\n")
+    (tmp_path / "realistic" / "pid_pid.yaml").write_text(
+        "base: realistic\ncontroller: pid/pid\npid_position: {kp_pos: [1.0, 1.0, 1.0]}\n")
+    got = {label: (pairing, secs, only) for label, pairing, secs, only in cc.entries()}
+    assert got["asmc/adrc (project gains)"] == ("asmc/adrc", None, None)
+    assert got["asmc/adrc (sweep)"] == ("asmc/adrc", {"asmc": {"gamma2": 1.0}, "adrc": {
+        "omega_c_rad_s": [9.0, 9.0, 5.0]}}, None)
+    assert got["se3/se3 (not swept)"] == ("se3/se3", {}, None)
+    assert got["pid/pid (sweep on realistic)"] == (
+        "pid/pid", {"pid_position": {"kp_pos": [1.0, 1.0, 1.0]}}, ("realistic",))
+    assert "asmc/adrc (not swept)" not in got and "se3/se3 (sweep on realistic)" not in got
