@@ -219,3 +219,22 @@ def test_sim_batch_with_the_reid_estimator_equals_single_runs_to_the_bit():
         for col in ("z_m", "mass_est_kg", "thrust_n", "delta_hat_z_n", "tau_x_nm"):
             np.testing.assert_array_equal(batch[col][:, i], one[col][:, 0], err_msg=col)
     assert np.all(np.abs(batch["mass_est_kg"][-1] - 2.375) < 0.05 * 2.375)
+
+
+def test_paper_reid_meets_the_acceptance_figures_at_every_event_of_the_paper_scenario():
+    """docs/mass_estimation.md section 4, ideal reid row: the whole paper scenario, payload
+    feed-forward off, no disturbance bound: m_hat within 5 % within 1 s and staying there, the
+    80 s release within 3 deg of roll/pitch overshoot and 2 cm of Z, the paper's figures kept."""
+    sc = scenario.load("paper_reid")
+    tr = sim.run(sc)
+    assert not sc.feedforward_payload and sc.asmc.delta_max_n >= 100.0
+    events = [e.t_s for e in sc.events]
+    ev = metrics.mass_event_metrics(tr.data, events)
+    for e in ev:
+        assert e["settle_s"] <= 1.0, e
+        assert abs(e["mass_err_max_pct"]) <= 5.0, e
+        assert e["roll_pitch_overshoot_deg"] <= 3.0, e
+        assert e["z_transient_m"] <= 0.02, e
+        assert e["torque_hf_nm"] <= 2.0 * e["torque_hf_before_nm"] + 0.01, e
+    ss = metrics.compute(tr.data, events)["steady_state"]["max_abs_error_m"]
+    assert ss["x"] <= 2.5e-3 and ss["y"] <= 2.5e-3, ss

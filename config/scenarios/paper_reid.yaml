@@ -15,6 +15,9 @@ asmc:
                                 # 100 also does, but the attitude setpoint of the 0.875 kg
                                 # vehicle gets busy (0.31 deg of attitude error, measured)
   delta_max_n: 100.0            # no bound on the disturbance (the wind's bound is not known)
-  tilt_floor_frac: 0.95          # no attitude swing while the thrust dips after a release
+  # no attitude swing while the thrust dips after a release: 80 s overshoot 3.13 deg at 0.95,
+  # 2.98 at 0.98, 2.92 at 0.99 (X/Y/Z unchanged); 1.0 holds Delta_hat_x, Delta_hat_y whenever
+  # U_1z is below hover at all, and X/Y reach 63 mm (docs/mass_estimation.md)
+  tilt_floor_frac: 0.99
 adrc:
   td_reference: true            # no overshoot when the attitude setpoint steps
