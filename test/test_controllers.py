@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from quad_common.ops import SCALAR
 from quad_control.core import adrc, asmc
 from quad_control.core.trajectory import Reference
 
@@ -140,3 +141,52 @@ def test_feedforward_steps_mass_estimate_within_bounds():
     p = asmc.AsmcParams(initial_mass_kg=3.875)
     st = asmc.feedforward_mass_change(asmc.initial_state(p), -3.5, p)
     assert st.mass_hat_kg == p.mass_min_kg
+
+
+@pytest.mark.parametrize("td_reference, td_feedforward", [(False, True), (True, True),
+                                                          (True, False)])
+def test_adrc_control_law_on_the_raw_setpoint_or_on_the_td_profile(td_reference, td_feedforward):
+    """One step from a known state, by hand: u0 = kp (e) + kd (x2 - z2) [+ fhan], where e is
+    eta_d - z1 on the raw setpoint, or x1 - z1 on the TD's profile (td_reference), and the TD's
+    acceleration fhan is added only with td_reference and td_feedforward."""
+    h = 0.002
+    p = adrc.AdrcParams(td_reference=td_reference, td_feedforward=td_feedforward)
+    ctl = adrc.Adrc(p, h)
+    st = adrc.AdrcState(z1=(0.01, 0.0, 0.0), z2=(0.2, 0.0, 0.0), z3=(1.5, 0.0, 0.0),
+                        td1=(0.02, 0.0, 0.0), td2=(0.3, 0.0, 0.0), tau_prev_nm=(0.0, 0.0, 0.0))
+    eta_d, eta = (0.1, 0.0, 0.0), (0.01 + h * 0.2 + 0.5 * h * h * 1.5, 0.0, 0.0)
+    out, new = ctl.step(st, eta_d, eta)
+    # the measurement equals the ESO's prediction: no innovation, z = the prediction
+    z1, z2, z3 = eta[0], 0.2 + h * 1.5, 1.5
+    fh = adrc.fhan(0.02 - 0.1, 0.3, p.td_r_rad_s2[0], p.td_h0_s, SCALAR)
+    x1, x2 = 0.02 + h * 0.3, 0.3 + h * fh
+    w = p.omega_c_rad_s[0]
+    e = (x1 if td_reference else eta_d[0]) - z1
+    u0 = w * w * e + 2.0 * w * (x2 - z2) + (fh if td_reference and td_feedforward else 0.0)
+    assert new.td1[0] == pytest.approx(x1, rel=1e-12) and new.z3[0] == pytest.approx(z3)
+    assert out.tau_nm[0] == pytest.approx((u0 - z3) * p.inertia_kg_m2[0], rel=1e-12)
+
+
+@pytest.mark.parametrize("td_feedforward", [True, False])
+def test_td_reference_follows_a_setpoint_step_with_less_overshoot_than_the_raw_setpoint(
+        td_feedforward):
+    """A 0.2 rad step on the nominal double integrator: P on the raw setpoint overshoots; on the
+    TD's profile it overshoots less (measured: 51 mrad raw, 1.0 with the TD's acceleration fed
+    forward, 26 without)."""
+    h, J = 0.002, 9.506e-3
+
+    def peak(**kw):
+        ctl = adrc.Adrc(adrc.AdrcParams(**kw), h)
+        st = adrc.initial_state((0.0, 0.0, 0.0))
+        eta, rate, top = 0.0, 0.0, 0.0
+        for _ in range(1500):
+            out, st = ctl.step(st, (0.2, 0.0, 0.0), (eta, 0.0, 0.0))
+            acc = out.tau_nm[0] / J
+            eta, rate = eta + h * rate + 0.5 * h * h * acc, rate + h * acc
+            top = max(top, eta)
+        assert eta == pytest.approx(0.2, abs=1e-4)
+        return top - 0.2
+
+    raw = peak()
+    td = peak(td_reference=True, td_feedforward=td_feedforward)
+    assert raw > 0.01 and td < 0.7 * raw, (raw, td)

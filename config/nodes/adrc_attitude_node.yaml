@@ -24,6 +24,8 @@
     torque_max_nm: [5.0, 5.0, 5.0]
     # track the tracking differentiator's profile (P on x1, D on x2, its acceleration fed forward) instead of P on the raw setpoint: a setpoint step is followed without overshoot
     td_reference: false
+    # with td_reference: feed the TD's acceleration forward (false: P on x1, D on x2 only, for a noisy setpoint whose differentiated profile would put chatter on the torques)
+    td_feedforward: true
     # feed the ESO the torque the vehicle reports as applied (wrench_applied), not the one commanded
     use_applied_torque: false
     # time mode (one of ['lockstep', 'realtime'])

@@ -13,9 +13,15 @@ asmc:
   thrust_lag_s: 0.025           # the rotors' time constant (motor_time_constant_s)
   # odom_delay_s: 0.005 (sensors.delay_s) with tilt_floor_frac 0.95 measured worse: m_hat
   # within 3.5-4.8 % after the 30 and 55 s events instead of 1.1-2.1 % (docs/mass_estimation.md)
-  tilt_floor_frac: 0.8
+  # 80 s release overshoot / X, Y steady state (docs/mass_estimation.md): 0.8 11.0 deg,
+  # 20.9 / 17.2 mm; 0.99 8.8 deg, 16.0 / 14.6 mm (7.8 deg with the ADRC's td_reference below)
+  tilt_floor_frac: 0.99
   # odometry noise (2 cm/s at 100 Hz: 2.8 m/s^2 per differenced sample): a slower detector
   reid_detect_filter_s: 0.1
   reid_noise_sd_m_s2: 3.0       # 2.8 m/s^2 per differenced sample (1.5: m_hat 5.2 % low at 55 s)
-# adrc.td_reference stays off here: the TD's acceleration of the noisy setpoint, fed forward,
-# puts 1.1 N m RMS of chatter on the torques (measured on the shortened schedule)
+adrc:
+  # P on the TD's profile x1, D on x2: the 80 s release overshoot 8.8 -> 7.8 deg. Without its
+  # acceleration fed forward: that of the noisy setpoint put 1.1 N m RMS of chatter on the
+  # torques (measured on the shortened schedule)
+  td_reference: true
+  td_feedforward: false

@@ -68,6 +68,9 @@ class AdrcParams:
     td_reference: bool = spec(False, doc="track the tracking differentiator's profile (P on "
                               "x1, D on x2, its acceleration fed forward) instead of P on the raw "
                               "setpoint: a setpoint step is followed without overshoot")
+    td_feedforward: bool = spec(True, doc="with td_reference: feed the TD's acceleration "
+                                "forward (false: P on x1, D on x2 only, for a noisy setpoint "
+                                "whose differentiated profile would put chatter on the torques)")
     use_applied_torque: bool = spec(False, doc="feed the ESO the torque the vehicle reports "
                                     "as applied (wrench_applied), not the one commanded")
 
@@ -172,13 +175,13 @@ class Adrc:
             fh = fhan(d1, state.td2[i], p.td_r_rad_s2[i], p.td_h0_s, xp)
             x2 = state.td2[i] + h * fh
             # PD on the estimates, disturbance cancellation
-            # (td_reference: on the TD's profile x1, x2 with its acceleration fed forward; else
-            # P on the raw setpoint, D on x2)
+            # (td_reference: on the TD's profile x1, x2 with its acceleration fed forward unless
+            # td_feedforward is off; else P on the raw setpoint, D on x2)
             err = (x1 if p.td_reference else ref) - z1
             if i == 2:
                 err = wrap_angle(err, xp)
             u0 = self.kp[i] * err + self.kd[i] * (x2 - z2)
-            if p.td_reference:
+            if p.td_reference and p.td_feedforward:
                 u0 = u0 + fh
             tau = (u0 - z3) / b0
             tmax = p.torque_max_nm[i]
