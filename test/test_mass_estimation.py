@@ -238,3 +238,18 @@ def test_paper_reid_meets_the_acceptance_figures_at_every_event_of_the_paper_sce
         assert e["torque_hf_nm"] <= 2.0 * e["torque_hf_before_nm"] + 0.01, e
     ss = metrics.compute(tr.data, events)["steady_state"]["max_abs_error_m"]
     assert ss["x"] <= 2.5e-3 and ss["y"] <= 2.5e-3, ss
+
+
+def test_paper_reid_knows_the_mass_under_a_3_n_wind_at_half_a_radian_per_second():
+    """docs/mass_estimation.md, row reid-wind-sin0.5: a 3 N wind at 0.5 rad/s moves F_z by up to
+    0.9 N/s; over paper_reid's 0.3 s window m_hat still lands within 5 % after every event and
+    stays there (with a 1 s window: 11 % high after the 80 s release)."""
+    a = 3.0 / 3 ** 0.5
+    wind = {"disturbances": {"force": [{"amplitude": [a, a, a], "omega_rad_s": 0.5}]}}
+    for window_s, ok in ((0.3, True), (1.0, False)):
+        sc = scenario.load("paper_reid", {**wind, "asmc": {"reid_window_s": window_s}})
+        tr = sim.run(sc, duration_s=86.0)  # 6 s past the last event
+        ev = metrics.mass_event_metrics(tr.data, [e.t_s for e in sc.events])
+        good = all(e["settle_s"] <= 1.0 and abs(e["mass_err_max_pct"]) <= 5.0 for e in ev)
+        assert good == ok, (window_s, ev)
+    assert sc.asmc.reid_window_s == 1.0 and scenario.load("paper_reid").asmc.reid_window_s == 0.3
