@@ -6,6 +6,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -150,3 +151,29 @@ def test_pause_at_an_exact_sim_time_freezes_the_flight_and_changes_nothing(launc
     for col in ("x_m", "z_m", "roll_rad", "thrust_n", "tau_x_nm"):
         scale = max(float(np.max(np.abs(tr[col]))), 1e-3)
         assert float(np.max(np.abs(np.asarray(res.data[col]) - tr[col]))) / scale < 1e-9, col
+
+
+def test_sigint_stops_a_process_started_where_the_launcher_ignores_sigint(tmp_path):
+    """An ignored signal stays ignored across exec: a launcher started where SIGINT is ignored
+    (a script's background job, a pytest-xdist worker) gives its processes the default action
+    back, so that stop()'s SIGINT ends a plain Python process (exit -2, KeyboardInterrupt), not
+    the SIGTERM after the grace."""
+    import signal
+
+    from quad_sitl.launch.graph import Graph
+
+    code = "import time; print('up', flush=True); time.sleep(600)"
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        g = Graph([Process("sleeper", cmd=[sys.executable, "-c", code], ros_args=False).spec()],
+                  domain_id=1, workdir=tmp_path)
+        g.start()
+    finally:
+        signal.signal(signal.SIGINT, old)
+    log = tmp_path / "sleeper.log"
+    deadline = time.monotonic() + 30
+    while "up" not in (log.read_text() if log.exists() else "") and time.monotonic() < deadline:
+        time.sleep(0.05)
+    codes = g.stop(timeout_s=5.0)
+    assert codes == {"sleeper": -signal.SIGINT}, (codes, log.read_text())
+    assert "KeyboardInterrupt" in log.read_text()

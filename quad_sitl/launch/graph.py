@@ -57,10 +57,27 @@ def _pdeathsig():
         pass
 
 
+def _default_stop_signals():
+    """SIGINT and SIGTERM back to their default action in a child: an ignored signal stays
+    ignored across exec, and a launcher started where SIGINT is ignored (a background job of a
+    script, a pytest-xdist worker) would otherwise start nodes that SIGINT cannot stop (a plain
+    Python process then never raises KeyboardInterrupt; stop() had to escalate to SIGTERM)."""
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.signal.restype = ctypes.c_void_p
+        libc.signal.argtypes = (ctypes.c_int, ctypes.c_void_p)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            libc.signal(int(sig), None)  # SIG_DFL == 0
+    except OSError:
+        pass
+
+
 def _preexec(scheduling):
-    """preexec_fn of a node: PR_SET_PDEATHSIG, then its scheduling (sched.child_scheduling)."""
+    """preexec_fn of a node: default stop signals, PR_SET_PDEATHSIG, then its scheduling
+    (sched.child_scheduling)."""
 
     def setup():
+        _default_stop_signals()
         _pdeathsig()
         scheduling()
 
