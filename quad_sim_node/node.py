@@ -325,12 +325,19 @@ class QuadSimNode(Node):
 
     # ---------------------------------------------------------------- lockstep
     def _odom_subscribers(self):
-        return (self.count_subscribers(self.pub_odom.topic_name)
-                + self.count_subscribers(self.pub_odom_outer.topic_name))
+        # matched readers (the writer's own count), not the graph's: a reliable volatile writer
+        # delivers only to readers it has matched, and discovery shows a reader before its
+        # writer has matched it (on a loaded machine by more than start_delay_s: the first tick
+        # was lost, and the run waited for its re-send)
+        return (self.pub_odom.get_subscription_count()
+                + self.pub_odom_outer.get_subscription_count())
+
+    def _clock_subscribers(self):
+        return self.pub_clock.get_subscription_count() if self.pub_clock is not None else 0
 
     def _graph_ready(self):
         return (self._odom_subscribers() >= self.expected_odom_subs
-                and self.count_subscribers(interface.CLOCK) >= self.expected_clock_subs
+                and self._clock_subscribers() >= self.expected_clock_subs
                 and self.count_publishers(interface.resolve(self.get_namespace(),
                                                             self.COMMAND_TOPIC)) >= 1)
 
@@ -340,7 +347,7 @@ class QuadSimNode(Node):
             return
         if not self.started:
             if self.ready_wall is None and self._graph_ready():
-                self.ready_wall = now  # every reader is discovered; let the writers match too
+                self.ready_wall = now  # our writers have matched every reader; let theirs match too
             if self.ready_wall is not None and now - self.ready_wall >= self.start_delay_s:
                 self.started = True
                 self.tick_wall = now
@@ -352,7 +359,7 @@ class QuadSimNode(Node):
                 raise NodeExit(3, f"graph not up after {self.start_timeout_s:g} s: odom and "
                                f"odom_outer have {self._odom_subscribers()} of "
                                f"{self.expected_odom_subs} subscribers, /clock "
-                               f"{self.count_subscribers(interface.CLOCK)} of "
+                               f"{self._clock_subscribers()} of "
                                f"{self.expected_clock_subs}, {wrench} "
                                f"{self.count_publishers(wrench)} publishers")
             return
