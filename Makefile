@@ -35,14 +35,22 @@ sim: venv
 	$(SITL) sim $(SCENARIO) --json $(OUT)/$(SCENARIO)-sim.json --plot $(OUT)/$(SCENARIO)-sim.png
 
 # The suite in a random order (pytest-randomly), its seed printed first: `make test SEED=N`
-# repeats an order; every test has a deadline (pytest-timeout, pyproject.toml).
+# repeats an order; every test has a deadline (pytest-timeout, pyproject.toml). It runs on
+# JOBS workers (pytest-xdist, a file per worker at a time; JOBS=0: in this process), then the
+# tests marked wallclock (a realtime flight, a latency) alone: they measure the machine.
 ifndef SEED
 SEED := $(shell od -An -N2 -tu2 /dev/urandom | tr -d ' ')
 endif
+JOBS ?= 2
+PYTEST := $(PY) -m pytest -q -p randomly --randomly-seed=$(SEED)
 test: venv
 	$(PY) -m ruff check .
 	@echo "make test: random order, seed $(SEED) (repeat it with: make test SEED=$(SEED))"
-	$(PY) -m pytest -q --durations=15 -p randomly --randomly-seed=$(SEED)
+	rc=0; \
+	$(PYTEST) --durations=15 -n $(JOBS) --dist loadfile -m "not wallclock" || rc=1; \
+	echo "make test: the wall-clock tests, alone"; \
+	$(PYTEST) --durations=5 -m wallclock || rc=1; \
+	exit $$rc
 
 lint: venv
 	$(PY) -m ruff check .

@@ -162,6 +162,7 @@ def test_a_wrench_vehicle_declared_attitude_level_is_refused_in_one_line():
     assert "attitude-level vehicle" in line
 
 
+@pytest.mark.wallclock
 @pytest.mark.graph
 def test_it_flies_briefly_in_realtime(tmp_path):
     """6 s on the wall clock, no ADRC: it flies and stays near the reference (the bar is loose:

@@ -45,6 +45,7 @@ def test_level_north_facing_vehicle():
     assert np.allclose(np.abs(q_ned), (1.0, 0.0, 0.0, 0.0), atol=1e-12)
 
 
+@pytest.mark.wallclock
 @pytest.mark.graph
 def test_the_template_flies_the_paper_scenario_in_realtime():
     """``run --vehicle template --mode realtime`` (issue 13: it waited for odom_outer and died;

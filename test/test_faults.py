@@ -471,6 +471,7 @@ def test_a_hung_node_is_named_and_the_launcher_exits_non_zero(launch_graph, no_e
 
 
 # -- the launcher --------------------------------------------------------------------------------
+@pytest.mark.wallclock
 def test_sigkilled_node_stops_the_graph_and_the_bag_keeps_everything_before(tmp_path):
     from quad_sitl.bagtools import BagSource
     from quad_sitl.launch import run as run_mod
@@ -518,6 +519,7 @@ def test_sigkilled_node_stops_the_graph_and_the_bag_keeps_everything_before(tmp_
     assert not stats.dropped
 
 
+@pytest.mark.wallclock
 def test_sigterm_to_the_launcher_stops_everything_with_exit_0(tmp_path):
     bag = tmp_path / "terminated"
     env = dict(os.environ, ROS_DOMAIN_ID=str(private_domain_id()),

@@ -77,6 +77,7 @@ def test_it_flies_the_paper_scenario_in_lockstep(tmp_path):
     assert "payload events: none reported by the vehicle" in p.stdout
 
 
+@pytest.mark.wallclock
 @pytest.mark.graph
 def test_it_flies_briefly_in_realtime(tmp_path):
     """6 s on the wall clock; the tracking is loose on a loaded shared machine (measured at

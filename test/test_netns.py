@@ -53,6 +53,7 @@ LOSS = 0.02
 STALL_MS = 50.0
 
 
+@pytest.mark.wallclock
 @pytest.mark.graph
 @pytest.mark.parametrize("loss", [0.0, LOSS], ids=["no-loss", "2pct-loss"])
 def test_two_hosts_realtime(loss, tmp_path):

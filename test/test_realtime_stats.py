@@ -82,6 +82,7 @@ def test_the_accumulator_gives_what_the_kept_messages_give():
     assert live["diagnostics"][f"{NS}/adrc_attitude_node"]["odom_missed"] == 7.0
 
 
+@pytest.mark.wallclock
 @pytest.mark.graph
 def test_a_realtime_run_keeps_numbers_not_messages():
     from quad_sitl.launch.run import Runner, RunOptions

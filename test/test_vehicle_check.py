@@ -40,6 +40,7 @@ def _realtime_check(vehicle):
     return rep
 
 
+@pytest.mark.wallclock
 def test_sim_passes_in_realtime():
     rep = _realtime_check("sim")
     assert rep.passed, rep.format()
@@ -113,6 +114,7 @@ def test_paper_scenario_on_the_mujoco_vehicle():
     assert gap < 2e-3
 
 
+@pytest.mark.wallclock
 def test_bridge_template_passes_in_realtime():
     """The minimal bridge of docs/interfaces.md (a NED/FRD vehicle behind it) keeps the
     contract: frames, rates, stamps, latency, the wrench moves it the right way."""
