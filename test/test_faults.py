@@ -24,7 +24,10 @@ from quad_sitl.launch import shm
 from quad_sitl.testing import child_pids as _children
 from quad_sitl.testing import private_domain_id
 
-pytestmark = pytest.mark.graph
+# wallclock, the whole file: the failsafes act on wall time (a setpoint silent for 1 s), and a
+# graph beside another (pytest -n 2) once stalled after the broken buffers below (cause not
+# found; alone, and beside a CPU hog, the same order passes): these run alone (make test)
+pytestmark = [pytest.mark.graph, pytest.mark.wallclock]
 
 REPO = Path(__file__).resolve().parents[1]
 NS = "/quad"
@@ -471,7 +474,6 @@ def test_a_hung_node_is_named_and_the_launcher_exits_non_zero(launch_graph, no_e
 
 
 # -- the launcher --------------------------------------------------------------------------------
-@pytest.mark.wallclock
 def test_sigkilled_node_stops_the_graph_and_the_bag_keeps_everything_before(tmp_path):
     from quad_sitl.bagtools import BagSource
     from quad_sitl.launch import run as run_mod
@@ -519,7 +521,6 @@ def test_sigkilled_node_stops_the_graph_and_the_bag_keeps_everything_before(tmp_
     assert not stats.dropped
 
 
-@pytest.mark.wallclock
 def test_sigterm_to_the_launcher_stops_everything_with_exit_0(tmp_path):
     bag = tmp_path / "terminated"
     env = dict(os.environ, ROS_DOMAIN_ID=str(private_domain_id()),
