@@ -13,6 +13,7 @@ quad_sitl.launch.sched.
 from __future__ import annotations
 
 import ctypes
+import functools
 import os
 import random
 import signal
@@ -49,36 +50,39 @@ class NodeProcess:
         return "\n".join(lines[-n:])
 
 
-def _pdeathsig():
+@functools.cache
+def _libc():
+    """libc through ctypes, loaded once in the launcher (not after fork in each child), with the
+    prototype of signal(2); None where it cannot be loaded."""
     try:
         libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
     except OSError:
-        pass
+        return None
+    libc.signal.restype = ctypes.c_void_p
+    libc.signal.argtypes = (ctypes.c_int, ctypes.c_void_p)
+    return libc
 
 
-def _default_stop_signals():
-    """SIGINT and SIGTERM back to their default action in a child: an ignored signal stays
-    ignored across exec, and a launcher started where SIGINT is ignored (a background job of a
-    script, a pytest-xdist worker) would otherwise start nodes that SIGINT cannot stop (a plain
-    Python process then never raises KeyboardInterrupt; stop() had to escalate to SIGTERM)."""
-    try:
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.signal.restype = ctypes.c_void_p
-        libc.signal.argtypes = (ctypes.c_int, ctypes.c_void_p)
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            libc.signal(int(sig), None)  # SIG_DFL == 0
-    except OSError:
-        pass
+def _child_signals(libc):
+    """In a child: PR_SET_PDEATHSIG (SIGTERM when the launcher dies), and SIGINT and SIGTERM
+    back to their default action. An ignored signal stays ignored across exec, and a launcher
+    started where SIGINT is ignored (a background job of a script, a pytest-xdist worker) would
+    otherwise start nodes that SIGINT cannot stop (a plain Python process then never raises
+    KeyboardInterrupt; stop() had to escalate to SIGTERM)."""
+    if libc is None:
+        return
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        libc.signal(int(sig), None)  # SIG_DFL == 0
+    libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
 def _preexec(scheduling):
-    """preexec_fn of a node: default stop signals, PR_SET_PDEATHSIG, then its scheduling
+    """preexec_fn of a node: its signals (:func:`_child_signals`), then its scheduling
     (sched.child_scheduling)."""
+    libc = _libc()
 
     def setup():
-        _default_stop_signals()
-        _pdeathsig()
+        _child_signals(libc)
         scheduling()
 
     return setup

@@ -57,8 +57,6 @@ def stream_gaps(recv_ns, warmup_s=1.0) -> dict:
 def tracking(odom, ref, settle_s=2.0) -> dict:
     """Position error at the reference stamps. ``odom``: [(stamp_ns, (x, y, z))], ``ref``: the
     same for the reference; stamps outside the odometry's span are left out."""
-    if len(odom) < 2 or len(ref) < 2:
-        return {}
     return _tracking(*_arrays(odom), *_arrays(ref), settle_s)
 
 
