@@ -608,7 +608,8 @@ def test_short_and_garbage_cdr_on_every_subscribed_topic(graph):
             topics[name] = (get_message_class(types[0]), len(readers))
     assert {"/quad/odom", "/quad/odom_outer", "/quad/reference", "/quad/wrench_cmd",
             "/quad/attitude_setpoint", "/quad/thrust_setpoint", "/clock"} <= set(topics)
-    before = {n: diag(g, n)[2] for n in nodes}
+    # every node's first report (the graph may just have come up: reports come once a second)
+    before = {n: wait_diag(g, n, lambda v: True)[2] for n in nodes}
     t0, t_clock = time.time_ns(), g.monitor.clock_ns
     sent = 0
     for name, (cls, n_readers) in sorted(topics.items()):
