@@ -44,54 +44,40 @@ from pathlib import Path
 
 from quad_common.ros import interface
 from quad_sitl import vehicle_check as vc
+from quad_sitl.launch import domains
 from quad_sitl.launch.run import GraphDied, Runner, RunOptions, RunResult  # noqa: F401
-from quad_sitl.launch.sched import claim_lock
 
-_counter = [0]
-_claimed: list = []  # open lock files: one per domain id this process holds
-_LOCK_DIR = os.path.join(os.environ.get("TMPDIR", "/tmp"), "quad_control-domains")
+_claimed: list = []  # domains.Claim: one per domain id this process holds
 _MAX_HELD = 16  # a test process has a few graphs up at once; 6 such processes fit in 101
 
 
 def private_domain_id() -> int:
-    """A ROS domain id in 1..101 (the range ROS 2 recommends on Linux: higher ids
-    can meet the ephemeral ports) that no other process on this machine holds.
+    """A ROS domain id in 1..101 that no other process on this machine holds
+    (quad_sitl.launch.domains: an ``flock`` on ``$TMPDIR/quad_control-domains/<id>.lock``).
 
-    Each call claims a fresh id with an exclusive ``flock`` on
-    ``$TMPDIR/quad_control-domains/<id>.lock``; the lock lives as long as this process (the
-    kernel drops it when the process ends, however it ends), so concurrent test runs never
-    share a domain. The search starts at a pid-dependent offset, so that even without the
-    lock directory two processes rarely try the same id first.
+    Each call claims a fresh id; the lock lives as long as this process (the kernel drops it
+    when the process ends, however it ends) or until :func:`release_domain_id`, so concurrent
+    test runs, and the graphs ``quad-sitl run`` starts meanwhile, never share a domain.
     """
     if len(_claimed) >= _MAX_HELD:  # long sessions: give back the oldest (its graph is gone)
-        os.close(_claimed.pop(0)[1])
-    _counter[0] += 1
-    start = (os.getpid() * 7 + _counter[0] * 13) % 101
-    held = {d for d, _ in _claimed}
-    for k in range(101):
-        domain = 1 + (start + k) % 101
-        if domain in held:
-            continue
-        fd = claim_lock(_LOCK_DIR, f"{domain}.lock")
-        if fd is None:
-            continue
-        _claimed.append((domain, fd))
-        return domain
-    raise RuntimeError(f"no free ROS domain id in 1..101 (all locked under {_LOCK_DIR})")
+        _claimed.pop(0).release()
+    c = domains.claim(skip={c.domain for c in _claimed})
+    _claimed.append(c)
+    return c.domain
 
 
 def release_domain_id(domain: int):
     """Give back a domain id claimed by :func:`private_domain_id` (its lock is dropped)."""
-    for i, (d, fd) in enumerate(_claimed):
-        if d == domain:
-            os.close(fd)
+    for i, c in enumerate(_claimed):
+        if c.domain == domain:
+            c.release()
             del _claimed[i]
             return
 
 
 def domain_held(domain: int) -> bool:
     """Whether this process still holds the lock of ``domain`` (:func:`private_domain_id`)."""
-    return any(d == domain for d, _ in _claimed)
+    return any(c.domain == domain for c in _claimed)
 
 
 def child_pids(pid: int) -> list:

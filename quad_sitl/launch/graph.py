@@ -15,7 +15,6 @@ from __future__ import annotations
 import ctypes
 import functools
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -24,7 +23,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from quad_sitl.launch import sched, shm
+from quad_sitl.launch import domains, sched, shm
 from quad_sitl.launch.specs import NodeSpec, node_specs, params_yaml
 
 #: node_specs and NodeSpec live in quad_sitl.launch.specs; bagtools.replay reaches them here too
@@ -96,8 +95,15 @@ def domain_from_env(domain_id: int | None) -> int | None:
 
 
 def free_domain_id() -> int:
-    """A ROS domain id for a private graph (1..101, chosen at random)."""
-    return random.SystemRandom().randint(1, 101)
+    """A ROS domain id for a private graph that no graph of this machine holds (1..101): a
+    claim (quad_sitl.launch.domains) this process keeps until it ends. A graph started without
+    a domain id claims one itself, and gives it back when closed (:meth:`Graph.close`)."""
+    c = domains.claim()
+    _kept_claims.append(c)
+    return c.domain
+
+
+_kept_claims: list = []  # free_domain_id's claims: held while this process lives
 
 
 def child_env(domain_id: int, extra: dict | None = None) -> dict:
@@ -129,7 +135,10 @@ class Graph:
                  env=None):
         self.specs = list(specs)
         self.namespace = "/" + namespace.strip("/") if namespace.strip("/") else "/"
-        self.domain_id = free_domain_id() if domain_id is None else int(domain_id)
+        #: the domain claimed for this graph when none was given (quad_sitl.launch.domains): no
+        #: other graph of this machine gets it until :meth:`close`
+        self.domain_claim = domains.claim() if domain_id is None else None
+        self.domain_id = self.domain_claim.domain if domain_id is None else int(domain_id)
         self.workdir = Path(workdir or tempfile.mkdtemp(prefix="quad-sitl-"))
         self.workdir.mkdir(parents=True, exist_ok=True)
         self.env = child_env(self.domain_id, env)
@@ -233,8 +242,15 @@ class Graph:
             self.cpus.release()
         return self.exit_codes
 
+    def close(self):
+        """Give back the domain id claimed for this graph (after :meth:`stop`, and after any
+        listener of this process in that domain is gone)."""
+        if self.domain_claim is not None:
+            self.domain_claim.release()
+
     def __enter__(self):
         return self.start()
 
     def __exit__(self, *exc):
         self.stop()
+        self.close()

@@ -86,7 +86,7 @@ class RunOptions:
     """
 
     namespace: str = "/quad"
-    domain_id: int | None = None  #: None: a random private one (graph.free_domain_id)
+    domain_id: int | None = None  #: None: one no other graph here holds (domains)
     mode: str = "lockstep"  #: lockstep or realtime
     duration_s: float | None = None  #: None: the scenario's
     workdir: str | None = None  #: where params.yaml and the node logs go (None: a new tmp dir)
@@ -298,6 +298,7 @@ class Runner:
         self._spinner.join(timeout=2.0)
         self.monitor.destroy_node()
         rclpy.try_shutdown(context=self._ctx)
+        self.graph.close()  # the domain id goes back once the listener has left it too
 
     def wait_until(self, predicate, timeout_s: float, poll_s: float = 0.02) -> bool:
         """Poll ``predicate()`` until true (True) or ``timeout_s`` passes (False); raises
