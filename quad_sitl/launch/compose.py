@@ -79,7 +79,8 @@ def run_composed(scenario_name=None, duration_s=None, *, namespace="/quad", doma
     reason, code = "finished", 0
     t0 = time.monotonic()
     try:
-        mon = monitor_mod.Monitor(ns, sink=sink, context=ctx)
+        mon = monitor_mod.Monitor(ns, sink=sink, context=ctx,
+                                  sim_time_topics=monitor_mod.SIM_TIME_TOPICS)
         executor = make_executor(context=ctx)
         executor.add_node(mon)
         for s in specs:

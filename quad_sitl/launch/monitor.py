@@ -25,13 +25,17 @@ from quad_common.ros.convert import stamp_or_none, stamp_to_ns
 from quad_sitl.bag.reader import get_message_class as get_message
 from quad_sitl.sim import EXTRA_COLUMNS, TRACE_COLUMNS
 
+#: lockstep: the vehicle's odometry is stamped on the simulation's ticks; the listener's sim time
+#: follows it as well as /clock (Monitor's ``sim_time_topics``)
+SIM_TIME_TOPICS = (interface.GROUND_TRUTH, interface.ODOM)
+
 
 class Monitor(Node):
     """Raw subscriber to every contract topic in ``namespace``; counts and stores messages."""
 
     def __init__(self, namespace: str, topics=interface.TOPICS, store=True, sink=None,
                  context=None, gate_topic=interface.CLOCK, high_rate=None, plots=True,
-                 optional_topics=()):
+                 optional_topics=(), sim_time_topics=()):
         """``high_rate``: subscribe to every topic in ``topics``, the inner-loop-rate streams
         (interface.HIGH_RATE: odom, wrench_cmd) too. Default: only with a ``sink`` (a recorder
         wants everything); else only to interface.RESULTS — the results need the outer-rate
@@ -41,7 +45,11 @@ class Monitor(Node):
         surface and the disturbance estimates: plot columns, not results).
         ``gate_topic`` is subscribed last, by :meth:`open_gate`. ``optional_topics`` (e.g.
         interface.OPTIONAL_TOPICS: /tf, paths, markers) are heard when someone publishes them and
-        never waited for (:meth:`unmatched`)."""
+        never waited for (:meth:`unmatched`).
+        ``sim_time_topics`` (lockstep: the vehicle's odometry, stamped on the simulation's ticks)
+        advance :attr:`clock_ns` too, when later than the latest /clock: a /clock reader that a
+        loaded machine matched late hears only what comes after, and the end of a short flight
+        may come before it (the graph then ran, and the listener still sees where it is)."""
         super().__init__("quad_sitl_monitor", namespace=namespace, context=context)
         self.lock = threading.Lock()
         self.msgs = defaultdict(list)  # topic -> [(recv_ns, bytes)]
@@ -61,6 +69,7 @@ class Monitor(Node):
         #: topic -> the last incompatible QoS policy a publisher offered it (rclpy's event)
         self.incompatible = {}
         self._input_only = {interface.resolve(namespace, n) for n in interface.INPUT_ONLY}
+        self._time_topics = {interface.resolve(namespace, n) for n in sim_time_topics}
         self._gate = None
         for name, type_str, qos in topics:
             full = interface.resolve(namespace, name)
@@ -123,14 +132,14 @@ class Monitor(Node):
             self.heartbeats[st.name.rsplit("/", 1)[-1]] = (now, st.level, st.message)
 
     def _cb(self, topic, type_str):
-        is_clock = topic == interface.CLOCK
+        is_clock = topic == interface.CLOCK or topic in self._time_topics
         beat = self._heartbeat if topic == interface.DIAGNOSTICS else None
 
         def cb(data):
             if beat is not None:
                 beat(data)
             now = time.time_ns()
-            if is_clock:  # Clock starts with its Time, as a Header; a broken one is kept, not read
+            if is_clock:  # Clock starts with its Time, as a Header does; a broken one is kept
                 t = stamp_or_none(data)
                 if t is not None:
                     self._on_clock_ns(t)

@@ -207,7 +207,9 @@ class Runner:
                                            store=self.keep_messages, sink=sink,
                                            context=self._ctx,
                                            high_rate=self.listen_all, plots=self.plots,
-                                           optional_topics=self.optional_topics)
+                                           optional_topics=self.optional_topics,
+                                           sim_time_topics=monitor_mod.SIM_TIME_TOPICS
+                                           if self.mode == "lockstep" else ())
         self._executor = make_executor(context=self._ctx)
         self._executor.add_node(self.monitor)
         self._done = threading.Event()
