@@ -113,7 +113,7 @@ def build_parser():
     s.add_argument("scenario", nargs="?", default=None)
     s.add_argument("--namespace", default="/quad", help="vehicle namespace (default /quad)")
     s.add_argument("--domain-id", type=int, default=None,
-                   help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a private one no other graph here holds)")
+                   help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a private one, claimed)")
     s.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     s.add_argument("--duration", type=_seconds, default=None, help="stop after SECONDS")
     s.add_argument("--workdir", default=None, help="where params.yaml and node logs go")
@@ -159,7 +159,7 @@ def build_parser():
     s.add_argument("--vehicle", default=None, metavar="NAME", help="as for run (default sim)")
     s.add_argument("--namespace", default="/quad")
     s.add_argument("--domain-id", type=int, default=None,
-                   help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a private one no other graph here holds)")
+                   help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a private one, claimed)")
     s.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     s.add_argument("--duration", type=_seconds, default=None, help="stop after SECONDS")
     s.add_argument("--workdir", default=None)
