@@ -44,7 +44,7 @@ def test_check_vehicle_names_the_item_and_run_refuses_it(defect, mode, item, lin
     g = vc.vehicle_alone_graph(BROKEN, "check", domain_id=private_domain_id(), mode=mode,
                                env=env)
     with g:
-        rep = vc.check(g.namespace, domain_id=g.domain_id, scenario="check", timeout_s=15.0,
+        rep = vc.check(g.namespace, domain_id=g.domain_id, scenario="check", timeout_s=8.0,
                        mode=mode, label=f"broken vehicle {defect}, {mode}")
     print(rep.format())
     assert item in rep.failed(), rep.format()
@@ -52,7 +52,7 @@ def test_check_vehicle_names_the_item_and_run_refuses_it(defect, mode, item, lin
     import os
 
     p = subprocess.run([sys.executable, "-m", "quad_sitl.cli", "run", "paper", "--vehicle",
-                        BROKEN, "--mode", mode, "--duration", "2", "--start-timeout", "12",
+                        BROKEN, "--mode", mode, "--duration", "2", "--start-timeout", "6",
                         "--quiet"], cwd=ROOT, capture_output=True, text=True, timeout=180,
                        env={**os.environ, **env})
     print(p.stdout, p.stderr)
