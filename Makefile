@@ -35,14 +35,14 @@ sim: venv
 	$(SITL) sim $(SCENARIO) --json $(OUT)/$(SCENARIO)-sim.json --plot $(OUT)/$(SCENARIO)-sim.png
 
 # The suite in a random order (pytest-randomly), its seed printed first: `make test SEED=N`
-# repeats an order; every test has a deadline (pytest-timeout, pyproject.toml). It runs in this
-# process (JOBS=2: on two pytest-xdist workers, a file per worker at a time: 13 instead of 20
-# minutes, but a lockstep graph beside another stalled in 2 of 4 such runs, docs/testing.md),
-# then the tests marked wallclock (a realtime flight, a latency) alone: they measure the machine.
+# repeats an order; every test has a deadline (pytest-timeout, pyproject.toml). It runs on two
+# pytest-xdist workers where the machine has two CPUs or more, a file per worker at a time
+# (JOBS=0: in this process; JOBS=N: N workers), then the tests marked wallclock (a realtime
+# flight, a latency) alone: they measure the machine. docs/testing.md has the times.
 ifndef SEED
 SEED := $(shell od -An -N2 -tu2 /dev/urandom | tr -d ' ')
 endif
-JOBS ?= 0
+JOBS ?= $(shell [ "$$(nproc 2>/dev/null || echo 1)" -ge 2 ] && echo 2 || echo 0)
 PYTEST := $(PY) -m pytest -q -p randomly --randomly-seed=$(SEED)
 test: venv
 	$(PY) -m ruff check .
