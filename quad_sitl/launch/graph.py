@@ -116,12 +116,31 @@ def child_env(domain_id: int, extra: dict | None = None) -> dict:
     # handing the sample to Fast DDS's asynchronous writer thread, a thread hop less a message
     # (docs/performance.md).
     env.setdefault("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
+    # Writers heartbeat every 50 ms, not every 3 s: a reliable stream that lost a sample (a busy
+    # reader's shared-memory port full) is repaired that much sooner (config/fastdds_local.xml).
+    # A profile the environment names (config/fastdds_udp.xml across hosts) is kept.
+    if not (env.get("FASTRTPS_DEFAULT_PROFILES_FILE") or env.get("FASTDDS_DEFAULT_PROFILES_FILE")):
+        profile = local_profile()
+        if profile is not None:
+            env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
     env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
     root = str(Path(__file__).resolve().parents[2])
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     if extra:
         env.update(extra)
     return env
+
+
+def local_profile() -> Path | None:
+    """config/fastdds_local.xml (the graph's Fast DDS profile on one machine), None if absent."""
+    from quad_common.params import ParamError
+    from quad_common.scenario_file import config_dir
+
+    try:
+        path = config_dir() / "fastdds_local.xml"
+    except ParamError:  # no config folder: Fast DDS's defaults
+        return None
+    return path if path.is_file() else None
 
 
 class GraphError(RuntimeError):
