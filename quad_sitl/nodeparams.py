@@ -110,7 +110,7 @@ def collect(scenario: str = SCENARIO) -> dict:
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
     ctx = rclpy.context.Context()
-    # above the launcher's 1..101 (graph.free_domain_id): no running graph shares it
+    # above the launcher's 1..101 (quad_sitl.launch.domains): no running graph shares it
     domain = random.SystemRandom().randint(150, 230)
     try:
         rclpy.init(context=ctx, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)

@@ -61,7 +61,7 @@ def private_domain_id() -> int:
     """
     if len(_claimed) >= _MAX_HELD:  # long sessions: give back the oldest (its graph is gone)
         _claimed.pop(0).release()
-    c = domains.claim(skip={c.domain for c in _claimed})
+    c = domains.claim()
     _claimed.append(c)
     return c.domain
 

@@ -15,11 +15,11 @@ from quad_sitl.launch import domains, graph
 ALL = domains.LAST - domains.FIRST + 1
 
 
-def _claim_all(lock_dir, skip=()):
+def _claim_all(lock_dir):
     got = []
     with pytest.raises(RuntimeError, match=r"no free ROS domain id in 1\.\.101"):
         while True:
-            got.append(domains.claim(skip=skip, lock_dir=lock_dir))
+            got.append(domains.claim(lock_dir=lock_dir))
     return got
 
 

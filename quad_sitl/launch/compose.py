@@ -27,8 +27,9 @@ from rclpy.signals import SignalHandlerOptions
 
 from quad_common.ros.runtime import NodeExit, make_executor
 from quad_sitl import scenario as scenario_mod
+from quad_sitl.launch import domains
 from quad_sitl.launch import monitor as monitor_mod
-from quad_sitl.launch.graph import domain_from_env, free_domain_id
+from quad_sitl.launch.graph import domain_from_env
 from quad_sitl.launch.result import RunResult, fill_results, print_end
 from quad_sitl.launch.specs import derived_scenario, node_specs
 from quad_sitl.progress import progress_printer
@@ -71,7 +72,8 @@ def run_composed(scenario_name=None, duration_s=None, *, namespace="/quad", doma
     for s in specs:
         if s.name == "quad_sim_node":
             s.params["start_timeout_s"] = float(start_timeout_s)
-    domain = free_domain_id() if domain_id is None else int(domain_id)
+    claim = domains.claim() if domain_id is None else None  # given back at the end
+    domain = claim.domain if claim is not None else int(domain_id)
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
     nodes, executor, mon = {}, None, None
@@ -130,6 +132,8 @@ def run_composed(scenario_name=None, duration_s=None, *, namespace="/quad", doma
         if mon is not None:
             mon.destroy_node()
         rclpy.try_shutdown(context=ctx)
+        if claim is not None:
+            claim.release()
     sim_s = max(mon.clock_ns, 0) * 1e-9
     wall = _wall(mon)
     if progress is not None:

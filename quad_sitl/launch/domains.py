@@ -52,18 +52,15 @@ class Claim:
         return f"Claim(domain={self.domain}, held={self.held})"
 
 
-def claim(skip=(), lock_dir: str | None = None) -> Claim:
-    """Claim a domain id in FIRST..LAST that no process of this machine holds (and not one of
-    ``skip``); RuntimeError if every one is held."""
+def claim(lock_dir: str | None = None) -> Claim:
+    """Claim a domain id in FIRST..LAST that no process of this machine holds (this one
+    included: a second flock on an id it holds fails too); RuntimeError if every one is held."""
     lock_dir = LOCK_DIR if lock_dir is None else lock_dir
     n = LAST - FIRST + 1
     _counter[0] += 1
     start = (os.getpid() * 7 + _counter[0] * 13) % n
-    skip = set(skip)
     for k in range(n):
         domain = FIRST + (start + k) % n
-        if domain in skip:
-            continue
         fd = claim_lock(lock_dir, f"{domain}.lock")
         if fd is not None:
             return Claim(domain, fd)

@@ -28,7 +28,7 @@ from quad_sitl.launch.specs import NodeSpec, node_specs, params_yaml
 
 #: node_specs and NodeSpec live in quad_sitl.launch.specs; bagtools.replay reaches them here too
 __all__ = ["Graph", "GraphError", "NodeProcess", "NodeSpec", "child_env", "domain_from_env",
-           "free_domain_id", "node_specs"]
+           "node_specs"]
 
 
 @dataclass
@@ -92,18 +92,6 @@ def domain_from_env(domain_id: int | None) -> int | None:
     if domain_id is None and os.environ.get("ROS_DOMAIN_ID"):
         return int(os.environ["ROS_DOMAIN_ID"])
     return domain_id
-
-
-def free_domain_id() -> int:
-    """A ROS domain id for a private graph that no graph of this machine holds (1..101): a
-    claim (quad_sitl.launch.domains) this process keeps until it ends. A graph started without
-    a domain id claims one itself, and gives it back when closed (:meth:`Graph.close`)."""
-    c = domains.claim()
-    _kept_claims.append(c)
-    return c.domain
-
-
-_kept_claims: list = []  # free_domain_id's claims: held while this process lives
 
 
 def child_env(domain_id: int, extra: dict | None = None) -> dict:

@@ -132,14 +132,14 @@ class Monitor(Node):
             self.heartbeats[st.name.rsplit("/", 1)[-1]] = (now, st.level, st.message)
 
     def _cb(self, topic, type_str):
-        is_clock = topic == interface.CLOCK or topic in self._time_topics
+        gives_time = topic == interface.CLOCK or topic in self._time_topics
         beat = self._heartbeat if topic == interface.DIAGNOSTICS else None
 
         def cb(data):
             if beat is not None:
                 beat(data)
             now = time.time_ns()
-            if is_clock:  # Clock starts with its Time, as a Header does; a broken one is kept
+            if gives_time:  # Clock starts with its Time, as a Header does; a broken one is kept
                 t = stamp_or_none(data)
                 if t is not None:
                     self._on_clock_ns(t)
