@@ -5,8 +5,10 @@ exit 1, no traceback."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -38,22 +40,42 @@ CASES = [
 ]
 
 
+
+def _wait_for_the_vehicle(g, timeout_s=60.0):
+    """Until the broken vehicle has made its endpoints (its log says so) or exited: on a loaded
+    machine its start-up alone can outlast the check's timeout."""
+    p = g.procs[0]
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and p.popen.poll() is None:
+        if "deliberately broken vehicle" in p.tail(50):
+            return
+        time.sleep(0.05)
+
+
+def _start_timeout_s(defect) -> str:
+    """``run --start-timeout``: a missing endpoint is judged when the timeout ends, and its line
+    is true whether the vehicle is broken or only slow to start, so a short one does; a wrong
+    endpoint or an exit is refused as soon as it shows, so a long one costs nothing but keeps a
+    slow start from being taken for a missing endpoint."""
+    return "6" if defect.startswith("no_") else "60"
+
+
 @pytest.mark.parametrize("defect,mode,item,line", CASES, ids=[c[0] for c in CASES])
 def test_check_vehicle_names_the_item_and_run_refuses_it(defect, mode, item, line):
     env = {"BROKEN_VEHICLE": defect}
     g = vc.vehicle_alone_graph(BROKEN, "check", domain_id=private_domain_id(), mode=mode,
                                env=env)
     with g:
+        _wait_for_the_vehicle(g)
         rep = vc.check(g.namespace, domain_id=g.domain_id, scenario="check", timeout_s=8.0,
                        mode=mode, label=f"broken vehicle {defect}, {mode}")
     print(rep.format())
     assert item in rep.failed(), rep.format()
 
-    import os
-
     p = subprocess.run([sys.executable, "-m", "quad_sitl.cli", "run", "paper", "--vehicle",
-                        BROKEN, "--mode", mode, "--duration", "2", "--start-timeout", "6",
-                        "--quiet"], cwd=ROOT, capture_output=True, text=True, timeout=180,
+                        BROKEN, "--mode", mode, "--duration", "2",
+                        "--start-timeout", _start_timeout_s(defect), "--quiet"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=180,
                        env={**os.environ, **env})
     print(p.stdout, p.stderr)
     assert p.returncode == 1
