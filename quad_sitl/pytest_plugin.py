@@ -329,7 +329,9 @@ class GraphUnderTest:
     def wait_for_topics(self, names_or_types, count=1, timeout=30.0) -> dict:
         """Wait until each named topic (a name, or a type string such as
         ``"nav_msgs/msg/Odometry"``: every subscribed topic of that type) carried ``count``
-        messages; returns ``{topic: [msg, ...]}`` decoded (launch_testing's ``WaitForTopics``).
+        messages; returns ``{topic: messages}``, every message received so far, each decoded
+        when read (quad_sitl.launch.monitor.DecodedMessages: a sequence; launch_testing's
+        ``WaitForTopics``).
         AssertionError naming each topic that did not, with its count, and the processes'
         last lines."""
         if isinstance(names_or_types, str):
@@ -351,7 +353,7 @@ class GraphUnderTest:
                      if self.monitor.counts.get(t, 0) < count}
             dead = self.graph.dead()
             if not short:
-                return {t: [m for _, m in self.monitor.decoded(t)] for t in want}
+                return {t: self.monitor.messages(t) for t in want}
             if dead or time.monotonic() >= deadline:
                 lines = "\n".join(f"  {t}: {n} of {count} messages" for t, n in short.items())
                 why = (f"process {dead[0][0].spec.name} exited with code {dead[0][1]}" if dead

@@ -78,3 +78,29 @@ def test_without_sim_time_topics_only_clock_counts(make_monitor):
     assert mon.clock_ns == -1 and mon.first_clock_wall is None
     mon._cb(interface.CLOCK, "rosgraph_msgs/msg/Clock")(_clock(1_000_000))
     assert mon.clock_ns == 1_000_000
+
+
+def test_messages_are_decoded_when_read_and_only_once(make_monitor, monkeypatch):
+    """wait_for_topics returns these: on a long flight a topic holds 10^5 messages, and
+    decoding them all took 16-26 s in test_plugin's graph; len, an index, a slice read only
+    what they need."""
+    mon = make_monitor()
+    gt = interface.resolve("/quad", interface.GROUND_TRUTH)
+    cb = mon._cb(gt, "nav_msgs/msg/Odometry")
+    for k in range(1000):
+        cb(_odom(k * 10_000_000))
+    cb(b"\x00\x01\x00")  # a broken buffer someone published
+    calls = []
+    real = monitor_mod.deserialize_message
+    monkeypatch.setattr(monitor_mod, "deserialize_message",
+                        lambda b, cls: calls.append(1) or real(b, cls))
+    got = mon.messages(gt)
+    assert len(got) == 1001 and not calls
+    assert got[0].header.stamp.sec == 0 and got[-2].header.stamp.nanosec == 990_000_000
+    assert [m.header.stamp.nanosec for m in got[1:3]] == [10_000_000, 20_000_000]
+    assert got[0] is got[0] and len(calls) == 4  # kept once decoded
+    with pytest.raises(ValueError, match=r"ground_truth/odom: message 1000 does not decode"):
+        got[-1]
+    with pytest.raises(IndexError):
+        got[1001]
+    assert sum(1 for _ in got[:1000]) == 1000 and len(calls) == 1001  # and the broken one

@@ -14,6 +14,7 @@ from __future__ import annotations
 import threading
 import time
 from collections import defaultdict
+from collections.abc import Sequence
 
 import numpy as np
 from rclpy.node import Node
@@ -168,6 +169,43 @@ class Monitor(Node):
             except Exception:  # noqa: BLE001 - rclpy raises RuntimeError or RCLError here
                 continue
         return out
+
+    def messages(self, topic) -> DecodedMessages:
+        """The messages of a topic (absolute name) received so far, each decoded when it is
+        first read (:class:`DecodedMessages`)."""
+        return DecodedMessages(topic, [b for _, b in self.msgs.get(topic, [])],
+                               get_message(self.types[topic]))
+
+
+class DecodedMessages(Sequence):
+    """A topic's messages up to one moment, decoded on first read and kept: ``len``, an index
+    or a slice cost only what they read. rclpy decodes ~10^4 Odometry messages a second, and
+    a long flight's 500 Hz odometry holds 10^5 or more. A message that does not decode (a
+    broken buffer someone published) raises ValueError naming the topic and its index."""
+
+    def __init__(self, topic: str, raw: list, cls):
+        self.topic, self._raw, self._cls = topic, raw, cls
+        self._done = {}
+
+    def __len__(self):
+        return len(self._raw)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self._raw)))]
+        k = i + len(self._raw) if i < 0 else i
+        if not 0 <= k < len(self._raw):
+            raise IndexError(f"{self.topic}: message {i} of {len(self._raw)}")
+        if k not in self._done:
+            try:
+                self._done[k] = deserialize_message(self._raw[k], self._cls)
+            except Exception as exc:  # noqa: BLE001 - rclpy raises RuntimeError or RCLError
+                raise ValueError(f"{self.topic}: message {k} does not decode as "
+                                 f"{self._cls.__name__}: {exc}") from None
+        return self._done[k]
+
+    def __repr__(self):
+        return f"<{len(self)} messages of {self.topic}>"
 
 
 def _by_stamp(items, fn):
