@@ -104,3 +104,101 @@ def test_messages_are_decoded_when_read_and_only_once(make_monitor, monkeypatch)
     with pytest.raises(IndexError):
         got[1001]
     assert sum(1 for _ in got[:1000]) == 1000 and len(calls) == 1001  # and the broken one
+
+
+def test_the_trace_read_from_bytes_is_what_the_decoded_messages_say(make_monitor):
+    """build_trace reads the signals with the struct readers (READERS), not rclpy: on random
+    messages of every signal each column equals the field of the rclpy-decoded message (the
+    Euler angles through the one conversion), a message that does not read is left out, a
+    second message of a stamp does not count, and a tick without every row signal is missing."""
+    import math
+    import random
+
+    from geometry_msgs.msg import (
+        InertiaStamped,
+        QuaternionStamped,
+        Transform,
+        Vector3Stamped,
+        WrenchStamped,
+    )
+    from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+    from quad_common.frames import euler_from_quaternion
+
+    rnd = random.Random(7)
+    mon = make_monitor()
+    ns = lambda n: interface.resolve("/quad", n)  # noqa: E731
+    period, ticks = 10_000_000, 6
+
+    def stamp(m, t):
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(t, 10**9)
+        return m
+
+    def unit_q():
+        q = [rnd.gauss(0, 1) for _ in range(4)]
+        n = math.sqrt(sum(v * v for v in q))
+        return [v / n for v in q]
+
+    expect = {c: [] for c in ("x_m", "y_m", "z_m", "roll_rad", "x_ref_m", "roll_ref_rad",
+                              "yaw_ref_rad", "mass_kg", "mass_est_kg", "thrust_n", "tau_z_nm",
+                              "s_y", "delta_hat_z_n", "eso_d_pitch")}
+    feed = lambda topic, typ, m: mon._cb(ns(topic), typ)(serialize_message(m))  # noqa: E731
+    for k in range(ticks):
+        t = k * period
+        o = stamp(Odometry(), t)
+        p = o.pose.pose
+        p.position.x, p.position.y, p.position.z = (rnd.uniform(-5, 5) for _ in range(3))
+        p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z = unit_q()
+        r = stamp(MultiDOFJointTrajectory(), t)
+        tr = Transform()
+        tr.translation.x, tr.translation.y, tr.translation.z = (rnd.uniform(-5, 5)
+                                                                for _ in range(3))
+        tr.rotation.w = 1.0
+        r.points = [MultiDOFJointTrajectoryPoint(transforms=[tr])]
+        a = stamp(QuaternionStamped(), t)
+        a.quaternion.w, a.quaternion.x, a.quaternion.y, a.quaternion.z = unit_q()
+        inertia, est = stamp(InertiaStamped(), t), stamp(InertiaStamped(), t)
+        inertia.inertia.m, est.inertia.m = rnd.uniform(1, 4), rnd.uniform(1, 4)
+        thr, s, dh, eso = (stamp(Vector3Stamped(), t) for _ in range(4))
+        for v in (thr, s, dh, eso):
+            v.vector.x, v.vector.y, v.vector.z = (rnd.uniform(-30, 30) for _ in range(3))
+        w = stamp(WrenchStamped(), t)
+        w.wrench.torque.x, w.wrench.torque.y, w.wrench.torque.z = (rnd.uniform(-1, 1)
+                                                                  for _ in range(3))
+        msgs = [(interface.GROUND_TRUTH, "nav_msgs/msg/Odometry", o),
+                (interface.REFERENCE, "trajectory_msgs/msg/MultiDOFJointTrajectory", r),
+                (interface.PAYLOAD_INERTIA, "geometry_msgs/msg/InertiaStamped", inertia),
+                (interface.INERTIA_ESTIMATE, "geometry_msgs/msg/InertiaStamped", est),
+                (interface.THRUST_SETPOINT, "geometry_msgs/msg/Vector3Stamped", thr),
+                (interface.WRENCH_CMD, "geometry_msgs/msg/WrenchStamped", w),
+                (interface.SLIDING_SURFACE, "geometry_msgs/msg/Vector3Stamped", s),
+                (interface.FORCE_DISTURBANCE_ESTIMATE, "geometry_msgs/msg/Vector3Stamped", dh),
+                (interface.ESO_DISTURBANCE, "geometry_msgs/msg/Vector3Stamped", eso)]
+        if k != 3:  # tick 3 lacks its attitude setpoint: a missing row
+            msgs.append((interface.ATTITUDE_SETPOINT, "geometry_msgs/msg/QuaternionStamped", a))
+        if k == 2:  # a broken buffer first, then a second message of the stamp: neither counts
+            mon._cb(ns(interface.THRUST_SETPOINT), "geometry_msgs/msg/Vector3Stamped")(b"\x00")
+        for topic, typ, m in msgs:
+            feed(topic, typ, m)
+        if k == 2:
+            again = stamp(Vector3Stamped(), t)
+            again.vector.z = 1e9
+            feed(interface.THRUST_SETPOINT, "geometry_msgs/msg/Vector3Stamped", again)
+        if k == 3:
+            continue
+        q, qa = p.orientation, a.quaternion
+        rpy = euler_from_quaternion(q.w, q.x, q.y, q.z)
+        rpy_ref = euler_from_quaternion(qa.w, qa.x, qa.y, qa.z)
+        for c, v in (("x_m", p.position.x), ("y_m", p.position.y), ("z_m", p.position.z),
+                     ("roll_rad", rpy[0]), ("x_ref_m", tr.translation.x),
+                     ("roll_ref_rad", rpy_ref[0]), ("yaw_ref_rad", rpy_ref[2]),
+                     ("mass_kg", inertia.inertia.m), ("mass_est_kg", est.inertia.m),
+                     ("thrust_n", thr.vector.z), ("tau_z_nm", w.wrench.torque.z),
+                     ("s_y", s.vector.y), ("delta_hat_z_n", dh.vector.z),
+                     ("eso_d_pitch", eso.vector.y)):
+            expect[c].append(v)
+    data, missing = monitor_mod.build_trace(mon, "/quad", period, ticks * period)
+    assert missing == 1
+    assert list(data["t_s"]) == [k * period * 1e-9 for k in range(ticks) if k != 3]
+    for c, vals in expect.items():
+        assert list(data[c]) == vals, c  # the same doubles, not close ones

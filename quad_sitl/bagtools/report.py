@@ -37,7 +37,6 @@ from pathlib import Path
 
 import numpy as np
 
-from quad_common.frames import euler_from_quaternion
 from quad_common.ros import convert, interface
 from quad_sitl import metrics, plots
 from quad_sitl.bag import BagError
@@ -83,54 +82,8 @@ ROW_SIGNALS = ("pose", "ref", "att", "mass", "mass_est", "thrust", "torque")
 HOLD_NS = 500_000_000
 
 
-def _read_inertia_mass(data):
-    h = convert._header(data)
-    if h is None:
-        from geometry_msgs.msg import InertiaStamped
-
-        msg = convert._fallback(data, InertiaStamped)
-        return convert.stamp_to_ns(msg.header.stamp), (msg.inertia.m,)
-    tab, t_ns, off = h
-    return t_ns, tab["3d"].unpack_from(data, convert._align(off, 8))[:1]
-
-
-def _read_pose(data):
-    t_ns, pos, q, _, _ = convert.read_odometry(data)
-    return t_ns, (*pos, *euler_from_quaternion(*q))
-
-
-def _read_att(data):
-    t_ns, q = convert.read_quaternion(data)
-    return t_ns, euler_from_quaternion(*q)
-
-
-def _read_ref(data):
-    # the translation of the first point, as monitor.build_trace reads it
-    try:
-        t_ns, ref = convert.read_reference(data)
-        return t_ns, tuple(ref.pos_m)
-    except ValueError:  # no point, or a rotation that is not a unit quaternion: read it all
-        from trajectory_msgs.msg import MultiDOFJointTrajectory
-
-        m = convert._fallback(data, MultiDOFJointTrajectory)
-        if not m.points or not m.points[0].transforms:
-            return None
-        tr = m.points[0].transforms[0].translation
-        return convert.stamp_to_ns(m.header.stamp), (tr.x, tr.y, tr.z)
-
-
-_READERS = {
-    "pose": _read_pose,
-    "ref": _read_ref,
-    "att": _read_att,
-    "mass": _read_inertia_mass,
-    "mass_est": _read_inertia_mass,
-    "thrust": lambda d: (lambda t, v: (t, (v[2],)))(*convert.read_vector3(d)),
-    "torque": lambda d: (lambda t, f, tq: (t, tuple(tq)))(*convert.read_wrench(d)),
-    "s": convert.read_vector3,
-    "dh": convert.read_vector3,
-    "eso": convert.read_vector3,
-}
+#: each signal's reader of serialized messages, the launcher's (monitor.build_trace)
+_READERS = monitor_mod.READERS
 
 
 #: Topics without a header (std_msgs/Float64): their log time stands for the stamp and they

@@ -4,9 +4,10 @@ them into the same trace and metrics as the in-process run.
 Subscriptions are raw (``raw=True``): a callback only stores bytes and a receive time, so the
 listener stays cheap on a 2-core machine; messages are deserialized once, after the run. With
 ``sink=`` every message is also handed on as it arrives (``quad-sitl run --record`` passes the bag
-recorder of quad_sitl.bagtools). :func:`build_trace` and :func:`event_times` take the decoded
-messages of a Monitor or of a bag (quad_sitl.bagtools.BagSource), so that ``quad-sitl report``
-computes the same trace from a bag.
+recorder of quad_sitl.bagtools). :func:`build_trace` reads the trace's signals straight from the
+serialized messages (:data:`READERS`, which ``quad-sitl report`` uses on a bag too);
+:func:`event_times` takes the decoded messages of a Monitor or of a bag
+(quad_sitl.bagtools.BagSource).
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from quad_common.frames import euler_from_quaternion
-from quad_common.ros import interface
-from quad_common.ros.convert import stamp_or_none, stamp_to_ns
+from quad_common.ros import convert, interface
+from quad_common.ros.convert import stamp_or_none
 from quad_sitl.bag.reader import get_message_class as get_message
 from quad_sitl.sim import EXTRA_COLUMNS, TRACE_COLUMNS
 
@@ -170,6 +171,10 @@ class Monitor(Node):
                 continue
         return out
 
+    def raw(self, topic):
+        """``[(recv_ns, cdr bytes)]`` of a topic (absolute name) received so far."""
+        return self.msgs.get(topic, [])
+
     def messages(self, topic) -> DecodedMessages:
         """The messages of a topic (absolute name) received so far, each decoded when it is
         first read (:class:`DecodedMessages`)."""
@@ -208,67 +213,117 @@ class DecodedMessages(Sequence):
         return f"<{len(self)} messages of {self.topic}>"
 
 
-def _by_stamp(items, fn):
+def read_inertia_mass(data):
+    """Serialized geometry_msgs/InertiaStamped -> (t_ns, (m,))."""
+    h = convert._header(data)
+    if h is None:
+        from geometry_msgs.msg import InertiaStamped
+
+        msg = convert._fallback(data, InertiaStamped)
+        return convert.stamp_to_ns(msg.header.stamp), (msg.inertia.m,)
+    tab, t_ns, off = h
+    return t_ns, tab["3d"].unpack_from(data, convert._align(off, 8))[:1]
+
+
+def read_pose(data):
+    """Serialized nav_msgs/Odometry -> (t_ns, (x, y, z, roll, pitch, yaw))."""
+    t_ns, pos, q, _, _ = convert.read_odometry(data)
+    return t_ns, (*pos, *euler_from_quaternion(*q))
+
+
+def read_attitude(data):
+    """Serialized geometry_msgs/QuaternionStamped -> (t_ns, (roll, pitch, yaw))."""
+    t_ns, q = convert.read_quaternion(data)
+    return t_ns, euler_from_quaternion(*q)
+
+
+def read_reference_position(data):
+    """Serialized trajectory_msgs/MultiDOFJointTrajectory -> (t_ns, the translation of its first
+    point's first transform), or None when it has none."""
+    try:
+        t_ns, ref = convert.read_reference(data)
+        return t_ns, tuple(ref.pos_m)
+    except ValueError:  # no point, or a rotation that is not a unit quaternion: read it all
+        from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+        m = convert._fallback(data, MultiDOFJointTrajectory)
+        if not m.points or not m.points[0].transforms:
+            return None
+        tr = m.points[0].transforms[0].translation
+        return convert.stamp_to_ns(m.header.stamp), (tr.x, tr.y, tr.z)
+
+
+#: How each signal of the trace is read from its serialized message (no rclpy objects: the
+#: struct readers of quad_common.ros.convert are ~30x faster than deserializing).
+READERS = {
+    "pose": read_pose,
+    "ref": read_reference_position,
+    "att": read_attitude,
+    "mass": read_inertia_mass,
+    "mass_est": read_inertia_mass,
+    "thrust": lambda d: (lambda t, v: (t, (v[2],)))(*convert.read_vector3(d)),
+    "torque": lambda d: (lambda t, f, tq: (t, tuple(tq)))(*convert.read_wrench(d)),
+    "s": convert.read_vector3,
+    "dh": convert.read_vector3,
+    "eso": convert.read_vector3,
+}
+
+
+def _by_stamp(items, read):
+    """{stamp: values} of serialized messages, the first of each stamp; a message that does
+    not read (a broken buffer someone published: the listener keeps what it heard) is left
+    out."""
     out = {}
-    for _, m in items:
-        t = stamp_to_ns(m.header.stamp)
-        if t not in out:
-            out[t] = fn(m)
+    for _, data in items:
+        try:
+            got = read(data)
+        except Exception:  # noqa: BLE001 - struct.error, ValueError, rclpy's errors
+            continue
+        if got is not None and got[0] not in out:
+            out[got[0]] = got[1]
     return out
-
-
-def _decoder(source):
-    """``decoded(topic) -> [(time_ns, msg)]`` of a Monitor, a bag source, or a callable."""
-    return source if callable(source) else source.decoded
 
 
 def build_trace(mon, namespace: str, outer_period_ns: int, end_ns: int):
     """Rows at every outer tick t < end_ns for which every signal arrived, as trace columns.
 
-    ``mon`` is anything with ``decoded(topic) -> [(time_ns, msg)]`` (absolute topic names): this
-    module's :class:`Monitor`, or a bag source (quad_sitl.bagtools), or such a callable. Rows
-    are matched by header stamp (the first message of each stamp counts); returns
-    ``(columns, missing)``, ``missing`` being the number of outer ticks left out.
+    ``mon`` is anything with ``raw(topic) -> [(time_ns, cdr bytes)]`` (absolute topic names):
+    this module's :class:`Monitor`, or a bag source (quad_sitl.bagtools). Rows are matched by
+    header stamp (the first message of each stamp counts); returns ``(columns, missing)``,
+    ``missing`` being the number of outer ticks left out.
     """
-    decoded = _decoder(mon)
     ns = lambda name: interface.resolve(namespace, name)  # noqa: E731
     q = interface
 
-    def eta(o):
-        return euler_from_quaternion(o.w, o.x, o.y, o.z)
-
-    def _try(name):
-        try:
-            return decoded(ns(name))
-        except KeyError:  # a bag recorded without that topic
-            return []
+    def table(signal, *topics):
+        """The signal from the first of ``topics`` that has messages."""
+        for name in topics:
+            items = mon.raw(ns(name))
+            if items:
+                return _by_stamp(items, READERS[signal])
+        return {}
 
     # the plant's true state (ground_truth/odom, outer rate), else the vehicle's odom
-    odom = _by_stamp(_try(q.GROUND_TRUTH) or decoded(ns(q.ODOM)), lambda m: (
-        (m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z),
-        eta(m.pose.pose.orientation)))
-    ref = _by_stamp(decoded(ns(q.REFERENCE)), lambda m: (
-        m.points[0].transforms[0].translation.x, m.points[0].transforms[0].translation.y,
-        m.points[0].transforms[0].translation.z))
-    att = _by_stamp(decoded(ns(q.ATTITUDE_SETPOINT)), lambda m: eta(m.quaternion))
-    thr = _by_stamp(decoded(ns(q.THRUST_SETPOINT)), lambda m: m.vector.z)
+    odom = table("pose", q.GROUND_TRUTH, q.ODOM)
+    ref = table("ref", q.REFERENCE)
+    att = table("att", q.ATTITUDE_SETPOINT)
+    thr = table("thrust", q.THRUST_SETPOINT)
     # torques commanded (wrench_cmd, inner rate) when it was heard, else applied (outer rate)
-    wr = _by_stamp(_try(q.WRENCH_CMD) or _try(q.WRENCH_APPLIED), lambda m: (
-        m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z))
+    wr = table("torque", q.WRENCH_CMD, q.WRENCH_APPLIED)
     # the true mass, when the vehicle reports it (payload/inertia; NaN for a bridge without it)
-    mass = _by_stamp(_try(q.PAYLOAD_INERTIA), lambda m: m.inertia.m)
-    mhat = _by_stamp(decoded(ns(q.INERTIA_ESTIMATE)), lambda m: m.inertia.m)
-    vec = lambda m: (m.vector.x, m.vector.y, m.vector.z)  # noqa: E731
-    s = _by_stamp(decoded(ns(q.SLIDING_SURFACE)), vec)
-    dh = _by_stamp(decoded(ns(q.FORCE_DISTURBANCE_ESTIMATE)), vec)
-    eso = _by_stamp(decoded(ns(q.ESO_DISTURBANCE)), vec)
+    mass = table("mass", q.PAYLOAD_INERTIA)
+    mhat = table("mass_est", q.INERTIA_ESTIMATE)
+    s = table("s", q.SLIDING_SURFACE)
+    dh = table("dh", q.FORCE_DISTURBANCE_ESTIMATE)
+    eso = table("eso", q.ESO_DISTURBANCE)
     rows, missing = [], 0
     nan3 = (float("nan"),) * 3
     for t in range(0, end_ns, outer_period_ns):
         try:
-            (p, e), r, a = odom[t], ref[t], att[t]
-            row = (t * 1e-9, *p, *r, *e, *a, mass.get(t, nan3[0]), mhat[t], thr[t], *wr[t],
-                   *nan3, *s.get(t, nan3), *dh.get(t, nan3), *eso.get(t, nan3))
+            p, r, a = odom[t], ref[t], att[t]
+            row = (t * 1e-9, *p[0:3], *r, *p[3:6], *a, mass.get(t, nan3[:1])[0],
+                   mhat[t][0], thr[t][0], *wr[t], *nan3, *s.get(t, nan3), *dh.get(t, nan3),
+                   *eso.get(t, nan3))
         except KeyError:
             missing += 1
             continue
@@ -278,10 +333,16 @@ def build_trace(mon, namespace: str, outer_period_ns: int, end_ns: int):
     return {c: arr[:, i] for i, c in enumerate(cols)}, missing
 
 
+def _decoder(source):
+    """``decoded(topic) -> [(time_ns, msg)]`` of a Monitor, a bag source, or a callable."""
+    return source if callable(source) else source.decoded
+
+
 def event_times(mon, namespace: str, fallback):
     """Payload event times from ``payload/event`` ("t=30.000 s ..."), else ``fallback``.
 
-    ``mon``: as for :func:`build_trace`.
+    ``mon``: a Monitor, a bag source (quad_sitl.bagtools) or a callable
+    ``decoded(topic) -> [(time_ns, msg)]``.
     """
     out = []
     for _, m in _decoder(mon)(interface.resolve(namespace, interface.PAYLOAD_EVENT)):
