@@ -23,13 +23,13 @@ from __future__ import annotations
 import importlib
 import inspect
 import os
-import random
 import sys
 from pathlib import Path
 
 import yaml
 
 from quad_sitl import scenario as scenario_mod
+from quad_sitl.launch import domains
 from quad_sitl.launch import graph as graph_mod
 
 SCENARIO = "paper"
@@ -110,13 +110,14 @@ def collect(scenario: str = SCENARIO) -> dict:
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
     ctx = rclpy.context.Context()
-    # above the launcher's 1..101 (quad_sitl.launch.domains): no running graph shares it
-    domain = random.SystemRandom().randint(150, 230)
+    claim = domains.claim()  # a domain id no graph (and no other collect) of this machine holds
     try:
-        rclpy.init(context=ctx, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(context=ctx, domain_id=claim.domain,
+                   signal_handler_options=SignalHandlerOptions.NO)
         out = {stem: (spec, declared(spec, ctx)) for stem, spec in specs(scenario).items()}
     finally:
         rclpy.try_shutdown(context=ctx)
+        claim.release()
         if saved is None:
             os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
         else:

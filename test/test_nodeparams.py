@@ -3,7 +3,6 @@ for the paper scenario, and read by rcl itself as a ``--params-file``."""
 
 from __future__ import annotations
 
-import random
 from pathlib import Path
 
 import pytest
@@ -12,6 +11,7 @@ import yaml
 from rclpy.signals import SignalHandlerOptions
 
 from quad_sitl import nodeparams
+from quad_sitl.launch import domains
 
 NODES_DIR = Path(__file__).resolve().parents[1] / "config" / "nodes"
 
@@ -67,7 +67,8 @@ def test_rcl_reads_the_files_as_params_file():
         spec = nodeparams.specs()[stem]
         cls = nodeparams.node_class(spec.module, spec.name)
         ctx = rclpy.context.Context()
-        rclpy.init(context=ctx, domain_id=random.SystemRandom().randint(150, 230),
+        claim = domains.claim()
+        rclpy.init(context=ctx, domain_id=claim.domain,
                    args=["--ros-args", "--params-file", str(NODES_DIR / name)],
                    signal_handler_options=SignalHandlerOptions.NO)
         try:
@@ -82,3 +83,4 @@ def test_rcl_reads_the_files_as_params_file():
                 node.destroy_node()
         finally:
             rclpy.try_shutdown(context=ctx)
+            claim.release()
