@@ -236,10 +236,18 @@ def test_two_lockstep_runs_give_identical_metrics(launch_graph, capfd):
 
 
 def test_killing_a_node_stops_the_rest_and_the_launcher_exits_non_zero(launch_graph):
+    """... and what the killed node left in /dev/shm (its participant's segment, the ports it
+    listened on) is gone once the graph has stopped, though the launcher's listener mapped it
+    (quad_sitl.launch.shm; before, the segment and its ports stayed after every such run)."""
+    from quad_sitl.launch import shm
+
     g = launch_graph("paper", duration_s=60.0)
     g.run_until(2.0, timeout=60)
-    os.kill(g.processes["asmc_position_node"], signal.SIGKILL)
+    pid = g.processes["asmc_position_node"]
+    mine = {f for f in shm.mapped([pid]) if f.startswith("fastrtps_")}
+    os.kill(pid, signal.SIGKILL)
     res = g.run_to_end()
+    assert mine and not mine & set(shm.unused()), mine & set(shm.unused())
     assert res.exit_code == 1
     assert "asmc_position_node" in res.reason and "code -9" in res.reason
     assert g.exit_codes["asmc_position_node"] == -9

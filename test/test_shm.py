@@ -1,8 +1,11 @@
 """quad_sitl.launch.shm: the Fast DDS shared-memory files a killed process leaves are removed,
-and nothing that a live process holds or maps is touched (files made here, in a temporary
-folder, with the names and locks Fast DDS uses; the graph case is in test_faults.py)."""
+and nothing that a live process holds is touched, nor a port that one maps (files made here, in
+a temporary folder, with the names and locks Fast DDS uses; the graph case is in test_faults.py
+and test_graph.py)."""
 
+import contextlib
 import mmap
+import os
 import subprocess
 import sys
 import time
@@ -31,28 +34,42 @@ def _hold_lock(path):
 
 def test_unused_segments_and_ports_go_and_live_ones_stay(tmp_path):
     d = tmp_path
+    old = time.time() - 10.0
     _files(d, SEG, SEG + "_el", LIVE, LIVE + "_el", MAPPED, MAPPED + "_el",
            "fastrtps_port7411", "fastrtps_port7411_el", "sem.fastrtps_port7411_mutex",
-           "fastrtps_port7413", "sem.fastrtps_port7413_mutex",  # a port kept by design
+           "fastrtps_port7413", "sem.fastrtps_port7413_mutex",  # no lock file, just made
            "fastrtps_port7415", "fastrtps_port7415_sl", "sem.fastrtps_port7415_mutex",
+           "fastrtps_port7417", "fastrtps_port7417_el", "sem.fastrtps_port7417_mutex",
+           "fastrtps_port7419", "sem.fastrtps_port7419_mutex",  # no lock file, 10 s old
+           "fastrtps_port7421",  # no lock file, 10 s old, mapped
            "someone_elses_segment", "fastrtps_nothex_el")
+    for n in ("fastrtps_port7419", "fastrtps_port7421"):
+        os.utime(d / n, (old, old))
     holder = _hold_lock(d / (LIVE + "_el"))
-    with open(d / MAPPED, "r+b") as f, mmap.mmap(f.fileno(), 4096) as m:
-        m[0] = 1
-        removed = shm.remove_unused(d)  # MAPPED: this process maps it (/proc/self/maps)
+    with contextlib.ExitStack() as maps:
+        for n in (MAPPED, "fastrtps_port7417", "fastrtps_port7421"):  # this process maps them
+            f = maps.enter_context(open(d / n, "r+b"))
+            maps.enter_context(mmap.mmap(f.fileno(), 4096))[0] = 1
+        removed = shm.remove_unused(d)
     holder.kill()
     holder.wait()
+    # a dead participant's segment goes even while mapped (MAPPED: the mapping stays valid); a
+    # port stays while mapped (7417, 7421: its number is reused) or while it may be just made
     assert sorted(removed) == sorted([
-        SEG, SEG + "_el", "fastrtps_port7411", "fastrtps_port7411_el",
+        SEG, SEG + "_el", MAPPED, MAPPED + "_el", "fastrtps_port7411", "fastrtps_port7411_el",
         "sem.fastrtps_port7411_mutex", "fastrtps_port7415", "fastrtps_port7415_sl",
-        "sem.fastrtps_port7415_mutex"])
+        "sem.fastrtps_port7415_mutex", "fastrtps_port7419", "sem.fastrtps_port7419_mutex"])
     left = {p.name for p in d.iterdir()}
-    assert {LIVE, LIVE + "_el", MAPPED, MAPPED + "_el", "fastrtps_port7413",
-            "sem.fastrtps_port7413_mutex", "someone_elses_segment",
-            "fastrtps_nothex_el"} <= left
-    # once its holder is gone, the live one is unused too
+    assert {LIVE, LIVE + "_el", "fastrtps_port7413", "sem.fastrtps_port7413_mutex",
+            "fastrtps_port7417", "fastrtps_port7417_el", "fastrtps_port7421",
+            "someone_elses_segment", "fastrtps_nothex_el"} <= left
+    # once its holder is gone, the live one is unused too; so is the orphan port once old
     time.sleep(0.1)
-    assert set(shm.remove_unused(d)) >= {LIVE, LIVE + "_el"}
+    for n in ("fastrtps_port7413", "fastrtps_port7421"):  # (a write through a map is a change)
+        os.utime(d / n, (old, old))
+    assert set(shm.remove_unused(d)) >= {LIVE, LIVE + "_el", "fastrtps_port7413",
+                                         "sem.fastrtps_port7413_mutex", "fastrtps_port7417",
+                                         "fastrtps_port7417_el", "fastrtps_port7421"}
 
 
 def test_a_missing_folder_is_nothing_to_remove(tmp_path):

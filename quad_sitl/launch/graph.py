@@ -251,7 +251,11 @@ class Graph:
 
     def close(self):
         """Give back the domain id claimed for this graph (after :meth:`stop`, and after any
-        listener of this process in that domain is gone)."""
+        listener of this process in that domain is gone). After a killed node, what it left in
+        /dev/shm is removed once more: the ports this process's listener mapped until it went
+        could not go in :meth:`stop`."""
+        if any(c is not None and c < 0 for c in self.exit_codes.values()):
+            self.shm_removed = self.shm_removed + shm.remove_unused()
         if self.domain_claim is not None:
             self.domain_claim.release()
 

@@ -299,6 +299,10 @@ class Runner:
         self._done.set()
         self._spinner.join(timeout=2.0)
         self.monitor.destroy_node()
+        # the executor lets go of the shared-memory ports it listened on (a killed node's
+        # files can then be removed by graph.close; the participant's segments stay mapped
+        # until the process ends, quad_sitl.launch.shm)
+        self._executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown(context=self._ctx)
         self.graph.close()  # the domain id goes back once the listener has left it too
 

@@ -7,9 +7,12 @@ that the owner holds with ``flock`` while it lives, and a port also with a named
 SIGKILLed cannot, and its files stay until someone removes them. The rule for "nobody uses it" is
 Fast DDS's own (``fastdds shm clean``, tools/fastdds/shm/clean.py): the lock file can be locked
 exclusively, so no live process holds it. The launcher applies it after a graph in which a
-process was killed (:meth:`quad_sitl.launch.graph.Graph.stop`), and more cautiously than that
-tool: a file that any process we can see still maps is kept too. Files of live processes, ours or
-anyone's, are left alone.
+process was killed (:meth:`quad_sitl.launch.graph.Graph.stop`, and again in
+:meth:`~quad_sitl.launch.graph.Graph.close` once the launcher's listener is gone), and more
+cautiously than that tool for ports: a port file that any process we can see still maps is kept
+(its number is reused by the next participant listening on it). A dead participant's segment
+goes even while a reader still maps it. Files of live processes, ours or anyone's, are left
+alone.
 """
 
 from __future__ import annotations
@@ -17,11 +20,13 @@ from __future__ import annotations
 import fcntl
 import os
 import re
+import time
 from pathlib import Path
 
 SHM_DIR = Path("/dev/shm")
 _SEGMENT_LOCK = re.compile(r"^fastrtps_[0-9a-z]{16}_(el|sl)$")
 _PORT_LOCK = re.compile(r"^fastrtps_port\d{1,5}_(el|sl)$")
+_PORT = re.compile(r"^fastrtps_port\d{1,5}$")
 
 
 def _held(path: Path) -> bool:
@@ -56,23 +61,47 @@ def mapped(pids=None, shm_dir: Path = SHM_DIR) -> set[str]:
     return out
 
 
+#: A port file with no lock file (a writer opened the port of a reader that was gone) is judged
+#: only once it is this old: the next participant creates the file before it locks it.
+ORPHAN_PORT_AGE_S = 2.0
+
+
 def unused(shm_dir: Path = SHM_DIR) -> list[str]:
-    """The Fast DDS segment and port files in ``shm_dir`` whose lock no live process holds and
-    that no process maps (a segment's file and its lock; a port's also its semaphore)."""
+    """The Fast DDS files in ``shm_dir`` that nobody uses: a segment (its file and its lock)
+    whose lock no live process holds; a port (its file, lock and semaphore) whose lock no live
+    process holds and that no process maps; a port file without a lock file that no process
+    maps, older than :data:`ORPHAN_PORT_AGE_S`, with its semaphore."""
     try:
         names = os.listdir(shm_dir)
     except OSError:
         return []
     in_use = mapped(shm_dir=shm_dir)
     out: list[str] = []
+    present = set(names)
+    now = time.time()
     for name in sorted(names):
+        if _PORT.match(name) and not {name + "_el", name + "_sl"} & present \
+                and name not in in_use:
+            try:
+                old = now - (shm_dir / name).stat().st_mtime >= ORPHAN_PORT_AGE_S
+            except OSError:
+                continue
+            if old:
+                out += [f for f in (name, f"sem.{name}_mutex") if f in present]
+            continue
         if _SEGMENT_LOCK.match(name):
             files = [name[:-3], name]
         elif _PORT_LOCK.match(name):
             files = [name[:-3], name, f"sem.{name[:-3]}_mutex"]
         else:
             continue
-        if files[0] not in in_use and not _held(shm_dir / name):
+        # a port is kept while anyone maps it: its number is reused by the next participant
+        # that listens on it, and a writer that maps the old file would write to nobody; a
+        # participant's segment (its GUID, never reused) goes once its owner is gone, as
+        # Fast DDS's own clean removes it, even while a reader still maps it (the mapping
+        # stays valid: only the name goes)
+        if (_SEGMENT_LOCK.match(name) or files[0] not in in_use) \
+                and not _held(shm_dir / name):
             out += [f for f in files if (shm_dir / f).exists()]
     return out
 
