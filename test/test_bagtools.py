@@ -269,8 +269,12 @@ def test_sigint_finalises_the_bag(tmp_path):
 @pytest.mark.graph
 def test_sigkill_of_the_recorder_leaves_a_bag_reported_as_truncated(tmp_path):
     """The recorder (in the launcher) is killed: the bag ends after its last flushed chunk; the
-    report says so and reports what is there -- no traceback. (UDP transport only, so that the
-    killed process leaves no shared-memory files behind.)"""
+    report says so and reports what is there -- no traceback. The killed launcher cannot remove
+    its Fast DDS files (with discovery on localhost rmw_fastrtps uses shared memory whatever
+    FASTDDS_BUILTIN_TRANSPORTS says): the test removes them as the launcher does after a killed
+    node (quad_sitl.launch.shm), and then its listener's segment is gone."""
+    from quad_sitl.launch import shm
+
     bag = tmp_path / "killed"
     env = _env(FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
     p = subprocess.Popen([sys.executable, "-m", "quad_sitl", "run", "paper", "--duration",
@@ -280,12 +284,15 @@ def test_sigkill_of_the_recorder_leaves_a_bag_reported_as_truncated(tmp_path):
     try:
         _wait_for_messages(bag, p, n=2000)
         kids = _children(p.pid)
+        theirs = {f for f in shm.mapped([p.pid]) if f.startswith("fastrtps_")}
         p.send_signal(signal.SIGKILL)
         p.communicate(timeout=30)
     finally:
         if p.poll() is None:
             p.kill()
         _end_children(kids)
+        left = shm.remove_unused()
+    assert theirs and not theirs & set(shm.unused()), (theirs & set(shm.unused()), left)
     flushed = _metadata_counts(bag)["/quad/odom"]
     assert _mcap_summary(bag) is None  # no summary: the file was not closed
     r = _sitl("report", bag, "--out", tmp_path / "rep")

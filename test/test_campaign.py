@@ -168,11 +168,30 @@ def test_results_do_not_depend_on_workers_or_chunks(reference, client1, tmp_path
     assert (tmp_path / "w1" / "results.parquet").exists()
 
 
+SHM = Path("/dev/shm")
+
+
+def _remove_semaphores_of_the_dead(before: set):
+    """The POSIX semaphores (``sem.mp-*``) of multiprocessing that the killed run made: its
+    resource tracker died with it and cannot unlink them. Those no live process maps go."""
+    from quad_sitl.launch import shm
+
+    time.sleep(0.5)  # the group is gone: SIGKILL is delivered, maps are released
+    used = shm.mapped()
+    for name in set(os.listdir(SHM)) - before:
+        if name.startswith("sem.mp-") and name not in used:
+            try:
+                (SHM / name).unlink()
+            except OSError:
+                pass
+
+
 def test_resume_after_killed_run(reference, client1, tmp_path):
     path, sp, ref = reference
     out = tmp_path / "killed"
     cmd = [str(BIN / "quad-sitl"), "campaign", str(path), "--workers", "1", "--chunk-size", "2",
            "--out", str(out), "--quiet"]
+    before = set(os.listdir(SHM))
     p = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
                          stderr=subprocess.DEVNULL)
     try:
@@ -182,6 +201,7 @@ def test_resume_after_killed_run(reference, client1, tmp_path):
     finally:
         os.killpg(p.pid, signal.SIGKILL)  # the run and its worker processes
         p.wait()
+        _remove_semaphores_of_the_dead(before)
     done = {f.name: f.stat().st_mtime_ns for f in (out / "chunks").glob("*.parquet")}
     assert 3 <= len(done) < 14
     df = runner.run(sp, out, client=client1, resume=True, quiet=True)
