@@ -335,6 +335,20 @@ class QuadSimNode(Node):
     def _clock_subscribers(self):
         return self.pub_clock.get_subscription_count() if self.pub_clock is not None else 0
 
+    def _unmatched_writers(self) -> list:
+        """``"topic: matched of discovered readers"`` for each writer of this node that has not
+        matched every reader discovered on its topic. A telemetry writer (/tf,
+        payload/inertia, ...) publishes only while it has a matched reader, and discovery
+        shows a reader before the writer matches it: a recorder that started with the graph
+        lost the first ticks of /tf on a loaded machine. (Bounded by the caller: a reader of
+        incompatible QoS is discovered and never matched.)"""
+        out = []
+        for pub in self.publishers:
+            n, m = pub.get_subscription_count(), self.count_subscribers(pub.topic_name)
+            if n < m:
+                out.append(f"{pub.topic_name} {n} of {m}")
+        return out
+
     def _graph_ready(self):
         return (self._odom_subscribers() >= self.expected_odom_subs
                 and self._clock_subscribers() >= self.expected_clock_subs
@@ -348,7 +362,13 @@ class QuadSimNode(Node):
         if not self.started:
             if self.ready_wall is None and self._graph_ready():
                 self.ready_wall = now  # our writers have matched every reader; let theirs match too
-            if self.ready_wall is not None and now - self.ready_wall >= self.start_delay_s:
+            waited = now - self.ready_wall if self.ready_wall is not None else -1.0
+            short = self._unmatched_writers() if waited >= self.start_delay_s else None
+            if short == [] or (short and waited >= self.start_delay_s + 5.0):
+                if short:
+                    self.get_logger().warn(
+                        f"after {waited:.1f} s not every reader is matched ({', '.join(short)}"
+                        "; a reader of incompatible QoS never is): starting anyway")
                 self.started = True
                 self.tick_wall = now
                 self.get_logger().info("graph is up: lockstep starts")

@@ -6,6 +6,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -269,3 +270,36 @@ def test_bad_parameter_file_gives_the_documented_error(tmp_path, ros_domain):
                         "--ros-args", "--params-file", str(bad)], capture_output=True,
                        text=True, timeout=60, env=env)
     assert r.returncode == 2 and "omega_o_rad_s" in r.stderr and "list of 3" in r.stderr
+
+
+def test_the_sim_waits_for_its_writers_to_match_and_not_for_ever(launch_graph, ros_domain):
+    """The lockstep sim starts once each of its writers has matched every reader discovered on
+    its topic (a recorder lost the first ticks of /tf when the /tf writer matched it late), and
+    a reader that can never match (here /tf asked transient local of a volatile writer) holds
+    the start back by 5 s at most: the flight still runs, every tick of it."""
+    import rclpy
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from tf2_msgs.msg import TFMessage
+
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=ros_domain)
+    try:
+        node = rclpy.create_node("incompatible_tf_reader", context=ctx)
+        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        node.create_subscription(TFMessage, "/tf", lambda _m: None, qos)
+        t0 = time.monotonic()
+        g = launch_graph("paper", duration_s=1.0, domain_id=ros_domain,
+                         topics={"/tf": "tf2_msgs/msg/TFMessage"})
+        res = g.run_to_end()
+        took = time.monotonic() - t0
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    assert res.exit_code == 0 and res.sim_s == pytest.approx(1.0)
+    assert res.counts["/tf"] == 101  # every outer tick 0 .. 1 s, to the listener that matched
+    log = (Path(g.workdir) / "quad_sim_node.log").read_text()
+    assert "not every reader is matched (/tf 1 of 2; a reader of incompatible QoS never is): " \
+        "starting anyway" in log, log[-2000:]
+    assert "graph is up: lockstep starts" in log
+    assert 5.5 <= took < 60.0, took  # start_delay_s 0.5 + the 5 s bound, then a 1 s flight
