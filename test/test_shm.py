@@ -15,6 +15,7 @@ from quad_sitl.launch import shm
 SEG = "fastrtps_0123456789abcdef"
 LIVE = "fastrtps_fedcba9876543210"
 MAPPED = "fastrtps_00000000000000aa"
+ELSEWHERE = "fastrtps_00000000000000bb"  # mapped by another process, its lock not taken (yet)
 
 
 def _files(d, *names):
@@ -32,10 +33,21 @@ def _hold_lock(path):
     return p
 
 
+def _map_in_child(path):
+    """A process that maps ``path``, as a participant maps the segment it has just made."""
+    code = ("import mmap, sys, time; f = open(sys.argv[1], 'r+b'); "
+            "m = mmap.mmap(f.fileno(), 4096); print('mapped', flush=True); time.sleep(60)")
+    p = subprocess.Popen([sys.executable, "-c", code, str(path)], stdout=subprocess.PIPE,
+                         text=True)
+    assert p.stdout.readline().strip() == "mapped"
+    return p
+
+
 def test_unused_segments_and_ports_go_and_live_ones_stay(tmp_path):
     d = tmp_path
     old = time.time() - 10.0
-    _files(d, SEG, SEG + "_el", LIVE, LIVE + "_el", MAPPED, MAPPED + "_el",
+    _files(d, SEG, SEG + "_el", LIVE, LIVE + "_el", MAPPED, MAPPED + "_el", ELSEWHERE,
+           ELSEWHERE + "_el",
            "fastrtps_port7411", "fastrtps_port7411_el", "sem.fastrtps_port7411_mutex",
            "fastrtps_port7413", "sem.fastrtps_port7413_mutex",  # no lock file, just made
            "fastrtps_port7415", "fastrtps_port7415_sl", "sem.fastrtps_port7415_mutex",
@@ -46,21 +58,25 @@ def test_unused_segments_and_ports_go_and_live_ones_stay(tmp_path):
     for n in ("fastrtps_port7419", "fastrtps_port7421"):
         os.utime(d / n, (old, old))
     holder = _hold_lock(d / (LIVE + "_el"))
+    mapper = _map_in_child(d / ELSEWHERE)
     with contextlib.ExitStack() as maps:
         for n in (MAPPED, "fastrtps_port7417", "fastrtps_port7421"):  # this process maps them
             f = maps.enter_context(open(d / n, "r+b"))
             maps.enter_context(mmap.mmap(f.fileno(), 4096))[0] = 1
         removed = shm.remove_unused(d)
-    holder.kill()
-    holder.wait()
-    # a dead participant's segment goes even while mapped (MAPPED: the mapping stays valid); a
+    for p in (holder, mapper):
+        p.kill()
+        p.wait()
+    # a dead participant's segment goes even while this process maps it (MAPPED: the mapping
+    # stays valid), not while another does (ELSEWHERE: it may have just made it); a
     # port stays while mapped (7417, 7421: its number is reused) or while it may be just made
     assert sorted(removed) == sorted([
         SEG, SEG + "_el", MAPPED, MAPPED + "_el", "fastrtps_port7411", "fastrtps_port7411_el",
         "sem.fastrtps_port7411_mutex", "fastrtps_port7415", "fastrtps_port7415_sl",
         "sem.fastrtps_port7415_mutex", "fastrtps_port7419", "sem.fastrtps_port7419_mutex"])
     left = {p.name for p in d.iterdir()}
-    assert {LIVE, LIVE + "_el", "fastrtps_port7413", "sem.fastrtps_port7413_mutex",
+    assert {LIVE, LIVE + "_el", ELSEWHERE, ELSEWHERE + "_el", "fastrtps_port7413",
+            "sem.fastrtps_port7413_mutex",
             "fastrtps_port7417", "fastrtps_port7417_el", "fastrtps_port7421",
             "someone_elses_segment", "fastrtps_nothex_el"} <= left
     # once its holder is gone, the live one is unused too; so is the orphan port once old

@@ -11,8 +11,8 @@ process was killed (:meth:`quad_sitl.launch.graph.Graph.stop`, and again in
 :meth:`~quad_sitl.launch.graph.Graph.close` once the launcher's listener is gone), and more
 cautiously than that tool for ports: a port file that any process we can see still maps is kept
 (its number is reused by the next participant listening on it). A dead participant's segment
-goes even while a reader still maps it. Files of live processes, ours or anyone's, are left
-alone.
+goes even while this process (the launcher's listener) still maps it, not while another does.
+Files of live processes, ours or anyone's, are left alone.
 """
 
 from __future__ import annotations
@@ -68,14 +68,18 @@ ORPHAN_PORT_AGE_S = 2.0
 
 def unused(shm_dir: Path = SHM_DIR) -> list[str]:
     """The Fast DDS files in ``shm_dir`` that nobody uses: a segment (its file and its lock)
-    whose lock no live process holds; a port (its file, lock and semaphore) whose lock no live
-    process holds and that no process maps; a port file without a lock file that no process
-    maps, older than :data:`ORPHAN_PORT_AGE_S`, with its semaphore."""
+    whose lock no live process holds and that no other process maps; a port (its file, lock
+    and semaphore) whose lock no live process holds and that no process maps; a port file
+    without a lock file that no process maps, older than :data:`ORPHAN_PORT_AGE_S`, with its
+    semaphore."""
     try:
         names = os.listdir(shm_dir)
     except OSError:
         return []
     in_use = mapped(shm_dir=shm_dir)
+    me = str(os.getpid())
+    in_use_elsewhere = mapped((p for p in os.listdir("/proc") if p.isdigit() and p != me),
+                              shm_dir=shm_dir)
     out: list[str] = []
     present = set(names)
     now = time.time()
@@ -97,11 +101,13 @@ def unused(shm_dir: Path = SHM_DIR) -> list[str]:
             continue
         # a port is kept while anyone maps it: its number is reused by the next participant
         # that listens on it, and a writer that maps the old file would write to nobody; a
-        # participant's segment (its GUID, never reused) goes once its owner is gone, as
-        # Fast DDS's own clean removes it, even while a reader still maps it (the mapping
-        # stays valid: only the name goes)
-        if (_SEGMENT_LOCK.match(name) or files[0] not in in_use) \
-                and not _held(shm_dir / name):
+        # participant's segment (its GUID, never reused) goes once its owner is gone even
+        # while this process still maps it (the launcher's listener read from it; the mapping
+        # stays valid, only the name goes), but not while another process maps it: one that
+        # has just made its segment maps it before it takes the lock (removing it then left
+        # its readers unable to open it, and its reliable writers re-sending for ever)
+        busy = in_use_elsewhere if _SEGMENT_LOCK.match(name) else in_use
+        if files[0] not in busy and not _held(shm_dir / name):
             out += [f for f in files if (shm_dir / f).exists()]
     return out
 
