@@ -330,6 +330,7 @@ def test_a_crashing_node_does_not_corrupt_the_bag(tmp_path):
 
 
 # -- play ----------------------------------------------------------------------------------------
+@pytest.mark.wallclock  # bag time against the wall clock: 0.64 s of lag once beside a wheel build
 @pytest.mark.graph
 def test_play_clock_drives_a_sim_time_subscriber_at_the_recorded_rate():
     """``play --clock --rate 2`` of the last 6 s of the reference bag: a use_sim_time node gets
