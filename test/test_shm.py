@@ -23,23 +23,19 @@ def _files(d, *names):
         (d / n).write_bytes(b"\0" * 4096)
 
 
-def _hold_lock(path):
-    """A process that holds ``path`` with flock, as a live participant holds its lock file."""
-    code = ("import fcntl, sys, time; f = open(sys.argv[1], 'ab'); "
-            "fcntl.flock(f, fcntl.LOCK_EX); print('locked', flush=True); time.sleep(60)")
-    p = subprocess.Popen([sys.executable, "-c", code, str(path)], stdout=subprocess.PIPE,
-                         text=True)
-    assert p.stdout.readline().strip() == "locked"
-    return p
+#: what a child process does to a file, as a live participant does: hold its lock file, or map
+#: the segment it has just made
+_HOLD = "import fcntl; fcntl.flock(f, fcntl.LOCK_EX)"
+_MAP = "import mmap; m = mmap.mmap(f.fileno(), 4096)"
 
 
-def _map_in_child(path):
-    """A process that maps ``path``, as a participant maps the segment it has just made."""
-    code = ("import mmap, sys, time; f = open(sys.argv[1], 'r+b'); "
-            "m = mmap.mmap(f.fileno(), 4096); print('mapped', flush=True); time.sleep(60)")
+def _child(path, action):
+    """A process that does ``action`` to ``path`` and then waits (killed by the test)."""
+    code = (f"import sys, time; f = open(sys.argv[1], 'r+b'); {action}; print('ready', "
+            "flush=True); time.sleep(60)")
     p = subprocess.Popen([sys.executable, "-c", code, str(path)], stdout=subprocess.PIPE,
                          text=True)
-    assert p.stdout.readline().strip() == "mapped"
+    assert p.stdout.readline().strip() == "ready"
     return p
 
 
@@ -57,8 +53,8 @@ def test_unused_segments_and_ports_go_and_live_ones_stay(tmp_path):
            "someone_elses_segment", "fastrtps_nothex_el")
     for n in ("fastrtps_port7419", "fastrtps_port7421"):
         os.utime(d / n, (old, old))
-    holder = _hold_lock(d / (LIVE + "_el"))
-    mapper = _map_in_child(d / ELSEWHERE)
+    holder = _child(d / (LIVE + "_el"), _HOLD)
+    mapper = _child(d / ELSEWHERE, _MAP)
     with contextlib.ExitStack() as maps:
         for n in (MAPPED, "fastrtps_port7417", "fastrtps_port7421"):  # this process maps them
             f = maps.enter_context(open(d / n, "r+b"))
