@@ -76,10 +76,10 @@ def unused(shm_dir: Path = SHM_DIR) -> list[str]:
         names = os.listdir(shm_dir)
     except OSError:
         return []
-    in_use = mapped(shm_dir=shm_dir)
-    me = str(os.getpid())
+    me = str(os.getpid())  # every process's maps read once: the others', then ours
     in_use_elsewhere = mapped((p for p in os.listdir("/proc") if p.isdigit() and p != me),
                               shm_dir=shm_dir)
+    in_use = in_use_elsewhere | mapped([me], shm_dir=shm_dir)
     out: list[str] = []
     present = set(names)
     now = time.time()
