@@ -48,3 +48,24 @@ def test_a_silent_controller_is_named_before_a_vehicle_that_never_reported():
             if p.poll() is None:
                 p.kill()
             p.wait()
+
+
+def test_a_silent_heartbeat_while_lockstep_time_advances_is_the_listeners_delay():
+    """CI saw a healthy ASMC killed as hung while a recording listener fell behind on
+    /diagnostics: in lockstep every node answers every tick, so only a stall counts. In
+    realtime nothing else says a node is alive: the same silence names it and kills it."""
+    node = subprocess.Popen(["sleep", "30"])
+    try:
+        procs = [_proc("asmc_position_node", node.pid)]
+        mon = _mon(time.monotonic(), beats=[("asmc_position_node", 12.0)])
+        assert watchdog.hung(mon, procs, lockstep=True, timeout_s=5.0) is None
+        time.sleep(0.2)
+        assert node.poll() is None  # not killed
+        why = watchdog.hung(mon, procs, lockstep=False, timeout_s=5.0)
+        assert why and "asmc_position_node" in why and "no /diagnostics report for 12" in why
+        assert "step timeout" not in why
+        assert node.wait(timeout=5) != 0  # SIGKILLed
+    finally:
+        if node.poll() is None:
+            node.kill()
+        node.wait()

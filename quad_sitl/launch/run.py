@@ -3,9 +3,9 @@
 Starts the graph (quad_sitl.launch.graph), listens to every topic (quad_sitl.launch.monitor),
 shows progress (sim time, real-time factor), stops everything when the scenario ends or on
 Ctrl-C / SIGTERM (exit 0), and when a node dies stops the rest and exits 1 naming the node and the
-tail of its output. A node that hangs (alive but not responding: no /diagnostics report for
-``hang_timeout_s`` of wall time, or, in lockstep, simulation time stuck that long -- the step
-timeout; quad_sitl.launch.watchdog) is named, killed (SIGKILL: it cannot handle a signal) and
+tail of its output. A node that hangs (alive but not responding: in realtime no /diagnostics
+report for ``hang_timeout_s`` of wall time, in lockstep simulation time stuck that long -- the
+step timeout; quad_sitl.launch.watchdog) is named, killed (SIGKILL: it cannot handle a signal) and
 handled the same way. Ends with the results table and ``--json`` computed from what the topics
 carried, with the same keys as ``quad-sitl sim`` -- except after a stop by SIGINT/SIGTERM, which
 ends at once (nodes stopped in under a second, bag finalised; ``quad-sitl report BAG`` builds the

@@ -1,11 +1,14 @@
 """Hang detection for a running graph: which node is alive but not responding.
 
-A node is hung when its /diagnostics heartbeat (1 Hz, wall clock) has been silent for
-``timeout_s`` (a node that never reported, e.g. a vehicle without /diagnostics, has no
-heartbeat to lose: only the step timeout applies to it), or, in lockstep, when simulation
-time has not advanced for that long (the step timeout) -- then the hung node is the one
-whose heartbeat is oldest, or the one the kernel reports stopped. A hung node cannot act on
-SIGINT/SIGTERM: :func:`hung` SIGKILLs it.
+In realtime mode a node is hung when its /diagnostics heartbeat (wall clock) has been silent
+for ``timeout_s`` (a node that never reported, e.g. a vehicle without /diagnostics, has no
+heartbeat to lose). In lockstep a node is hung when simulation time has not advanced for that
+long (the step timeout) -- then the hung node is the one whose heartbeat is oldest, or the one
+the kernel reports stopped. While lockstep time advances no node of the graph is hung: each one
+answers every tick (the vehicle waits for the ADRC's wrench, the ADRC for the ASMC's setpoint,
+the ASMC for the trajectory's reference), so a heartbeat the listener has not heard is the
+listener's delay (a busy recorder), not the node's. A hung node cannot act on SIGINT/SIGTERM:
+:func:`hung` SIGKILLs it.
 """
 
 from __future__ import annotations
@@ -35,6 +38,8 @@ def hung(mon, procs, *, lockstep: bool, timeout_s: float) -> str | None:
     if mon is None or mon.first_clock_wall is None:
         return None  # not started yet: the start timeouts apply
     stalled = lockstep and mon.clock_wall is not None and now - mon.clock_wall > timeout_s
+    if lockstep and not stalled:
+        return None  # every node answered the latest tick (module docstring)
     ages = []
     for p in procs:
         beat = mon.heartbeats.get(p.spec.name)
@@ -44,8 +49,8 @@ def hung(mon, procs, *, lockstep: bool, timeout_s: float) -> str | None:
             continue
         ages.append((now - (beat[0] if beat else mon.clock_wall), p, proc_state(p.pid),
                      beat is not None))
-    # a runnable process (R) while the graph still advances is most likely starved of CPU by a
-    # loaded machine, not hung: it gets twice the time
+    # a runnable process (R) in realtime is most likely starved of CPU by a loaded machine, not
+    # hung: it gets twice the time
     suspects = [s for s in ages if s[0] > timeout_s
                 * (2.0 if s[2] == "R" and not stalled else 1.0)]
     if stalled and not suspects:
