@@ -86,3 +86,23 @@ def test_unused_segments_and_ports_go_and_live_ones_stay(tmp_path):
 
 def test_a_missing_folder_is_nothing_to_remove(tmp_path):
     assert shm.remove_unused(tmp_path / "absent") == []
+
+
+def test_the_wait_for_a_young_orphan_port_is_what_it_lacks_in_age(tmp_path):
+    """Graph.close waits this long once after a killed node (a surviving writer made the killed
+    reader's port again just before it stopped; CI saw two left), then removes it."""
+    d = tmp_path
+    assert shm.orphan_wait_s(d) == 0.0 and shm.orphan_wait_s(d / "absent") == 0.0
+    _files(d, "fastrtps_port7431", "sem.fastrtps_port7431_mutex",  # orphan, 0.5 s old
+           "fastrtps_port7433", "fastrtps_port7433_el")  # has its lock file: not an orphan
+    made = time.time() - 0.5
+    os.utime(d / "fastrtps_port7431", (made, made))
+    wait = shm.orphan_wait_s(d)
+    assert abs(wait - (shm.ORPHAN_PORT_AGE_S - 0.5)) < 0.1, wait
+    assert "fastrtps_port7431" not in shm.unused(d)
+    time.sleep(wait + 0.05)
+    assert shm.orphan_wait_s(d) == 0.0
+    assert set(shm.unused(d)) >= {"fastrtps_port7431", "sem.fastrtps_port7431_mutex"}
+    with open(d / "fastrtps_port7431", "r+b") as f, mmap.mmap(f.fileno(), 4096):
+        os.utime(d / "fastrtps_port7431")  # young again, but mapped: nothing to wait for
+        assert shm.orphan_wait_s(d) == 0.0

@@ -253,9 +253,15 @@ class Graph:
         """Give back the domain id claimed for this graph (after :meth:`stop`, and after any
         listener of this process in that domain is gone). After a killed node, what it left in
         /dev/shm is removed once more: the ports this process's listener mapped until it went
-        could not go in :meth:`stop`."""
+        could not go in :meth:`stop`, and a port file that a surviving node's writer made again
+        for the killed node's reader just before it stopped is waited for until it is old enough
+        to judge (at most ``shm.ORPHAN_PORT_AGE_S``; CI saw two left)."""
         if any(c is not None and c < 0 for c in self.exit_codes.values()):
             self.shm_removed = self.shm_removed + shm.remove_unused()
+            wait = shm.orphan_wait_s()
+            if wait > 0.0:
+                time.sleep(wait + 0.05)
+                self.shm_removed = self.shm_removed + shm.remove_unused()
         if self.domain_claim is not None:
             self.domain_claim.release()
 

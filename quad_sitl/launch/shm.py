@@ -112,6 +112,29 @@ def unused(shm_dir: Path = SHM_DIR) -> list[str]:
     return out
 
 
+def orphan_wait_s(shm_dir: Path = SHM_DIR) -> float:
+    """Seconds until every port file without a lock file that nobody maps is old enough for
+    :func:`unused` to take it (0.0 when there is none)."""
+    try:
+        names = set(os.listdir(shm_dir))
+    except OSError:
+        return 0.0
+    orphans = [n for n in names if _PORT.match(n) and not {n + "_el", n + "_sl"} & names]
+    if not orphans:
+        return 0.0
+    busy = mapped(shm_dir=shm_dir)
+    now, wait = time.time(), 0.0
+    for name in orphans:
+        if name in busy:
+            continue
+        try:
+            age = now - (shm_dir / name).stat().st_mtime
+        except OSError:
+            continue
+        wait = max(wait, ORPHAN_PORT_AGE_S - age)
+    return min(wait, ORPHAN_PORT_AGE_S)
+
+
 def remove_unused(shm_dir: Path = SHM_DIR) -> list[str]:
     """Remove :func:`unused` files; return the names of those removed."""
     removed: list[str] = []
