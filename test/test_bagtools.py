@@ -443,15 +443,20 @@ def test_replay_check_of_a_realistic_recording(tmp_path, capsys):
     from quad_sitl import scenario as scenario_mod
     from quad_sitl.bagtools import BagSource
 
-    sc = scenario_mod.load("realistic")
+    # the realistic scenario with its first payload change at 3 s instead of 30 s (the flight
+    # recorded is 3.2 s, not 30.2 s: 20 s less of this test's 145 s in CI)
+    path = tmp_path / "realistic_short.yaml"
+    path.write_text(f"base: {scenario_mod.resolve('realistic').resolve()}\n"
+                    "name: realistic_short\npayload: {events: [{t_s: 3.0, delta_kg: -1.5}]}\n")
+    sc = scenario_mod.load(path)
     assert sc.adrc.use_applied_torque and sc.feedforward_payload  # what this test is about
-    assert sc.events[0].t_s == 30.0  # the first payload change is in the recording
-    bag = tmp_path / "realistic30s"
-    r = _sitl("run", "realistic", "--duration", 30.2, "--record", bag, "--no-report", "--quiet")
+    assert sc.events[0].t_s == 3.0  # the payload change is in the recording
+    bag = tmp_path / "realistic3s"
+    r = _sitl("run", path, "--duration", 3.2, "--record", bag, "--no-report", "--quiet")
     assert r.returncode == 0, r.stdout + r.stderr
     assert cli.main(["replay-check", str(bag)]) == 0
     out = capsys.readouterr().out
-    assert "3021 ASMC and 15101 ADRC steps through the in-process cores" in out, out
+    assert "321 ASMC and 1601 ADRC steps through the in-process cores" in out, out
     assert "replay-check: PASS" in out and "note:" not in out, out
     src = BagSource(bag)
     small = _small_bag(tmp_path / "realistic1s", src, seconds=1.0)
@@ -471,7 +476,8 @@ def test_replay_check_of_a_realistic_recording(tmp_path, capsys):
                 w.write(m.topic, m.data, log_time_ns=m.log_time_ns)
     assert cli.main(["replay-check", str(stripped)]) == 2
     err = capsys.readouterr().err
-    assert "has no /quad/wrench_applied (replay-check with the realistic gains needs it)" in err
+    assert ("has no /quad/wrench_applied (replay-check with the realistic_short gains needs it)"
+            in err)
 
 
 @pytest.mark.graph
