@@ -230,6 +230,8 @@ def test_two_lockstep_runs_give_identical_metrics(launch_graph, capfd):
     assert "/quad/asmc/sliding_surface" not in b.counts and np.all(np.isnan(b.data["s_x"]))
     assert np.all(np.isfinite(a.data["s_x"]))
     assert a.exit_code == b.exit_code == 0
+    # a lockstep listener receives every tick (CI once: 256 of 1500 rows of b left out)
+    assert (a.missing_ticks, a.lacking, b.missing_ticks, b.lacking) == (0, {}, 0, {})
     same = {**b.results, "real_time_factor": a.results["real_time_factor"]}
     assert json.dumps(a.results, sort_keys=True) == json.dumps(same, sort_keys=True)  # NaN-safe
     for col in ("x_m", "y_m", "z_m", "roll_rad", "thrust_n", "mass_est_kg", "tau_x_nm"):

@@ -197,8 +197,22 @@ def test_the_trace_read_from_bytes_is_what_the_decoded_messages_say(make_monitor
                      ("s_y", s.vector.y), ("delta_hat_z_n", dh.vector.z),
                      ("eso_d_pitch", eso.vector.y)):
             expect[c].append(v)
-    data, missing = monitor_mod.build_trace(mon, "/quad", period, ticks * period)
-    assert missing == 1
+    lacking = {}
+    data, missing = monitor_mod.build_trace(mon, "/quad", period, ticks * period, lacking)
+    assert missing == 1 and lacking == {"attitude_setpoint": 1}
     assert list(data["t_s"]) == [k * period * 1e-9 for k in range(ticks) if k != 3]
     for c, vals in expect.items():
         assert list(data[c]) == vals, c  # the same doubles, not close ones
+
+
+def test_a_run_whose_results_left_ticks_out_says_so(capsys):
+    """The rows a lockstep listener did not get are not silently dropped from the results."""
+    from quad_sitl.launch.result import RunResult, print_end
+
+    res = RunResult(0, "finished", sim_s=35.0, wall_s=10.0)
+    assert print_end(res) and "warning" not in capsys.readouterr().err
+    res.missing_ticks, res.lacking = 256, {"pose": 256, "torque": 3}
+    assert print_end(res)
+    err = capsys.readouterr().err
+    assert ("warning: the results leave out 256 outer ticks whose signals the listener did not "
+            "all receive (absent: pose 256, torque 3)") in err

@@ -284,13 +284,14 @@ def _by_stamp(items, read):
     return out
 
 
-def build_trace(mon, namespace: str, outer_period_ns: int, end_ns: int):
+def build_trace(mon, namespace: str, outer_period_ns: int, end_ns: int, lacking=None):
     """Rows at every outer tick t < end_ns for which every signal arrived, as trace columns.
 
     ``mon`` is anything with ``raw(topic) -> [(time_ns, cdr bytes)]`` (absolute topic names):
     this module's :class:`Monitor`, or a bag source (quad_sitl.bagtools). Rows are matched by
     header stamp (the first message of each stamp counts); returns ``(columns, missing)``,
-    ``missing`` being the number of outer ticks left out.
+    ``missing`` being the number of outer ticks left out. ``lacking``, a dict, gets for each
+    signal a row needs the number of those ticks it was absent at.
     """
     ns = lambda name: interface.resolve(namespace, name)  # noqa: E731
     q = interface
@@ -326,6 +327,12 @@ def build_trace(mon, namespace: str, outer_period_ns: int, end_ns: int):
                    *eso.get(t, nan3))
         except KeyError:
             missing += 1
+            if lacking is not None:
+                for name, tab in (("pose", odom), ("reference", ref), ("attitude_setpoint", att),
+                                  ("thrust_setpoint", thr), ("mass_estimate", mhat),
+                                  ("torque", wr)):
+                    if t not in tab:
+                        lacking[name] = lacking.get(name, 0) + 1
             continue
         rows.append(row)
     cols = TRACE_COLUMNS + EXTRA_COLUMNS

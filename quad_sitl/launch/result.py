@@ -26,6 +26,10 @@ class RunResult:
     fault_wall: float | None = None  #: time.monotonic() when a dead or hung node was noticed
     #: one line: which payload events the results took (the vehicle's reports) and from where
     events_source: str = ""
+    #: outer ticks the results left out (a signal of the tick not received; a lockstep run
+    #: should have none) and, per signal, at how many of them it was absent
+    missing_ticks: int = 0
+    lacking: dict = field(default_factory=dict)
 
     @property
     def real_time_factor(self):
@@ -36,8 +40,10 @@ def fill_results(res: RunResult, mon, namespace: str, sc, end_ns: int):
     """``res.data``, ``res.event_times`` and ``res.results`` (the table of ``quad-sitl sim``)
     from what the listener ``mon`` heard up to ``res.sim_s`` (lockstep runs)."""
     outer_ns = sc.rates.outer_ns
-    data, _missing = monitor_mod.build_trace(mon, namespace, outer_ns,
-                                             min(end_ns, int(res.sim_s * 1e9) + 1))
+    lacking = {}
+    data, missing = monitor_mod.build_trace(mon, namespace, outer_ns,
+                                            min(end_ns, int(res.sim_s * 1e9) + 1), lacking)
+    res.missing_ticks, res.lacking = missing, lacking
     # the payload events the vehicle reported (payload/event), not the scenario's schedule: a
     # vehicle that made no release at 30 s reported none, and the window is not cut there
     evs = [t for t in monitor_mod.event_times(mon, namespace, []) if t < res.sim_s]
@@ -60,6 +66,10 @@ def print_end(res: RunResult) -> bool:
     if res.exit_code != 0:
         print(f"quad-sitl run: {res.reason}", file=sys.stderr)
         return False
+    if res.missing_ticks:
+        print(f"quad-sitl run: warning: the results leave out {res.missing_ticks} outer ticks "
+              "whose signals the listener did not all receive (absent: " + ", ".join(
+                  f"{k} {n}" for k, n in sorted(res.lacking.items())) + ")", file=sys.stderr)
     print(f"{res.reason}: {res.sim_s:.1f} s simulated in {res.wall_s:.1f} s "
           f"({res.real_time_factor:.1f}x real time); node exit codes {res.exit_codes}")
     return True
