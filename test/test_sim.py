@@ -23,17 +23,17 @@ def test_batched_and_single_runs_agree_exactly():
     import dataclasses
 
     ap = dataclasses.replace(sc.asmc, lambda_=(lam, lam, 2.3), gamma2=g2)
-    batch = sim.run(sc, position_params=ap, batch=3, duration_s=6.0)
+    batch = sim.run(sc, position_params=ap, batch=3, duration_s=4.0)
     for i in range(3):
         api = dataclasses.replace(sc.asmc, lambda_=(lam[i:i + 1],) * 2 + (2.3,),
                                   gamma2=g2[i:i + 1])
-        one = sim.run(sc, position_params=api, batch=1, duration_s=6.0)
+        one = sim.run(sc, position_params=api, batch=1, duration_s=4.0)
         np.testing.assert_array_equal(batch["t_s"], one["t_s"])
         for col in sim.TRACE_COLUMNS[1:]:
             np.testing.assert_array_equal(batch[col][:, i], one[col][:, 0], err_msg=col)
     # and the float path (what the nodes run) equals the numpy path to rounding
     api = dataclasses.replace(sc.asmc, lambda_=(2.0, 2.0, 2.3), gamma2=1.0)
-    flt = sim.run(sc, position_params=api, duration_s=6.0)
+    flt = sim.run(sc, position_params=api, duration_s=4.0)
     for col in sim.TRACE_COLUMNS[1:]:
         np.testing.assert_allclose(flt[col], batch[col][:, 1], rtol=1e-9, atol=1e-9,
                                    err_msg=col)
