@@ -178,6 +178,54 @@ def test_estimator_batch_equals_single_runs_to_the_bit(est):
                 assert np.array_equal(np.asarray(xb)[i], np.asarray(xo)[0])
 
 
+def test_tilt_margin_holds_the_horizontal_command_near_its_equilibrium_after_a_dip():
+    """asmc.tilt_margin_rad / tilt_rate_rad_s / tilt_margin_s against the law by hand. A thrust
+    dip (U_1z below half the hover thrust) opens the window; with 0.2 m of x error the unlimited
+    deviation of U_1x from its equilibrium -Delta_hat_x is far beyond the margin, so the
+    deviation (tan of the hover thrust) ramps at exactly rate dt per step up to tan(margin),
+    Delta_hat_x holding; after the window it keeps ramping at that rate (no step of the
+    setpoint) until it meets the unlimited one, from which step on the law is the paper's."""
+    marg, rate, win = 0.05, 0.3, 0.305  # the window: the last dip step and 30 more
+    p = asmc.AsmcParams(**dict(TUNED, gamma2=0.0, gamma1=(20.0, 20.0, 0.0)),
+                        tilt_margin_rad=marg, tilt_rate_rad_s=rate, tilt_margin_s=win)
+    m, dh = 1.0, (0.4, -0.3, 0.2)
+    hh = m * G - dh[2]  # hover thrust (m_hat, Delta_hat_z fixed: gamma2 = Gamma_1z = 0)
+    st = asmc.AsmcState(m, dh, primed_q=1.0)
+    lam, kk = p.lambda_[0], p.k[0]
+    dq_free = m * (-kk * lam * 0.2) / hh  # unlimited deviation of U_1x: m_hat Ubar_x / hover
+    assert dq_free < -3 * np.tan(marg)
+    ex = HOVER.pos_m[2]
+    q, rows = 0.0, []
+    for k in range(90):
+        dip = k < 3  # 5 cm above the reference: U_1z = 4.0 N < hover / 2, U_1x within the tilt
+        pos = (0.2, 0.0, ex + (0.05 if dip else 0.0))
+        out, new = asmc.step(st, HOVER, pos, (0.0, 0.0, 0.0), DT, p)
+        assert (out.u1_n[2] < 0.5 * hh) == dip and not out.saturated
+        in_win = k < 3 + int(win / DT)
+        step_q = rate * DT
+        q_exp = max(q - step_q, -np.tan(marg)) if in_win else max(q - step_q, dq_free)
+        limited = q_exp != dq_free
+        assert out.u1_n[0] == pytest.approx(-dh[0] + q_exp * hh, rel=1e-9, abs=1e-12), k
+        assert out.u1_n[1] == pytest.approx(-dh[1], abs=1e-12)  # no y error: no deviation
+        if limited:
+            assert new.delta_hat_n[0] == st.delta_hat_n[0], k  # held
+        else:  # the paper's law: U_1x = m Ubar_x - Delta_hat_x, Delta_hat_x integrating
+            assert out.u1_n[0] == pytest.approx(m * (-kk * lam * 0.2) - st.delta_hat_n[0])
+            assert new.delta_hat_n[0] == pytest.approx(
+                st.delta_hat_n[0] + DT * p.gamma1[0] * lam * 0.2)
+        rows.append((in_win, limited))
+        q, st = q_exp, dataclasses.replace(new, delta_hat_n=dh)  # x error kept at 0.2 m
+    # the ramp reached the margin inside the window, and met the free law after it
+    n_ramp = int(np.ceil(np.tan(marg) / (rate * DT)))
+    assert 3 + int(win / DT) > n_ramp
+    assert rows[-1] == (False, False) and any(r == (False, True) for r in rows)
+    # off by default: the same step without the margin is the paper's law
+    p0 = dataclasses.replace(p, tilt_margin_rad=0.0)
+    out0, _ = asmc.step(asmc.AsmcState(m, dh), HOVER, (0.2, 0.0, ex + 0.05), (0.0, 0.0, 0.0),
+                        DT, p0)
+    assert out0.u1_n[0] == m * (-kk * lam * 0.2) - dh[0]
+
+
 def _short(name):
     # the paper's payload schedule compressed: 3.875 kg, -1.5 kg at 3 s, +1 kg at 5 s, -2.5 kg
     # at 7 s, in hover at 2 m (2 s climb from the ground) with the scenario's disturbances

@@ -44,6 +44,12 @@
     thrust_floor_frac: 0.0
     # the tilt of the attitude setpoint is that of U_1 with U_1z >= this fraction of the hover thrust m_hat g - Delta_hat_z (0: the paper's extraction) ([0.0, 1.0])
     tilt_floor_frac: 0.0
+    # for tilt_margin_s after a thrust dip (U_1z below half the hover thrust), U_1's horizontal part is its equilibrium m_hat xi_d'' - Delta_hat plus at most this tilt (tan, of the hover thrust) (0: off) ([0.0, 1.5] rad)
+    tilt_margin_rad: 0.0
+    # with tilt_margin_rad: that deviation (tan, per world axis) moves at most this fast, also after the window until it has caught up (0: no limit) ([0.0, 100.0] rad/s)
+    tilt_rate_rad_s: 0.0
+    # tilt_margin_rad: how long after U_1z was last below half the hover thrust ([0.0, 60.0] s)
+    tilt_margin_s: 1.0
     # mass estimator: paper (sliding-variable gradient), composite (+ prediction error, Slotine-Li), reid (event-triggered least squares re-identification) (one of ['paper', 'composite', 'reid'])
     estimator: paper
     # transport delay of the odometry, as the estimator models it (at most one outer period) ([0.0, 1.0] s)

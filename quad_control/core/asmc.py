@@ -33,6 +33,13 @@ U_1 is modified this way the step is marked saturated and the adaptive integrato
 m_hat) are frozen for that step (conditional integration), so they do not wind up on a force the
 vehicle is not producing.
 
+After a thrust dip (off by default, ``tilt_margin_rad`` 0): for ``tilt_margin_s`` after U_1z was
+last below half the hover thrust, U_1's horizontal part is its equilibrium (zero tracking error,
+m_hat xi_d'' - Delta_hat) plus a deviation of at most ``tilt_margin_rad`` of tilt that moves at
+most ``tilt_rate_rad_s`` (and keeps that rate after the window until it meets the law's), with
+Delta_hat_x, Delta_hat_y held while it is limited: a release's drift is taken back without
+swinging the attitude past the new equilibrium (docs/mass_estimation.md).
+
 Faster adaptation after an event (off by default): when |s_z| exceeds ``event_threshold_m_s``
 the mass adaptation gain is multiplied by ``event_gamma2_boost`` for ``event_window_s`` after the
 last such step (a payload step shows first as a vertical sliding-variable excursion).
@@ -82,6 +89,15 @@ class AsmcParams:
     tilt_floor_frac: float = spec(0.0, 0.0, 1.0, "", "the tilt of the attitude setpoint is "
                                   "that of U_1 with U_1z >= this fraction of the hover thrust "
                                   "m_hat g - Delta_hat_z (0: the paper's extraction)")
+    tilt_margin_rad: float = spec(0.0, 0.0, 1.5, "rad", "for tilt_margin_s after a thrust dip "
+                                  "(U_1z below half the hover thrust), U_1's horizontal part "
+                                  "is its equilibrium m_hat xi_d'' - Delta_hat plus at most this "
+                                  "tilt (tan, of the hover thrust) (0: off)")
+    tilt_rate_rad_s: float = spec(0.0, 0.0, 100.0, "rad/s", "with tilt_margin_rad: that "
+                                  "deviation (tan, per world axis) moves at most this fast, "
+                                  "also after the window until it has caught up (0: no limit)")
+    tilt_margin_s: float = spec(1.0, 0.0, 60.0, "s", "tilt_margin_rad: how long after U_1z was "
+                                "last below half the hover thrust")
     # mass estimators beyond the paper's law (docs/mass_estimation.md); "paper" is the law above
     estimator: str = spec("paper", unit="", doc="mass estimator: paper (sliding-variable "
                           "gradient), composite (+ prediction error, Slotine-Li), reid (event-"
@@ -132,6 +148,12 @@ class AsmcState:
     p11: float = 0.0  #: reid: covariance of (1/m, F_z/m), entries 11, 12, 22
     p12: float = 0.0
     p22: float = 0.0
+    # tilt_margin_rad / tilt_rate_rad_s: the horizontal command's deviation from its equilibrium
+    primed_q: float = 0.0  #: 1 once q_prev_x, q_prev_y hold the previous step's deviation
+    q_prev_x: float = 0.0  #: the previous step's deviation (tan of the hover thrust), x and y
+    q_prev_y: float = 0.0
+    q_rate_on: float = 0.0  #: 1 while the deviation was limited at the previous step
+    margin_s: float = 0.0  #: time left of the tilt_margin_rad limit after a thrust dip (s)
 
 
 @dataclass(frozen=True)
@@ -164,6 +186,7 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
     lam, kk, g1 = params.lambda_, params.k, params.gamma1
     g = params.gravity_m_s2
     est = params.estimator
+    hover0 = state.mass_hat_kg * g - state.delta_hat_n[2]  # before this step's estimate
     if est != "paper":
         # measurement update from this step's velocity and the previous step's thrust, before
         # the law uses m_hat (docs/mass_estimation.md)
@@ -189,6 +212,45 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
     saturated = (uz != u[2]) | (scale < 1.0)
     ux, uy = u[0] * scale, u[1] * scale
 
+    # after a thrust dip (a release: U_1z below half the hover thrust the estimates gave at the
+    # step's start), for tilt_margin_s: the horizontal command is its equilibrium (zero tracking
+    # error, m_hat xi_d'' - Delta_hat; followed at once) plus a deviation, in tilt (tan) of the
+    # hover thrust, of at most tilt_margin_rad that moves at most tilt_rate_rad_s: the drift of
+    # the dip is taken back without swinging the attitude past the new equilibrium.
+    # Delta_hat_x, Delta_hat_y hold while the deviation is limited (no windup). The deviation is
+    # that of the command as tilt-limited above: in the dip's first steps (U_1z small) it points
+    # back towards no tilt, and the rate limit carries that
+    marg = params.tilt_margin_rad
+    dip = (marg > 0.0) & (u[2] < 0.5 * hover0)
+    m_left = xp.where(dip, params.tilt_margin_s, xp.maximum(state.margin_s - dt_s, 0.0))
+    on_m = m_left > 0.0
+    hh = xp.maximum(hover, params.min_thrust_n)
+    eqx = m_hat * ref.acc_m_s2[0] - dh[0]
+    eqy = m_hat * ref.acc_m_s2[1] - dh[1]
+    dqx, dqy = (ux - eqx) / hh, (uy - eqy) / hh
+    dq = xp.hypot(dqx, dqy)
+    dq_max = xp.tan(marg)
+    f = xp.where(on_m & (dq > dq_max), dq_max / xp.maximum(dq, 1e-12), 1.0)
+    qx, qy = dqx * f, dqy * f
+    # the rate limit lasts beyond the window until the deviation has caught up (q_rate_on):
+    # the end of the window is not a step of the setpoint
+    rl = ((on_m | (state.q_rate_on > 0.0)) & (params.tilt_rate_rad_s > 0.0)
+          & (state.primed_q > 0.0))
+    step_max = params.tilt_rate_rad_s * dt_s
+    qxr = xp.clip(qx, state.q_prev_x - step_max, state.q_prev_x + step_max)
+    qyr = xp.clip(qy, state.q_prev_y - step_max, state.q_prev_y + step_max)
+    qx = xp.where(rl, qxr, qx)
+    qy = xp.where(rl, qyr, qy)
+    lim = (on_m | rl) & ((qx != dqx) | (qy != dqy))
+    q_next = (qx, qy)
+    # the limited command's tilt, taken on U_1z floored by tilt_floor_frac, within max_tilt_rad
+    ux, uy = eqx + qx * hh, eqy + qy * hh
+    hl = xp.hypot(ux, uy)
+    hl_max = xp.maximum(uz, params.tilt_floor_frac * hover) * xp.tan(params.max_tilt_rad)
+    sl = xp.where(hl > hl_max, hl_max / xp.maximum(hl, 1e-12), 1.0)
+    ux = xp.where(lim, ux * sl, u[0] * scale)
+    uy = xp.where(lim, uy * sl, u[1] * scale)
+
     # thrust dips (a release): the tilt is taken with U_1z at least tilt_floor_frac times the
     # hover thrust the estimates ask for (m_hat g - Delta_hat_z), so the attitude setpoint does
     # not swing while the thrust is small; the horizontal force is then short of U_1's (scaled
@@ -197,7 +259,7 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
     uz_dir = xp.maximum(uz, params.tilt_floor_frac * hover)
     short = uz / uz_dir
     ux, uy = ux * short, uy * short
-    hold_xy = short < 1.0
+    hold_xy = (short < 1.0) | lim
 
     psi = ref.yaw_rad
     sp, cp = xp.sin(psi), xp.cos(psi)
@@ -223,9 +285,16 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
     g2 = params.gamma2 * xp.where(left > 0.0, boost, 1.0)
     m_next = xp.clip(m_hat - run_z * dt_s * g2 * sub, params.mass_min_kg, params.mass_max_kg)
     out = AsmcOutput(thrust, phi, theta, psi, (ux, uy, uz), s, e, saturated)
+    rate = params.tilt_rate_rad_s > 0.0  # the deviation is kept only when it is rate-limited
+    qs = {"primed_q": xp.where(rate, 1.0, state.primed_q),
+          "q_prev_x": xp.where(rate, q_next[0], state.q_prev_x),
+          "q_prev_y": xp.where(rate, q_next[1], state.q_prev_y),
+          "q_rate_on": xp.where(rate & lim, 1.0, 0.0)}
     if est == "paper":
-        return out, replace(state, mass_hat_kg=m_next, delta_hat_n=dh_next, boost_s=left)
+        return out, replace(state, mass_hat_kg=m_next, delta_hat_n=dh_next, boost_s=left,
+                            margin_s=m_left, **qs)
     return out, replace(state, mass_hat_kg=m_next, delta_hat_n=dh_next, boost_s=left,
+                        margin_s=m_left, **qs,
                         primed=1.0 + 0.0 * m_next, vel_prev_z=vel_w_m_s[2] + 0.0 * m_next,
                         u_prev_z=uz)
 
