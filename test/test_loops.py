@@ -114,7 +114,8 @@ def test_a_changed_feedforward_rule_changes_the_runner(monkeypatch):
     # bag flies without feed-forward, so check the rule on the in-process runner's path)
     from quad_sitl import scenario, sim
 
-    sc = scenario.load("paper", {"feedforward_payload": True, "duration_s": 31.0})
+    sc = scenario.load("paper", {"feedforward_payload": True, "duration_s": 2.0,
+                                 "payload": {"events": [{"t_s": 1.0, "delta_kg": -1.5}]}})
     a = sim.run(sc)
     monkeypatch.setattr(loops, "outer_feedforward", lambda law, p, st, m: st)
     b = sim.run(sc)
