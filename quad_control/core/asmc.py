@@ -220,36 +220,11 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
     # Delta_hat_x, Delta_hat_y hold while the deviation is limited (no windup). The deviation is
     # that of the command as tilt-limited above: in the dip's first steps (U_1z small) it points
     # back towards no tilt, and the rate limit carries that
-    marg = params.tilt_margin_rad
-    dip = (marg > 0.0) & (u[2] < 0.5 * hover0)
-    m_left = xp.where(dip, params.tilt_margin_s, xp.maximum(state.margin_s - dt_s, 0.0))
-    on_m = m_left > 0.0
-    hh = xp.maximum(hover, params.min_thrust_n)
-    eqx = m_hat * ref.acc_m_s2[0] - dh[0]
-    eqy = m_hat * ref.acc_m_s2[1] - dh[1]
-    dqx, dqy = (ux - eqx) / hh, (uy - eqy) / hh
-    dq = xp.hypot(dqx, dqy)
-    dq_max = xp.tan(marg)
-    f = xp.where(on_m & (dq > dq_max), dq_max / xp.maximum(dq, 1e-12), 1.0)
-    qx, qy = dqx * f, dqy * f
-    # the rate limit lasts beyond the window until the deviation has caught up (q_rate_on):
-    # the end of the window is not a step of the setpoint
-    rl = ((on_m | (state.q_rate_on > 0.0)) & (params.tilt_rate_rad_s > 0.0)
-          & (state.primed_q > 0.0))
-    step_max = params.tilt_rate_rad_s * dt_s
-    qxr = xp.clip(qx, state.q_prev_x - step_max, state.q_prev_x + step_max)
-    qyr = xp.clip(qy, state.q_prev_y - step_max, state.q_prev_y + step_max)
-    qx = xp.where(rl, qxr, qx)
-    qy = xp.where(rl, qyr, qy)
-    lim = (on_m | rl) & ((qx != dqx) | (qy != dqy))
-    q_next = (qx, qy)
-    # the limited command's tilt, taken on U_1z floored by tilt_floor_frac, within max_tilt_rad
-    ux, uy = eqx + qx * hh, eqy + qy * hh
-    hl = xp.hypot(ux, uy)
-    hl_max = xp.maximum(uz, params.tilt_floor_frac * hover) * xp.tan(params.max_tilt_rad)
-    sl = xp.where(hl > hl_max, hl_max / xp.maximum(hl, 1e-12), 1.0)
-    ux = xp.where(lim, ux * sl, u[0] * scale)
-    uy = xp.where(lim, uy * sl, u[1] * scale)
+    if _any(params.tilt_margin_rad > 0.0):
+        ux, uy, lim, margin = _tilt_margin(state, params, ref, u, uz, scale, ux, uy, hover,
+                                           hover0, m_hat, dh, dt_s, xp)
+    else:  # off (the default): nothing of it is computed, the state's fields stay as they are
+        lim, margin = False, {}
 
     # thrust dips (a release): the tilt is taken with U_1z at least tilt_floor_frac times the
     # hover thrust the estimates ask for (m_hat g - Delta_hat_z), so the attitude setpoint does
@@ -285,18 +260,61 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
     g2 = params.gamma2 * xp.where(left > 0.0, boost, 1.0)
     m_next = xp.clip(m_hat - run_z * dt_s * g2 * sub, params.mass_min_kg, params.mass_max_kg)
     out = AsmcOutput(thrust, phi, theta, psi, (ux, uy, uz), s, e, saturated)
-    rate = params.tilt_rate_rad_s > 0.0  # the deviation is kept only when it is rate-limited
-    qs = {"primed_q": xp.where(rate, 1.0, state.primed_q),
-          "q_prev_x": xp.where(rate, q_next[0], state.q_prev_x),
-          "q_prev_y": xp.where(rate, q_next[1], state.q_prev_y),
-          "q_rate_on": xp.where(rate & lim, 1.0, 0.0)}
     if est == "paper":
         return out, replace(state, mass_hat_kg=m_next, delta_hat_n=dh_next, boost_s=left,
-                            margin_s=m_left, **qs)
+                            **margin)
     return out, replace(state, mass_hat_kg=m_next, delta_hat_n=dh_next, boost_s=left,
-                        margin_s=m_left, **qs,
+                        **margin,
                         primed=1.0 + 0.0 * m_next, vel_prev_z=vel_w_m_s[2] + 0.0 * m_next,
                         u_prev_z=uz)
+
+
+def _any(x) -> bool:
+    """Whether a condition holds anywhere (a bool, or an (N,) array of a batch)."""
+    return x if isinstance(x, bool) else bool(np.any(x))
+
+
+def _tilt_margin(state, params, ref, u, uz, scale, ux, uy, hover, hover0, m_hat, dh, dt_s, xp):
+    """The horizontal command after a thrust dip (``tilt_margin_rad`` > 0; module docstring):
+    ``(ux, uy, limited, state fields)``."""
+    marg = params.tilt_margin_rad
+    dip = (marg > 0.0) & (u[2] < 0.5 * hover0)
+    m_left = xp.where(dip, params.tilt_margin_s, xp.maximum(state.margin_s - dt_s, 0.0))
+    on_m = m_left > 0.0
+    hh = xp.maximum(hover, params.min_thrust_n)
+    eqx = m_hat * ref.acc_m_s2[0] - dh[0]
+    eqy = m_hat * ref.acc_m_s2[1] - dh[1]
+    dqx, dqy = (ux - eqx) / hh, (uy - eqy) / hh
+    dq = xp.hypot(dqx, dqy)
+    dq_max = xp.tan(marg)
+    f = xp.where(on_m & (dq > dq_max), dq_max / xp.maximum(dq, 1e-12), 1.0)
+    qx, qy = dqx * f, dqy * f
+    # the rate limit lasts beyond the window until the deviation has caught up (q_rate_on):
+    # the end of the window is not a step of the setpoint
+    rl = ((on_m | (state.q_rate_on > 0.0)) & (params.tilt_rate_rad_s > 0.0)
+          & (state.primed_q > 0.0))
+    step_max = params.tilt_rate_rad_s * dt_s
+    qxr = xp.clip(qx, state.q_prev_x - step_max, state.q_prev_x + step_max)
+    qyr = xp.clip(qy, state.q_prev_y - step_max, state.q_prev_y + step_max)
+    qx = xp.where(rl, qxr, qx)
+    qy = xp.where(rl, qyr, qy)
+    lim = (on_m | rl) & ((qx != dqx) | (qy != dqy))
+    q_next = (qx, qy)
+    # the limited command's tilt, taken on U_1z floored by tilt_floor_frac, within max_tilt_rad
+    ux, uy = eqx + qx * hh, eqy + qy * hh
+    hl = xp.hypot(ux, uy)
+    hl_max = xp.maximum(uz, params.tilt_floor_frac * hover) * xp.tan(params.max_tilt_rad)
+    sl = xp.where(hl > hl_max, hl_max / xp.maximum(hl, 1e-12), 1.0)
+    ux = xp.where(lim, ux * sl, u[0] * scale)
+    uy = xp.where(lim, uy * sl, u[1] * scale)
+
+    rate = params.tilt_rate_rad_s > 0.0  # the deviation is kept only when it is rate-limited
+    fields = {"margin_s": m_left,
+              "primed_q": xp.where(rate, 1.0, state.primed_q),
+              "q_prev_x": xp.where(rate, q_next[0], state.q_prev_x),
+              "q_prev_y": xp.where(rate, q_next[1], state.q_prev_y),
+              "q_rate_on": xp.where(rate & lim, 1.0, 0.0)}
+    return ux, uy, lim, fields
 
 
 def _applied_thrust(state: AsmcState, dt_s, params: AsmcParams, xp):
