@@ -301,3 +301,22 @@ def test_paper_reid_knows_the_mass_under_a_3_n_wind_at_half_a_radian_per_second(
         good = all(e["settle_s"] <= 1.0 and abs(e["mass_err_max_pct"]) <= 5.0 for e in ev)
         assert good == ok, (window_s, ev)
     assert sc.asmc.reid_window_s == 1.0 and scenario.load("paper_reid").asmc.reid_window_s == 0.3
+
+
+def test_realistic_reid_meets_the_80_s_release_figures_on_its_shipped_seeds():
+    """docs/mass_estimation.md section 4, realistic reid row (86 s: the 80 s release and its 5 s
+    windows): m_hat within 5 % within 1 s after every event and staying there, and at the 80 s
+    release 2.8 deg of roll/pitch overshoot (7.8 without the tilt margin) and 9.8 cm of Z, no
+    torque oscillation. A guard of the figures as shipped, not of a margin: on the sensor and
+    wind seeds 2 and 3 the overshoot is 3.6 and 5.9 deg, and Z 10.9 cm on seed 3."""
+    sc = scenario.load("realistic_reid")
+    assert not sc.feedforward_payload and sc.asmc.tilt_margin_rad > 0.0
+    tr = sim.run(sc, duration_s=86.0)
+    ev = metrics.mass_event_metrics(tr.data, [e.t_s for e in sc.events])
+    for e in ev:
+        assert e["settle_s"] <= 1.0 and abs(e["mass_err_max_pct"]) <= 5.0, e
+    last = ev[-1]
+    assert last["t_s"] == 80.0
+    assert last["roll_pitch_overshoot_deg"] <= 3.0, last
+    assert last["z_transient_m"] <= 0.10, last
+    assert last["torque_hf_nm"] <= 2.0 * last["torque_hf_before_nm"] + 0.01, last
