@@ -186,7 +186,9 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
     lam, kk, g1 = params.lambda_, params.k, params.gamma1
     g = params.gravity_m_s2
     est = params.estimator
-    hover0 = state.mass_hat_kg * g - state.delta_hat_n[2]  # before this step's estimate
+    margin_on = _any(params.tilt_margin_rad > 0.0)
+    # the hover thrust before this step's estimate (what the tilt margin's dip is judged by)
+    hover0 = state.mass_hat_kg * g - state.delta_hat_n[2] if margin_on else None
     if est != "paper":
         # measurement update from this step's velocity and the previous step's thrust, before
         # the law uses m_hat (docs/mass_estimation.md)
@@ -220,9 +222,9 @@ def step(state: AsmcState, ref, pos_w_m: Vec3, vel_w_m_s: Vec3, dt_s: float,
     # Delta_hat_x, Delta_hat_y hold while the deviation is limited (no windup). The deviation is
     # that of the command as tilt-limited above: in the dip's first steps (U_1z small) it points
     # back towards no tilt, and the rate limit carries that
-    if _any(params.tilt_margin_rad > 0.0):
-        ux, uy, lim, margin = _tilt_margin(state, params, ref, u, uz, scale, ux, uy, hover,
-                                           hover0, m_hat, dh, dt_s, xp)
+    if margin_on:
+        ux, uy, lim, margin = _tilt_margin(state, params, ref, u[2], uz, ux, uy, hover, hover0,
+                                           m_hat, dh, dt_s, xp)
     else:  # off (the default): nothing of it is computed, the state's fields stay as they are
         lim, margin = False, {}
 
@@ -274,17 +276,17 @@ def _any(x) -> bool:
     return x if isinstance(x, bool) else bool(np.any(x))
 
 
-def _tilt_margin(state, params, ref, u, uz, scale, ux, uy, hover, hover0, m_hat, dh, dt_s, xp):
-    """The horizontal command after a thrust dip (``tilt_margin_rad`` > 0; module docstring):
-    ``(ux, uy, limited, state fields)``."""
+def _tilt_margin(state, params, ref, u1z, uz, ux0, uy0, hover, hover0, m_hat, dh, dt_s, xp):
+    """The horizontal command after a thrust dip (``tilt_margin_rad`` > 0; module docstring),
+    from the tilt-limited one ``ux0, uy0``: ``(ux, uy, limited, state fields)``."""
     marg = params.tilt_margin_rad
-    dip = (marg > 0.0) & (u[2] < 0.5 * hover0)
+    dip = (marg > 0.0) & (u1z < 0.5 * hover0)
     m_left = xp.where(dip, params.tilt_margin_s, xp.maximum(state.margin_s - dt_s, 0.0))
     on_m = m_left > 0.0
     hh = xp.maximum(hover, params.min_thrust_n)
     eqx = m_hat * ref.acc_m_s2[0] - dh[0]
     eqy = m_hat * ref.acc_m_s2[1] - dh[1]
-    dqx, dqy = (ux - eqx) / hh, (uy - eqy) / hh
+    dqx, dqy = (ux0 - eqx) / hh, (uy0 - eqy) / hh
     dq = xp.hypot(dqx, dqy)
     dq_max = xp.tan(marg)
     f = xp.where(on_m & (dq > dq_max), dq_max / xp.maximum(dq, 1e-12), 1.0)
@@ -305,8 +307,8 @@ def _tilt_margin(state, params, ref, u, uz, scale, ux, uy, hover, hover0, m_hat,
     hl = xp.hypot(ux, uy)
     hl_max = xp.maximum(uz, params.tilt_floor_frac * hover) * xp.tan(params.max_tilt_rad)
     sl = xp.where(hl > hl_max, hl_max / xp.maximum(hl, 1e-12), 1.0)
-    ux = xp.where(lim, ux * sl, u[0] * scale)
-    uy = xp.where(lim, uy * sl, u[1] * scale)
+    ux = xp.where(lim, ux * sl, ux0)
+    uy = xp.where(lim, uy * sl, uy0)
 
     rate = params.tilt_rate_rad_s > 0.0  # the deviation is kept only when it is rate-limited
     fields = {"margin_s": m_left,

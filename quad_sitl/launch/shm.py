@@ -82,15 +82,10 @@ def unused(shm_dir: Path = SHM_DIR) -> list[str]:
     in_use = in_use_elsewhere | mapped([me], shm_dir=shm_dir)
     out: list[str] = []
     present = set(names)
-    now = time.time()
+    orphans = _orphan_ages(shm_dir, present, in_use)
     for name in sorted(names):
-        if _PORT.match(name) and not {name + "_el", name + "_sl"} & present \
-                and name not in in_use:
-            try:
-                old = now - (shm_dir / name).stat().st_mtime >= ORPHAN_PORT_AGE_S
-            except OSError:
-                continue
-            if old:
+        if name in orphans:
+            if orphans[name] >= ORPHAN_PORT_AGE_S:
                 out += [f for f in (name, f"sem.{name}_mutex") if f in present]
             continue
         if _SEGMENT_LOCK.match(name):
@@ -112,6 +107,20 @@ def unused(shm_dir: Path = SHM_DIR) -> list[str]:
     return out
 
 
+def _orphan_ages(shm_dir: Path, names: set[str], in_use: set[str]) -> dict[str, float]:
+    """Age (s) of each port file in ``names`` without a lock file that no process maps (a
+    writer opened the port of a reader that was gone)."""
+    now, out = time.time(), {}
+    for name in names:
+        if _PORT.match(name) and not {name + "_el", name + "_sl"} & names \
+                and name not in in_use:
+            try:
+                out[name] = now - (shm_dir / name).stat().st_mtime
+            except OSError:
+                pass
+    return out
+
+
 def orphan_wait_s(shm_dir: Path = SHM_DIR) -> float:
     """Seconds until every port file without a lock file that nobody maps is old enough for
     :func:`unused` to take it (0.0 when there is none)."""
@@ -119,20 +128,11 @@ def orphan_wait_s(shm_dir: Path = SHM_DIR) -> float:
         names = set(os.listdir(shm_dir))
     except OSError:
         return 0.0
-    orphans = [n for n in names if _PORT.match(n) and not {n + "_el", n + "_sl"} & names]
-    if not orphans:
-        return 0.0
-    busy = mapped(shm_dir=shm_dir)
-    now, wait = time.time(), 0.0
-    for name in orphans:
-        if name in busy:
-            continue
-        try:
-            age = now - (shm_dir / name).stat().st_mtime
-        except OSError:
-            continue
-        wait = max(wait, ORPHAN_PORT_AGE_S - age)
-    return min(wait, ORPHAN_PORT_AGE_S)
+    if not any(_PORT.match(n) for n in names):
+        return 0.0  # no port at all: no process's maps to read
+    ages = _orphan_ages(shm_dir, names, mapped(shm_dir=shm_dir))
+    wait = max((ORPHAN_PORT_AGE_S - a for a in ages.values()), default=0.0)
+    return min(max(wait, 0.0), ORPHAN_PORT_AGE_S)
 
 
 def remove_unused(shm_dir: Path = SHM_DIR) -> list[str]:
