@@ -6,8 +6,9 @@ The loss is made the way a busy machine makes it: the reader's process is stoppe
 1 s while the writer sends at 1 kHz, so its shared-memory port (512 slots) overflows and samples
 are dropped; a reliable reader then delivers nothing newer until the writer's next heartbeat
 brings the repair. Measured on this machine, the latest message of four such stops came
-1.58-3.70 s after it was sent with the 3 s heartbeat, 1.01 s with the 50 ms one (1 s of it the
-stop)."""
+1.36-3.70 s after it was sent with the 3 s heartbeat, 1.01 s with the 50 ms one (1 s of it the
+stop). Not every stop overflows the port, so the control (the 3 s heartbeat) sometimes shows no
+wait; such a pair is run again, at most ATTEMPTS times."""
 
 from __future__ import annotations
 
@@ -30,6 +31,7 @@ HERE = Path(__file__).resolve().parent
 SCRIPT = str(HERE / "stalled_reader.py")
 STOP_S = 1.0
 STOPS = 4
+ATTEMPTS = 3
 
 DEFAULT_HEARTBEAT = """<?xml version="1.0" encoding="UTF-8"?>
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"><profiles>
@@ -69,27 +71,38 @@ def _stalled_stream(env) -> dict:
 
 
 def test_a_stalled_reader_is_repaired_within_a_heartbeat(tmp_path):
+    slow_profile = tmp_path / "default_heartbeat.xml"
+    slow_profile.write_text(DEFAULT_HEARTBEAT)
     d = private_domain_id()
     try:
         env = graph.child_env(d)
         env["PYTHONPATH"] = str(HERE.parent)
         assert env["FASTRTPS_DEFAULT_PROFILES_FILE"].endswith("config/fastdds_local.xml")
-        fast = _stalled_stream(env)
-        slow_profile = tmp_path / "default_heartbeat.xml"
-        slow_profile.write_text(DEFAULT_HEARTBEAT)
-        slow = _stalled_stream({**env, "FASTRTPS_DEFAULT_PROFILES_FILE": str(slow_profile)})
+        for attempt in range(1, ATTEMPTS + 1):
+            fast = _stalled_stream(env)
+            slow = _stalled_stream({**env, "FASTRTPS_DEFAULT_PROFILES_FILE": str(slow_profile)})
+            print(f"attempt {attempt}: 50 ms heartbeat: {fast}\n           3 s heartbeat: {slow}")
+            # reliable: every message arrives, in order, before the reader ends (3 s after the
+            # writer)
+            assert fast["missing"] == 0 and fast["received"] == fast["sent"], fast
+            # the stop itself delays the newest message by STOP_S; the repair adds one heartbeat
+            assert fast["max_latency_s"] < STOP_S + 0.25, fast
+            if _waited_for_a_repair(slow):
+                break
     finally:
         release_domain_id(d)
-    print(f"50 ms heartbeat: {fast}\n3 s heartbeat: {slow}")
-    # reliable: every message arrives, in order, before the reader ends (3 s after the writer)
-    assert fast["missing"] == 0 and fast["received"] == fast["sent"], fast
-    # the stop itself delays the newest message by STOP_S; the repair adds one heartbeat
-    assert fast["max_latency_s"] < STOP_S + 0.25, fast
-    # the control: with Fast DDS's default the repair comes with the next heartbeat, 0-3 s after
-    # the stop (the worst of STOPS stops is under 0.35 s with a chance of (0.35 / 3) ** 4), or it
-    # has not come when the reader ends. If this fails, the stops made no loss here and the
-    # first figure proves nothing.
-    assert slow["max_latency_s"] > STOP_S + 0.35 or slow["received"] < slow["sent"], slow
+    # the control: with Fast DDS's default a lost sample is repaired by the next heartbeat, 0-3 s
+    # after the stop, or not before the reader ends. Not every stop overflows the port (measured:
+    # some runs of four stops lose nothing), so a pair whose control lost nothing is flown again.
+    # If this fails, no attempt's stops made a loss here, and the figures above prove nothing.
+    assert _waited_for_a_repair(slow), slow
+
+
+def _waited_for_a_repair(out: dict) -> bool:
+    """Whether a stream's newest messages waited longer than the stop for a lost one's repair.
+    With the 3 s heartbeat a lossy stop's repair comes under 0.35 s after it with a chance of
+    0.35 / 3; four stops' worst is under it only if few of them lost anything."""
+    return out["max_latency_s"] > STOP_S + 0.35 or out["received"] < out["sent"]
 
 
 def test_a_profile_in_the_environment_is_kept(monkeypatch):
