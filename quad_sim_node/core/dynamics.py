@@ -67,11 +67,12 @@ def rhs(x, thrust_n, tau_nm, force_w_n, torque_b_nm, mass_kg, inertia, inertia_i
     ``gyro_momentum_nms`` is J_r Omega_r (N m s). ``payload_moment_arm_m`` is m_p g r_p (N m per
     unit body-frame gravity direction) or None for a payload at the centre.
     """
-    xp = ops_for(x[6], x[7], x[8])  # only the angles go through xp; the rest is arithmetic
-    sf, cf = xp.sin(x[6]), xp.cos(x[6])
-    st, ct = xp.sin(x[7]), xp.cos(x[7])
-    sp, cp = xp.sin(x[8]), xp.cos(x[8])
-    p, q, r = x[9], x[10], x[11]
+    # the plant's inner loop: locals, no helper calls (sym_mul is written out, in its order)
+    _, _, _, vx, vy, vz, phi, theta, psi, p, q, r = x
+    xp = ops_for(phi, theta, psi)  # only the angles go through xp; the rest is arithmetic
+    sf, cf = xp.sin(phi), xp.cos(phi)
+    st, ct = xp.sin(theta), xp.cos(theta)
+    sp, cp = xp.sin(psi), xp.cos(psi)
     a = thrust_n / mass_kg
     ax = a * (cf * st * cp + sf * sp) + force_w_n[0] / mass_kg
     ay = a * (cf * st * sp - sf * cp) + force_w_n[1] / mass_kg
@@ -80,7 +81,10 @@ def rhs(x, thrust_n, tau_nm, force_w_n, torque_b_nm, mass_kg, inertia, inertia_i
     phid = p + (sf * q + cf * r) * tt
     thed = cf * q - sf * r
     psid = (sf * q + cf * r) / ct
-    ix, iy, iz = sym_mul(inertia, (p, q, r))
+    i_a, i_e, i_k, i_b, i_c, i_f = inertia  # I omega
+    ix = i_a * p + i_b * q + i_c * r
+    iy = i_b * p + i_e * q + i_f * r
+    iz = i_c * p + i_f * q + i_k * r
     h = gyro_momentum_nms
     mx = tau_nm[0] + torque_b_nm[0] - (q * iz - r * iy) - q * h
     my = tau_nm[1] + torque_b_nm[1] - (r * ix - p * iz) + p * h
@@ -92,8 +96,10 @@ def rhs(x, thrust_n, tau_nm, force_w_n, torque_b_nm, mass_kg, inertia, inertia_i
         mx = mx + ry * gz - rz * gy
         my = my + rz * gx - rx * gz
         mz = mz + rx * gy - ry * gx
-    wx, wy, wz = sym_mul(inertia_inv, (mx, my, mz))
-    return (x[3], x[4], x[5], ax, ay, az, phid, thed, psid, wx, wy, wz)
+    j_a, j_e, j_k, j_b, j_c, j_f = inertia_inv  # I^-1 (moments)
+    return (vx, vy, vz, ax, ay, az, phid, thed, psid,
+            j_a * mx + j_b * my + j_c * mz, j_b * mx + j_e * my + j_f * mz,
+            j_c * mx + j_f * my + j_k * mz)
 
 
 def rk4_step(f, x, dt_s, f_args_t0, f_args_mid, f_args_t1):

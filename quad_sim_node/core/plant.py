@@ -173,8 +173,14 @@ def _lagged_step(state: PlantState, thrust_n, tau_nm, dt_s, vehicle, disturbance
     (t_a, q_a), (t_m, q_m), (t_b, q_b) = wrenches
     mean_t = (t_a + 4.0 * t_m + t_b) / 6.0
     mean_q = tuple((a + 4.0 * b + c) / 6.0 for a, b, c in zip(q_a, q_m, q_b))
-    new = replace(state, t_s=t0 + dt_s, x=x, actuator=stages[2])
-    return new, AppliedWrench(mean_t, mean_q, saturated)
+    return _advanced(state, t0 + dt_s, x, stages[2]), AppliedWrench(mean_t, mean_q, saturated)
+
+
+def _advanced(state: PlantState, t_s, x, actuator) -> PlantState:
+    """``state`` at ``t_s`` with ``x`` and ``actuator``: dataclasses.replace without its cost
+    (~4 us a call, once a physics step)."""
+    return PlantState(t_s, x, state.payload_kg, state.payload_offset_b_m, state.inertia,
+                      state.inertia_inv, actuator)
 
 
 def payload_arm(state: PlantState, vehicle: VehicleParams):
@@ -212,4 +218,4 @@ def step(state: PlantState, thrust_n, tau_nm, dt_s: float, vehicle: VehicleParam
     am = args(t0 + 0.5 * dt_s)
     a1 = args(t0 + dt_s)
     x = dynamics.rk4_step(dynamics.rhs, state.x, dt_s, a0, am, a1)
-    return replace(state, t_s=t0 + dt_s, x=x), applied
+    return _advanced(state, t0 + dt_s, x, None), applied
