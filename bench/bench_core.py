@@ -7,7 +7,11 @@ Measured in one run on this machine and printed as plain-text tables:
 2. the batched numpy path (``sim.run(..., batch=N)``, what ``quad_control sweep`` runs) for
    N = 1, 16, 256 vehicles, as simulated seconds per wall second (N x duration / wall);
 3. a cProfile of the float run: the top functions by own time (tottime), and the same time
-   summed per component (plant, ADRC, ASMC, ...).
+   summed per component (plant, ADRC, ASMC, ...);
+4. the cost per call of each piece without a profiler;
+5. with ``--against REV``: the float path and the batched path at N = 256 of this tree and of
+   the git revision REV (exported to a temporary directory), each in a fresh process, run in
+   turn ``--repeat`` times, and their ratios: a speed-up measured side by side in one run.
 
 Timings are wall-clock (``time.perf_counter``) around ``sim.run`` only: scenario loading and
 metrics are not included. The best of ``--repeat`` runs is reported (other processes on the
@@ -18,16 +22,20 @@ Usage (from the repository root)::
 
     PYTHONPATH=. python bench/bench_core.py            # full: ~2-3 min
     PYTHONPATH=. python bench/bench_core.py --quick    # shorter runs: ~30 s
+    PYTHONPATH=. python bench/bench_core.py --quick --against main~3   # and the ratios to it
 """
 
 from __future__ import annotations
 
 import argparse
 import cProfile
+import json
 import os
 import platform
 import pstats
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -148,6 +156,63 @@ def per_call_costs(sc, n_calls):
     return out
 
 
+# A child process that times sim.run from the tree in argv[1] (not the installed package: an
+# editable install's finder would win over sys.path) and prints (wall s, CPU s) as JSON.
+_CHILD = """
+import json, sys, time
+sys.meta_path[:] = [f for f in sys.meta_path if "editable" not in repr(f).lower()]
+sys.path.insert(0, sys.argv[1])
+from quad_sitl import scenario, sim
+assert sim.__file__.startswith(sys.argv[1]), sim.__file__
+sc = scenario.load(sys.argv[2])
+dur, batch = float(sys.argv[3]), int(sys.argv[4])
+sim.run(sc, batch=batch, duration_s=0.05)  # imports and first-call costs out of the timing
+c0, w0 = time.process_time(), time.perf_counter()
+sim.run(sc, batch=batch, duration_s=dur)
+print(json.dumps([time.perf_counter() - w0, time.process_time() - c0]))
+"""
+
+
+def export_revision(rev: str, into: Path) -> Path:
+    """The tree of git revision ``rev`` of this repository, written under ``into``."""
+    into.mkdir(parents=True, exist_ok=True)
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", rev],
+                             capture_output=True, check=False)
+    if archive.returncode != 0:
+        raise SystemExit(f"bench_core: --against {rev}: git archive failed: "
+                         f"{archive.stderr.decode(errors='replace').strip()}")
+    subprocess.run(["tar", "-x", "-C", str(into)], input=archive.stdout, check=True)
+    return into
+
+
+def timed_tree(tree: Path, scenario_name: str, duration_s: float, batch: int):
+    """(wall s, CPU s) of one ``sim.run`` of the tree at ``tree``, in a fresh process."""
+    out = subprocess.run([sys.executable, "-c", _CHILD, str(tree), scenario_name,
+                          str(duration_s), str(batch)], capture_output=True, text=True,
+                         check=False)
+    if out.returncode != 0:
+        tail = (out.stderr.strip().splitlines() or ["no output"])[-1]
+        raise SystemExit(f"bench_core: the run of {tree} failed: {tail}")
+    wall, cpu = json.loads(out.stdout.strip().splitlines()[-1])
+    return wall, cpu
+
+
+def against(rev: str, scenario_name: str, plan, repeat: int):
+    """Rows (label, this tree's best wall, REV's best wall, ratio) for each (label, duration,
+    batch) of ``plan``, the two trees run in turn ``repeat`` times."""
+    with tempfile.TemporaryDirectory(prefix="bench_core_") as tmp:
+        base = export_revision(rev, Path(tmp) / "tree")
+        rows = []
+        for label, dur, batch in plan:
+            best = {"this": None, "base": None}
+            for _ in range(repeat):
+                for key, tree in (("this", ROOT), ("base", base)):
+                    w, _c = timed_tree(tree, scenario_name, dur, batch)
+                    best[key] = w if best[key] is None else min(best[key], w)
+            rows.append((label, dur, batch, best["this"], best["base"]))
+        return rows
+
+
 def _short(filename, line, func):
     f = filename.replace(os.sep, "/")
     for prefix in (str(ROOT).replace(os.sep, "/") + "/",):
@@ -165,6 +230,8 @@ def main(argv=None):
                     help="timed repetitions, best reported (default 2, quick 1)")
     ap.add_argument("--scenario", default="paper", help="scenario name or file (default paper)")
     ap.add_argument("--top", type=int, default=15, help="profile rows (default 15)")
+    ap.add_argument("--against", metavar="REV",
+                    help="also time the git revision REV beside this tree and print the ratios")
     args = ap.parse_args(argv)
 
     sc = scenario.load(args.scenario)
@@ -242,6 +309,19 @@ def main(argv=None):
               f"{100 * per_step * us / cpu_step:>5.1f}%  {name}")
     print(f"   {'':>8s} {'':>10s} {acc:>8.2f} {100 * acc / cpu_step:>5.1f}%  sum, of "
           f"{cpu_step:.2f} us CPU per physics step in run 1 (rest: sim loop, trace rows)")
+    if args.against:
+        plan = (("float path (1 vehicle)", float_dur, 0),
+                (f"batched, N = {batch_plan[-1][0]}", batch_plan[-1][1], batch_plan[-1][0]))
+        rows = against(args.against, args.scenario, plan, max(repeat, 2))
+        print()
+        print(f"5. this tree against {args.against} (each run in a fresh process, in turn, "
+              f"best of {max(repeat, 2)}; sim s / wall s)")
+        print(f"   {'run':<24s} {'simulated':>10s} {'this tree':>10s} {args.against:>12s} "
+              f"{'ratio':>7s}")
+        for label, dur, batch, w_this, w_base in rows:
+            n = max(batch, 1)
+            print(f"   {label:<24s} {dur:>8.0f} s {n * dur / w_this:>10.1f} "
+                  f"{n * dur / w_base:>12.1f} {w_base / w_this:>6.2f}x")
     if _CONTENDED:
         print(f"\n * this process got only {100 * min(_CONTENDED):.0f}% of a CPU during that run "
               "(other load on the machine): its wall-clock figures are pessimistic; the CPU "
