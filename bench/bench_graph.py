@@ -6,7 +6,8 @@ Measured in one run on this machine and printed as a plain-text table:
 2. the same scenario through the four-process lockstep graph
    (``quad_sitl.launch.run.Runner``, what ``quad-sitl run`` and ``test/test_graph.py`` run),
    with the CPU seconds and context switches of every process read from ``/proc/<pid>/`` at the
-   first /clock and just before the processes are stopped;
+   first /clock and just before the processes are stopped; and once more with a recorder on
+   the listener (``quad-sitl run --record``, what ``make run`` does: every topic to a bag);
 3. the same four node classes composed in one process on one executor
    (``quad_sitl.launch.compose.run_composed``);
 4. the floor that DDS sets: a bare ping-pong between two processes with the graph's message types
@@ -48,6 +49,7 @@ import signal
 import statistics
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -56,8 +58,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-KEYS = ("inprocess", "graph", "graph_other", "graph_unpinned", "compose", "pingpong",
-        "pingpong_unpinned", "pingpong_rt", "objects")
+KEYS = ("inprocess", "graph", "graph_record", "graph_other", "graph_unpinned", "compose",
+        "pingpong", "pingpong_unpinned", "pingpong_rt", "objects")
 INNER_DT_S = 0.002  #: simulated time per ping-pong round trip (one 500 Hz inner-loop tick)
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 
@@ -126,16 +128,21 @@ def bench_inprocess(scenario_name, duration_s):
 
 
 # ---------------------------------------------------------------------------- 2. the graph
-def bench_graph(scenario_name, duration_s, pin=True, policy=None):
+def bench_graph(scenario_name, duration_s, pin=True, policy=None, record=False):
     """``pin`` False: the same with QUAD_CPU_PIN=off (no CPU pinning, sched.cpu_plan);
-    ``policy``: QUAD_PIN_SCHED for the pinned graph (sched.pin_policy; default batch)."""
+    ``policy``: QUAD_PIN_SCHED for the pinned graph (sched.pin_policy; default batch);
+    ``record``: with a bag recorder on the listener, as ``quad-sitl run --record`` (and
+    ``make run``) has it: every topic, the 500 Hz streams too, into a temporary bag."""
     env = {"QUAD_CPU_PIN": None if pin else "off", "QUAD_PIN_SCHED": policy}
     saved = {k: os.environ.get(k) for k in env}
     for k, v in env.items():
         if v is not None:
             os.environ[k] = v
     try:
-        return _bench_graph(scenario_name, duration_s)
+        if not record:
+            return _bench_graph(scenario_name, duration_s)
+        with tempfile.TemporaryDirectory(prefix="bench_graph_") as tmp:
+            return _bench_graph(scenario_name, duration_s, Path(tmp) / "bag")
     finally:
         for k, v in saved.items():
             if v is None:
@@ -144,12 +151,14 @@ def bench_graph(scenario_name, duration_s, pin=True, policy=None):
                 os.environ[k] = v
 
 
-def _bench_graph(scenario_name, duration_s):
+def _bench_graph(scenario_name, duration_s, bag=None):
+    from quad_sitl.launch import run as run_mod
     from quad_sitl.launch.run import Runner, RunOptions
     from quad_sitl.testing import private_domain_id
 
     runner = Runner(scenario_name, RunOptions(duration_s=duration_s,
                                               domain_id=private_domain_id()))
+    recorder = run_mod._make_recorder(runner, str(bag)) if bag is not None else None
     graph = runner.graph
     first, last = {}, {}
     stop_orig = graph.stop
@@ -178,11 +187,17 @@ def _bench_graph(scenario_name, duration_s):
     graph.stop = stop
     th = threading.Thread(target=watch_first_clock, daemon=True)
     th.start()
+    res = None
     try:
         res = runner.run()
     finally:
         done.set()
         th.join(1.0)
+        if recorder is not None:
+            stats = run_mod._close_recorder(recorder, runner, res)
+    if recorder is not None and (stats.dropped or recorder.missing_final_tick):
+        raise RuntimeError(f"recorded run lost messages: dropped {stats.dropped}, "
+                           f"final tick missing {recorder.missing_final_tick}")
     if res.exit_code != 0:
         raise RuntimeError(f"graph run failed: {res.reason}")
     nan = float("nan")
@@ -429,6 +444,8 @@ def main(argv=None):
     print()
     kinds = [("in-process (sim.run)", bench_inprocess, (args.scenario, dur), "inprocess"),
              ("graph, 4 processes", bench_graph, (args.scenario, dur), "graph"),
+             ("graph, --record (every topic to a bag)", bench_graph,
+              (args.scenario, dur, True, None, True), "graph_record"),
              ("graph, pinned, SCHED_OTHER", bench_graph, (args.scenario, dur, True, "other"),
               "graph_other"),
              ("graph, 4 processes, unpinned", bench_graph, (args.scenario, dur, False),
@@ -461,6 +478,7 @@ def main(argv=None):
         print(f"{label:36s} {_med(rtf):9.2f}x {_rng(rtf):>11s} {wall:8.1f} "
               f"{1e6 * INNER_DT_S / _med(rtf):8.0f}")
     for fkey, key, label in (("pingpong", "graph", "graph / floor"),
+                             ("pingpong", "graph_record", "graph --record / floor"),
                              ("graph_other", "graph", "graph / graph at SCHED_OTHER"),
                              ("pingpong", "compose", "composed / floor"),
                              ("pingpong_unpinned", "graph_unpinned",
@@ -471,7 +489,7 @@ def main(argv=None):
             print(f"{'ratio ' + label:36s} {g / f:9.2f}")
     print("(us/tick: wall time per 2 ms inner-loop tick, from the median)")
     print()
-    for gkey in ("graph", "graph_other", "graph_unpinned"):
+    for gkey in ("graph", "graph_record", "graph_other", "graph_unpinned"):
         if gkey not in results:
             continue
         rs = results[gkey]
