@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from quad_sim_node.core import dynamics, plant, vehicle
-from quad_sim_node.core.disturbances import Disturbances, Term, paper_disturbances
+from quad_sim_node.core.disturbances import (
+    Disturbances,
+    Term,
+    Wind,
+    WindParams,
+    paper_disturbances,
+)
 
 VEH = vehicle.VehicleParams()
 NO_DIST = Disturbances()
@@ -116,6 +122,20 @@ def test_paper_disturbances():
     assert d.force_w_n(t) == pytest.approx((math.sin(0.7),) * 3)
     assert d.torque_b_nm(t) == pytest.approx((0.3 * math.sin(0.7), 0.3 * math.sin(0.7),
                                               0.5 * math.sin(0.7)))
+
+
+def test_disturbances_at_answers_each_time_whatever_the_order():
+    """``at`` keeps its last answer for the next step's start: asked again, or at other times in
+    any order, it gives what force_w_n and torque_b_nm give, with a gusty wind too."""
+    def make():
+        return Disturbances(paper_disturbances().force_terms, paper_disturbances().torque_terms,
+                            Wind(WindParams(mean_m_s=(2.0, 0.0, 0.0), sigma_m_s=(1.0, 1.0, 0.5),
+                                            seed=3)))
+    d, ref = make(), make()
+    for t in (0.0, 0.0005, 0.001, 0.001, 0.0015, 7.25, 0.002, 7.25, 7.2505, 0.002):
+        assert d.at(t) == (ref.force_w_n(t), ref.torque_b_nm(t)), t
+    assert d.at(np.float64(0.5)) == (ref.force_w_n(0.5), ref.torque_b_nm(0.5))  # not kept
+    assert d.at(0.002) == (ref.force_w_n(0.002), ref.torque_b_nm(0.002))
 
 
 def test_offset_payload_adds_inertia_and_gravity_moment():

@@ -187,6 +187,9 @@ class Disturbances:
     force_terms: tuple[Term, ...] = field(default_factory=tuple)
     torque_terms: tuple[Term, ...] = field(default_factory=tuple)
     wind: Wind | None = field(default=None, compare=False)
+    #: the last time :meth:`at` was asked for and its answer (a step's end is the next one's
+    #: start: the same float)
+    _last: tuple | None = field(default=None, init=False, compare=False, repr=False)
 
     @staticmethod
     def _sum(terms, t_s):
@@ -207,6 +210,19 @@ class Disturbances:
 
     def torque_b_nm(self, t_s: float) -> Vec3:
         return self._sum(self.torque_terms, t_s)
+
+    def at(self, t_s: float) -> tuple[Vec3, Vec3]:
+        """``(force_w_n(t_s), torque_b_nm(t_s))``. The plant asks at t, t + h/2 and t + h of
+        each step, and the next step starts at t + h: the last answer is kept for it (each is a
+        function of t alone: the wind's samples do not depend on the order of the queries)."""
+        if type(t_s) is not float:  # only a Python float is kept (hashable, exact ==)
+            return (self.force_w_n(t_s), self.torque_b_nm(t_s))
+        last = self._last
+        if last is not None and last[0] == t_s:
+            return last[1]
+        v = (self.force_w_n(t_s), self.torque_b_nm(t_s))
+        object.__setattr__(self, "_last", (t_s, v))
+        return v
 
 
 def paper_disturbances() -> Disturbances:

@@ -165,8 +165,8 @@ def _lagged_step(state: PlantState, thrust_n, tau_nm, dt_s, vehicle, disturbance
     tail = (m, state.inertia, state.inertia_inv)
 
     def args(i, t):
-        return (wrenches[i][0], wrenches[i][1], disturbances.force_w_n(t),
-                disturbances.torque_b_nm(t)) + tail + (moms[i], arm, vehicle.gravity_m_s2)
+        return (wrenches[i][0], wrenches[i][1], *disturbances.at(t)) + tail + (
+            moms[i], arm, vehicle.gravity_m_s2)
 
     x = dynamics.rk4_step(dynamics.rhs, state.x, dt_s, args(0, t0), args(1, t0 + 0.5 * dt_s),
                           args(2, t0 + dt_s))
@@ -211,8 +211,7 @@ def step(state: PlantState, thrust_n, tau_nm, dt_s: float, vehicle: VehicleParam
               vehicle.gravity_m_s2)
 
     def args(t):
-        return (applied.thrust_n, applied.tau_nm, disturbances.force_w_n(t),
-                disturbances.torque_b_nm(t)) + common
+        return (applied.thrust_n, applied.tau_nm, *disturbances.at(t)) + common
 
     a0 = args(t0)
     am = args(t0 + 0.5 * dt_s)
