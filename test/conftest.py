@@ -59,6 +59,7 @@ def pytest_runtest_logreport(report):
 
 
 def pytest_terminal_summary(terminalreporter):
+    _shm_summary(terminalreporter)
     if not _FILE_S:
         return
     total = sum(_FILE_S.values())
@@ -67,3 +68,51 @@ def pytest_terminal_summary(terminalreporter):
                                     f"in {len(_FILE_S)} files)")
     for f, s in top:
         terminalreporter.write_line(f"{s:8.1f} s  {100 * s / max(total, 1e-9):5.1f} %  {f}")
+
+
+# -- nothing left in /dev/shm --------------------------------------------------------------------
+# Every test graph ends its processes, and a killed one's Fast DDS files are removed
+# (quad_sitl.launch.shm). The whole run is checked here: a Fast DDS file in /dev/shm that no live
+# process uses (shm.unused: Fast DDS's own rule) and that was not there when the run started
+# fails it. Only the controller checks (pytest-xdist workers end before it).
+_SHM_AT_START: set = set()
+_SHM_LEFT: list = []
+
+
+def _controller(config) -> bool:
+    return not hasattr(config, "workerinput")
+
+
+def pytest_sessionstart(session):
+    if _controller(session.config):
+        from quad_sitl.launch import shm
+
+        _SHM_AT_START.update(shm.unused())
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionfinish(session, exitstatus):
+    if not _controller(session.config):
+        return
+    import time
+
+    from quad_sitl.launch import shm
+
+    time.sleep(shm.orphan_wait_s())  # a port file just made again is judged once old enough
+    _SHM_LEFT[:] = sorted(set(shm.unused()) - _SHM_AT_START)
+    if _SHM_LEFT and session.exitstatus == pytest.ExitCode.OK:
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+def _shm_summary(terminalreporter):
+    if not _controller(terminalreporter.config):
+        return
+    if _SHM_LEFT:
+        terminalreporter.write_sep("=", "/dev/shm: FAILED")
+        terminalreporter.write_line(
+            f"the run left {len(_SHM_LEFT)} Fast DDS file(s) in /dev/shm that no process uses: "
+            + ", ".join(_SHM_LEFT[:12]) + (" ..." if len(_SHM_LEFT) > 12 else ""))
+    else:
+        terminalreporter.write_line(
+            f"/dev/shm: the run left no unused Fast DDS file ({len(_SHM_AT_START)} there "
+            "before it)")
