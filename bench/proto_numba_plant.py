@@ -4,9 +4,10 @@ one numba kernel beside the shipped Python ``plant.step``, on the paper vehicle.
 Prints numba's import time, the first call's compile time, whether the kernel gives the same
 bits as ``plant.step`` (same operations in the same order, libm's sin/cos/tan both ways), the
 kernel's own cost per call, and ``plant.step``'s cost with the kernel in place of its RK4 (the
-actuators, the disturbances and the new state stay Python) against the shipped one. The kernel
-below repeats ``quad_sim_node.core.dynamics.rhs`` by hand for the measurement: shipping a
-compiled core needs one source for both (docs/performance.md, "A compiled core").
+actuators, the disturbances and the new state stay Python) against the shipped one. The
+kernel's right-hand side is ``quad_sim_node.core.dynamics.rhs`` itself, compiled from its source
+(:func:`compiled_rhs`); its RK4 is ``dynamics.rk4_step``'s arithmetic written out, which numba
+needs (docs/performance.md, "The in-process core").
 
 numba is not a dependency of the project. Install it into a directory of your choice and name
 it (numba 0.68.1 with llvmlite: 208 MB, ~8 s from a local index)::
@@ -28,29 +29,22 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 
-# The paper's model (quad_sim_node.core.dynamics.rhs, payload at the centre) and RK4
-# (dynamics.rk4_step), in scalars: the same operations in the same order.
-def rhs(x, T, tau, f, tq, m, ia, ie, ik, ib, ic, if_, ja, je, jk, jb, jc, jf, h, g):
-    vx, vy, vz, phi, theta, psi, p, q, r = x[3], x[4], x[5], x[6], x[7], x[8], x[9], x[10], x[11]
-    sf, cf = math.sin(phi), math.cos(phi)
-    st, ct = math.sin(theta), math.cos(theta)
-    sp, cp = math.sin(psi), math.cos(psi)
-    a = T / m
-    ax = a * (cf * st * cp + sf * sp) + f[0] / m
-    ay = a * (cf * st * sp - sf * cp) + f[1] / m
-    az = a * (cf * ct) + f[2] / m - g
-    tt = st / ct
-    phid = p + (sf * q + cf * r) * tt
-    thed = cf * q - sf * r
-    psid = (sf * q + cf * r) / ct
-    ix = ia * p + ib * q + ic * r
-    iy = ib * p + ie * q + if_ * r
-    iz = ic * p + if_ * q + ik * r
-    mx = tau[0] + tq[0] - (q * iz - r * iy) - q * h
-    my = tau[1] + tq[1] - (r * ix - p * iz) + p * h
-    mz = tau[2] + tq[2] - (p * iy - q * ix)
-    return (vx, vy, vz, ax, ay, az, phid, thed, psid,
-            ja * mx + jb * my + jc * mz, jb * mx + je * my + jf * mz, jc * mx + jf * my + jk * mz)
+def compiled_rhs(numba):
+    """``quad_sim_node.core.dynamics.rhs`` itself, compiled: its source with the line that picks
+    the ops namespace taken out and ``xp`` the math module (numba compiles math's functions on
+    floats, not a namespace passed around)."""
+    import inspect
+
+    from quad_sim_node.core import dynamics
+
+    src = inspect.getsource(dynamics.rhs).splitlines()
+    kept = [line for line in src if "xp = ops_for(" not in line]
+    if len(kept) != len(src) - 1:
+        raise SystemExit("proto_numba_plant: dynamics.rhs no longer picks xp in one line; "
+                         "update compiled_rhs")
+    ns = {"xp": math}
+    exec("\n".join(kept), ns)  # noqa: S102 - our own source, for the measurement
+    return numba.njit(ns["rhs"])
 
 
 def axpy(x, a, k):
@@ -60,17 +54,13 @@ def axpy(x, a, k):
             x[8] + a * k[8], x[9] + a * k[9], x[10] + a * k[10], x[11] + a * k[11])
 
 
-def rk4(x, dt, T, tau, f0, fm, f1, q0, qm, q1, m, i6, j6, h, g):
+def rk4(x, dt, args0, argsm, args1):
+    """dynamics.rk4_step's arithmetic, written out (numba builds no tuple from a list)."""
     h2 = 0.5 * dt
-    ia, ie, ik, ib, ic, if_ = i6
-    ja, je, jk, jb, jc, jf = j6
-    k1 = rhs(x, T, tau, f0, q0, m, ia, ie, ik, ib, ic, if_, ja, je, jk, jb, jc, jf, h, g)
-    k2 = rhs(axpy(x, h2, k1), T, tau, fm, qm, m, ia, ie, ik, ib, ic, if_, ja, je, jk, jb, jc, jf,
-             h, g)
-    k3 = rhs(axpy(x, h2, k2), T, tau, fm, qm, m, ia, ie, ik, ib, ic, if_, ja, je, jk, jb, jc, jf,
-             h, g)
-    k4 = rhs(axpy(x, dt, k3), T, tau, f1, q1, m, ia, ie, ik, ib, ic, if_, ja, je, jk, jb, jc, jf,
-             h, g)
+    k1 = rhs(x, *args0)
+    k2 = rhs(axpy(x, h2, k1), *argsm)
+    k3 = rhs(axpy(x, h2, k2), *argsm)
+    k4 = rhs(axpy(x, dt, k3), *args1)
     h6 = dt / 6.0
     s = (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0], k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1],
          k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2], k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3],
@@ -80,6 +70,9 @@ def rk4(x, dt, T, tau, f0, fm, f1, q0, qm, q1, m, i6, j6, h, g):
          k1[10] + 2.0 * k2[10] + 2.0 * k3[10] + k4[10],
          k1[11] + 2.0 * k2[11] + 2.0 * k3[11] + k4[11])
     return axpy(x, h6, s)
+
+
+rhs = None  # compiled_rhs(numba), set in main
 
 
 def best_us(fn, n=20000, repeat=5):
@@ -112,7 +105,7 @@ def main(argv=None):
     from quad_sim_node.core import plant, vehicle, vehicle_sim
     from quad_sitl import scenario
 
-    rhs, axpy = numba.njit(rhs), numba.njit(axpy)  # the kernel calls the compiled ones
+    rhs, axpy = compiled_rhs(numba), numba.njit(axpy)  # the kernel calls the compiled ones
     kernel = numba.njit(rk4)
     sc = scenario.load("paper")
     veh, dt, dist = sc.vehicle, sc.rates.physics_s, sc.disturbances
@@ -122,26 +115,27 @@ def main(argv=None):
     thrust, tau = 38.0, (0.01, -0.02, 0.003)
     m, t0 = ps.mass_kg(veh), ps.t_s
 
-    def with_kernel():
+    def kernel_args():
         applied, w = plant.apply_actuators(thrust, tau, veh)
         h = veh.rotor_inertia_kg_m2 * vehicle.rotor_speed_net(w)
-        d = (dist.force_w_n(t0), dist.force_w_n(t0 + 0.5 * dt), dist.force_w_n(t0 + dt),
-             dist.torque_b_nm(t0), dist.torque_b_nm(t0 + 0.5 * dt), dist.torque_b_nm(t0 + dt))
-        x = kernel(ps.x, dt, applied.thrust_n, applied.tau_nm, *d, m, ps.inertia,
-                   ps.inertia_inv, h, veh.gravity_m_s2)
-        return plant._advanced(ps, t0 + dt, x, None), applied
+
+        def at(t):  # the shipped rhs's arguments (plant.step's), payload at the centre
+            f, q = dist.at(t)
+            return (applied.thrust_n, applied.tau_nm, f, q, m, ps.inertia, ps.inertia_inv, h,
+                    None, veh.gravity_m_s2)
+        return applied, (at(t0), at(t0 + 0.5 * dt), at(t0 + dt))
+
+    def with_kernel():
+        applied, a = kernel_args()
+        return plant._advanced(ps, t0 + dt, kernel(ps.x, dt, *a), None), applied
 
     c0 = time.perf_counter()
     new, _ = with_kernel()
     compile_s = time.perf_counter() - c0
     ref, _ = plant.step(ps, thrust, tau, dt, veh, dist)
     same = new.x == ref.x
-    applied, w = plant.apply_actuators(thrust, tau, veh)
-    h = veh.rotor_inertia_kg_m2 * vehicle.rotor_speed_net(w)
-    d = (dist.force_w_n(t0), dist.force_w_n(t0 + 0.5 * dt), dist.force_w_n(t0 + dt),
-         dist.torque_b_nm(t0), dist.torque_b_nm(t0 + 0.5 * dt), dist.torque_b_nm(t0 + dt))
-    k_us = best_us(lambda: kernel(ps.x, dt, thrust, tau, *d, m, ps.inertia, ps.inertia_inv, h,
-                                  veh.gravity_m_s2))
+    _, a = kernel_args()
+    k_us = best_us(lambda: kernel(ps.x, dt, *a))
     jit_us = best_us(with_kernel)
     py_us = best_us(lambda: plant.step(ps, thrust, tau, dt, veh, dist))
     print(f"numba {numba.__version__}: import {t_imp:.2f} s, first call (compile) "
