@@ -36,6 +36,7 @@ def _fail_the_skip(rep, where):
 def pytest_runtest_makereport(item, call):
     outcome = yield
     rep = outcome.get_result()
+    _shm_record(item, call, rep)
     if rep.skipped and _ci() and not hasattr(rep, "wasxfail") \
             and item.get_closest_marker("may_skip_in_ci") is None:
         _fail_the_skip(rep, item.nodeid)
@@ -54,6 +55,7 @@ _FILE_S: dict = {}
 
 
 def pytest_runtest_logreport(report):
+    _note_shm(report)
     f = report.nodeid.split("::", 1)[0]
     _FILE_S[f] = _FILE_S.get(f, 0.0) + float(getattr(report, "duration", 0.0) or 0.0)
 
@@ -74,9 +76,20 @@ def pytest_terminal_summary(terminalreporter):
 # Every test graph ends its processes, and a killed one's Fast DDS files are removed
 # (quad_sitl.launch.shm). The whole run is checked here: a Fast DDS file in /dev/shm that no live
 # process uses (shm.unused: Fast DDS's own rule) and that was not there when the run started
-# fails it. Only the controller checks (pytest-xdist workers end before it).
+# fails it, except a port file without its lock (shm.split_orphan_ports), which is removed and
+# reported. Only the controller checks (pytest-xdist workers end before it).
 _SHM_AT_START: set = set()
 _SHM_LEFT: list = []
+_SHM_ORPHANS: list = []
+_SHM_NEW_AFTER: dict = {}  # a Fast DDS file name -> the last test after which it was new
+_SHM_BEFORE: dict = {}  # in each process: the names before the test that runs
+
+
+def _shm_names() -> set:
+    try:
+        return {n for n in os.listdir("/dev/shm") if "fastrtps" in n}
+    except OSError:
+        return set()
 
 
 def _controller(config) -> bool:
@@ -90,6 +103,26 @@ def pytest_sessionstart(session):
         _SHM_AT_START.update(shm.unused())
 
 
+def pytest_runtest_setup(item):
+    _SHM_BEFORE[item.nodeid] = _shm_names()
+
+
+def _shm_record(item, call, rep):
+    """At teardown, the Fast DDS names the test left (cheap: a listing, no /proc)."""
+    if call.when == "teardown":
+        new = sorted(_shm_names() - _SHM_BEFORE.pop(item.nodeid, set()))
+        if new:
+            rep.user_properties.append(("shm_new", new))
+
+
+def _note_shm(report):
+    if report.when == "teardown":  # in the controller too, from the workers' reports
+        for key, names in getattr(report, "user_properties", ()):
+            if key == "shm_new":
+                for n in names:  # the last one: names are reused (ports by number)
+                    _SHM_NEW_AFTER[n] = report.nodeid
+
+
 @pytest.hookimpl(tryfirst=True)
 def pytest_sessionfinish(session, exitstatus):
     if not _controller(session.config):
@@ -99,7 +132,16 @@ def pytest_sessionfinish(session, exitstatus):
     from quad_sitl.launch import shm
 
     time.sleep(shm.orphan_wait_s())  # a port file just made again is judged once old enough
-    _SHM_LEFT[:] = sorted(set(shm.unused()) - _SHM_AT_START)
+    orphans, left = shm.split_orphan_ports(sorted(set(shm.unused()) - _SHM_AT_START))
+    # a port file without its lock is one a live writer made again for a reader that was gone
+    # (no process's leftover): removed, as `fastdds shm clean` would, and counted
+    for n in orphans:
+        try:
+            os.unlink(os.path.join("/dev/shm", n))
+            _SHM_ORPHANS.append(n)
+        except OSError:
+            pass
+    _SHM_LEFT[:] = left
     if _SHM_LEFT and session.exitstatus == pytest.ExitCode.OK:
         session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
@@ -112,7 +154,17 @@ def _shm_summary(terminalreporter):
         terminalreporter.write_line(
             f"the run left {len(_SHM_LEFT)} Fast DDS file(s) in /dev/shm that no process uses: "
             + ", ".join(_SHM_LEFT[:12]) + (" ..." if len(_SHM_LEFT) > 12 else ""))
+        for n in _SHM_LEFT[:12]:
+            where = _SHM_NEW_AFTER.get(n)
+            terminalreporter.write_line(
+                f"  {n}: " + (f"new after {where}" if where else
+                              "not there after any test's teardown (made later)"))
     else:
         terminalreporter.write_line(
             f"/dev/shm: the run left no unused Fast DDS file ({len(_SHM_AT_START)} there "
             "before it)")
+    if _SHM_ORPHANS:
+        terminalreporter.write_line(
+            f"/dev/shm: removed {len(_SHM_ORPHANS)} port file(s) without a lock that live "
+            "writers made again for readers that were gone: " + ", ".join(
+                f"{n} (new after {_SHM_NEW_AFTER.get(n, 'no test')})" for n in _SHM_ORPHANS))

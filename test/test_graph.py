@@ -250,7 +250,11 @@ def test_killing_a_node_stops_the_rest_and_the_launcher_exits_non_zero(launch_gr
     mine = {f for f in shm.mapped([pid]) if f.startswith("fastrtps_")}
     os.kill(pid, signal.SIGKILL)
     res = g.run_to_end()
-    assert mine and not mine & set(shm.unused()), mine & set(shm.unused())
+    # its segment and its locked ports are gone; a port file without a lock may be made again
+    # after the cleanup by a live writer, of this graph or (ports 7000 + participant index are
+    # shared by every domain) of another: not the killed node's leftover
+    _, left = shm.split_orphan_ports(sorted(mine & set(shm.unused())))
+    assert mine and not left, left
     assert res.exit_code == 1
     assert "asmc_position_node" in res.reason and "code -9" in res.reason
     assert g.exit_codes["asmc_position_node"] == -9

@@ -106,3 +106,17 @@ def test_the_wait_for_a_young_orphan_port_is_what_it_lacks_in_age(tmp_path):
     with open(d / "fastrtps_port7431", "r+b") as f, mmap.mmap(f.fileno(), 4096):
         os.utime(d / "fastrtps_port7431")  # young again, but mapped: nothing to wait for
         assert shm.orphan_wait_s(d) == 0.0
+
+
+def test_port_files_without_their_lock_are_told_apart_from_leftovers(tmp_path):
+    """What the whole test run removes and reports (a port file a live writer made again, with
+    its semaphore) and what fails it (a participant's segment, a port with its lock)."""
+    d = tmp_path
+    _files(d, "fastrtps_port7004", "sem.fastrtps_port7004_mutex",  # no lock file: an orphan
+           "fastrtps_port7433", "fastrtps_port7433_el", "sem.fastrtps_port7433_mutex",
+           "fastrtps_0123456789abcdef", "fastrtps_0123456789abcdef_el")
+    names = sorted(p.name for p in d.iterdir())
+    orphans, rest = shm.split_orphan_ports(names, d)
+    assert orphans == ["fastrtps_port7004", "sem.fastrtps_port7004_mutex"]
+    assert rest == sorted(set(names) - set(orphans))
+    assert shm.split_orphan_ports([], d) == ([], [])

@@ -121,6 +121,20 @@ def _orphan_ages(shm_dir: Path, names: set[str], in_use: set[str]) -> dict[str, 
     return out
 
 
+def split_orphan_ports(names, shm_dir: Path = SHM_DIR) -> tuple[list[str], list[str]]:
+    """``names`` (e.g. of :func:`unused`) split into the port files without a lock file, with
+    their semaphores, and the rest. Such a port file is not a process's leftover: a live
+    writer makes it again when it sends to a reader that is gone (its owner removed it), and
+    ports 7000 + participant index are shared by the graphs of every domain."""
+    try:
+        present = set(os.listdir(shm_dir))
+    except OSError:
+        present = set()
+    ports = {n for n in names if _PORT.match(n) and not {n + "_el", n + "_sl"} & present}
+    orphans = ports | {n for n in names if n.startswith("sem.") and n[4:-6] in ports}
+    return sorted(orphans), sorted(n for n in names if n not in orphans)
+
+
 def orphan_wait_s(shm_dir: Path = SHM_DIR) -> float:
     """Seconds until every port file without a lock file that nobody maps is old enough for
     :func:`unused` to take it (0.0 when there is none)."""
