@@ -155,6 +155,9 @@ class Graph:
         self.cpus: sched.CpuPlan | None = None
         self.exit_codes: dict[str, int] = {}
         self.shm_removed: list[str] = []  # /dev/shm files removed after a killed node
+        #: nodes that ignored SIGINT and SIGTERM at :meth:`stop` (SIGKILLed; ours wrote their
+        #: threads' stacks to their logs first)
+        self.stuck_at_stop: list[str] = []
 
     def _pinnable(self) -> bool:
         """Only a whole lockstep graph is pinned: a part of one (the vehicle alone for an outside
@@ -225,6 +228,8 @@ class Graph:
             alive = [p for p in reversed(self.procs) if p.popen.poll() is None]
             if not alive:
                 break
+            if sig == signal.SIGKILL:
+                self._dump_stacks(alive)
             for p in alive:
                 try:
                     os.kill(p.pid, sig)
@@ -248,6 +253,22 @@ class Graph:
         if self.cpus is not None:
             self.cpus.release()
         return self.exit_codes
+
+    def _dump_stacks(self, procs, wait_s: float = 0.5):
+        """Before the SIGKILL of nodes that ignored SIGINT and SIGTERM: SIGUSR1 to each of ours
+        (``python -m`` a module: quad_common.ros.runtime registers faulthandler on it), which
+        writes every thread's Python stack to the node's log, so that what it was stuck in is
+        kept. Not sent to another program (a vehicle's own executable): it may not handle it.
+        The names go to ``stuck_at_stop``."""
+        ours = [p for p in procs if p.spec.argv is None]
+        for p in ours:
+            try:
+                os.kill(p.pid, signal.SIGUSR1)
+            except ProcessLookupError:
+                pass
+        if ours:
+            time.sleep(wait_s)
+        self.stuck_at_stop = [p.spec.name for p in procs]
 
     def close(self):
         """Give back the domain id claimed for this graph (after :meth:`stop`, and after any

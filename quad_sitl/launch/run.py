@@ -388,6 +388,10 @@ class Runner:
                 bad = {}  # stopped before the graph was up: interrupted imports say nothing
             if bad:
                 code, reason = 1, f"nodes exited with non-zero codes: {bad}"
+                if g.stuck_at_stop:
+                    reason += (f"; {', '.join(g.stuck_at_stop)} ignored SIGINT and SIGTERM for "
+                               "5 s each and was killed (its threads' stacks are at the end of "
+                               f"its log in {g.workdir})")
         res = RunResult(code, reason, wall_s=wall, sim_s=sim_s, exit_codes=codes,
                         counts=dict(mon.counts), workdir=str(g.workdir), monitor=mon,
                         fault_wall=fault_wall)
