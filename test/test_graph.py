@@ -251,8 +251,8 @@ def test_killing_a_node_stops_the_rest_and_the_launcher_exits_non_zero(launch_gr
     os.kill(pid, signal.SIGKILL)
     res = g.run_to_end()
     # its segment and its locked ports are gone; a port file without a lock may be made again
-    # after the cleanup by a live writer, of this graph or (ports 7000 + participant index are
-    # shared by every domain) of another: not the killed node's leftover
+    # after the cleanup by a live writer, of this graph or of another (port numbers from 7000
+    # up are taken in turn by every domain's participants): not the killed node's leftover
     _, left = shm.split_orphan_ports(sorted(mine & set(shm.unused())))
     assert mine and not left, left
     assert res.exit_code == 1

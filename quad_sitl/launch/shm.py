@@ -124,8 +124,9 @@ def _orphan_ages(shm_dir: Path, names: set[str], in_use: set[str]) -> dict[str, 
 def split_orphan_ports(names, shm_dir: Path = SHM_DIR) -> tuple[list[str], list[str]]:
     """``names`` (e.g. of :func:`unused`) split into the port files without a lock file, with
     their semaphores, and the rest. Such a port file is not a process's leftover: a live
-    writer makes it again when it sends to a reader that is gone (its owner removed it), and
-    ports 7000 + participant index are shared by the graphs of every domain."""
+    writer makes it again when it sends to a reader that is gone (its owner removed it). Port
+    numbers from 7000 up are taken in turn by the participants of the machine, whatever their
+    domain, and taken again once free, so the writer may be another graph's."""
     try:
         present = set(os.listdir(shm_dir))
     except OSError:
