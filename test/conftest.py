@@ -81,7 +81,10 @@ def pytest_terminal_summary(terminalreporter):
 _SHM_AT_START: set = set()
 _SHM_LEFT: list = []
 _SHM_ORPHANS: list = []
-_SHM_NEW_AFTER: dict = {}  # a Fast DDS file name -> the last test after which it was new
+# a Fast DDS file name -> the last tests after which it was new: as many as there are workers
+# (a test on another worker that ran meanwhile sees the file appear too)
+_SHM_NEW_AFTER: dict = {}
+_SHM_WORKERS = [1]
 _SHM_BEFORE: dict = {}  # in each process: the names before the test that runs
 
 
@@ -97,6 +100,7 @@ def _controller(config) -> bool:
 
 
 def pytest_sessionstart(session):
+    _SHM_WORKERS[0] = max(1, getattr(session.config.option, "numprocesses", None) or 1)
     if _controller(session.config):
         from quad_sitl.launch import shm
 
@@ -119,8 +123,9 @@ def _note_shm(report):
     if report.when == "teardown":  # in the controller too, from the workers' reports
         for key, names in getattr(report, "user_properties", ()):
             if key == "shm_new":
-                for n in names:  # the last one: names are reused (ports by number)
-                    _SHM_NEW_AFTER[n] = report.nodeid
+                for n in names:  # the last ones: names are reused (ports by number)
+                    seen = [t for t in _SHM_NEW_AFTER.get(n, []) if t != report.nodeid]
+                    _SHM_NEW_AFTER[n] = (seen + [report.nodeid])[-_SHM_WORKERS[0]:]
 
 
 @pytest.hookimpl(tryfirst=True)
@@ -135,12 +140,7 @@ def pytest_sessionfinish(session, exitstatus):
     orphans, left = shm.split_orphan_ports(sorted(set(shm.unused()) - _SHM_AT_START))
     # a port file without its lock is one a live writer made again for a reader that was gone
     # (no process's leftover): removed, as `fastdds shm clean` would, and counted
-    for n in orphans:
-        try:
-            os.unlink(os.path.join("/dev/shm", n))
-            _SHM_ORPHANS.append(n)
-        except OSError:
-            pass
+    _SHM_ORPHANS.extend(shm.remove(orphans))
     _SHM_LEFT[:] = left
     if _SHM_LEFT and session.exitstatus == pytest.ExitCode.OK:
         session.exitstatus = pytest.ExitCode.TESTS_FAILED
@@ -155,10 +155,7 @@ def _shm_summary(terminalreporter):
             f"the run left {len(_SHM_LEFT)} Fast DDS file(s) in /dev/shm that no process uses: "
             + ", ".join(_SHM_LEFT[:12]) + (" ..." if len(_SHM_LEFT) > 12 else ""))
         for n in _SHM_LEFT[:12]:
-            where = _SHM_NEW_AFTER.get(n)
-            terminalreporter.write_line(
-                f"  {n}: " + (f"new after {where}" if where else
-                              "not there after any test's teardown (made later)"))
+            terminalreporter.write_line(f"  {n}: {_new_after(n)}")
     else:
         terminalreporter.write_line(
             f"/dev/shm: the run left no unused Fast DDS file ({len(_SHM_AT_START)} there "
@@ -167,4 +164,11 @@ def _shm_summary(terminalreporter):
         terminalreporter.write_line(
             f"/dev/shm: removed {len(_SHM_ORPHANS)} port file(s) without a lock that live "
             "writers made again for readers that were gone: " + ", ".join(
-                f"{n} (new after {_SHM_NEW_AFTER.get(n, 'no test')})" for n in _SHM_ORPHANS))
+                f"{n} ({_new_after(n)})" for n in _SHM_ORPHANS))
+
+
+def _new_after(name) -> str:
+    tests = _SHM_NEW_AFTER.get(name)
+    if not tests:
+        return "not there after any test's teardown (made later)"
+    return "new after " + " or ".join(reversed(tests))

@@ -107,13 +107,17 @@ def unused(shm_dir: Path = SHM_DIR) -> list[str]:
     return out
 
 
+def _lockless_port(name: str, present: set[str]) -> bool:
+    """Whether ``name`` is a port file whose lock file is not in ``present``."""
+    return bool(_PORT.match(name)) and not {name + "_el", name + "_sl"} & present
+
+
 def _orphan_ages(shm_dir: Path, names: set[str], in_use: set[str]) -> dict[str, float]:
     """Age (s) of each port file in ``names`` without a lock file that no process maps (a
     writer opened the port of a reader that was gone)."""
     now, out = time.time(), {}
     for name in names:
-        if _PORT.match(name) and not {name + "_el", name + "_sl"} & names \
-                and name not in in_use:
+        if _lockless_port(name, names) and name not in in_use:
             try:
                 out[name] = now - (shm_dir / name).stat().st_mtime
             except OSError:
@@ -131,7 +135,7 @@ def split_orphan_ports(names, shm_dir: Path = SHM_DIR) -> tuple[list[str], list[
         present = set(os.listdir(shm_dir))
     except OSError:
         present = set()
-    ports = {n for n in names if _PORT.match(n) and not {n + "_el", n + "_sl"} & present}
+    ports = {n for n in names if _lockless_port(n, present)}
     orphans = ports | {n for n in names if n.startswith("sem.") and n[4:-6] in ports}
     return sorted(orphans), sorted(n for n in names if n not in orphans)
 
@@ -152,8 +156,13 @@ def orphan_wait_s(shm_dir: Path = SHM_DIR) -> float:
 
 def remove_unused(shm_dir: Path = SHM_DIR) -> list[str]:
     """Remove :func:`unused` files; return the names of those removed."""
+    return remove(unused(shm_dir), shm_dir)
+
+
+def remove(names, shm_dir: Path = SHM_DIR) -> list[str]:
+    """Remove the files ``names`` of ``shm_dir``; return the names of those removed."""
     removed: list[str] = []
-    for name in unused(shm_dir):
+    for name in names:
         try:
             (shm_dir / name).unlink()
             removed.append(name)
